@@ -1,0 +1,644 @@
+"""The parameter-space domain of one CAD face: `FaceDomain`.
+
+A `FaceDomain` wraps a `Part.Face` and gives the meshing layers what they need
+without FreeCAD types:
+
+* the trimming loops in uv, built from the edges' pcurves (never by projecting
+  3D points): outer loop counter-clockwise, holes clockwise, *in uv*, after the
+  face orientation is accounted for;
+* seams (an edge occurring twice in one loop, with two pcurves) and poles
+  (degenerated edges: a uv segment that maps to one world point);
+* vectorised surface evaluation: `xyz(uv)`, `normal(uv)`, `metric(uv)` on
+  (m, 2) uv arrays, closed form in numpy for planes, cylinders, cones, spheres
+  and tori, OCC per point otherwise; plus scalar `*_at(u, v)` versions;
+* `inside(uv)` and `sample_interior(n, rng)`.
+
+Orientation convention.  OCC parameterises a face by its surface S(u, v); its
+natural normal is Su x Sv.  A face whose `Orientation` is "Reversed" has the
+opposite outward normal.  The loops here are always counter-clockwise in uv
+(outer) so that a triangulator can work in one convention; `normal(uv)` always
+returns the *outward* normal (flipped for reversed faces).  Triangles that are
+counter-clockwise in uv therefore face along Su x Sv: for a face with
+`reversed == True`, a mesher must flip them to face outward.
+
+Units: uv is OCC's parameter space; xyz and every length are world units.
+"""
+
+import math
+
+import numpy as np
+
+import Part  # noqa: F401  (FreeCAD must be importable; the cad layer wraps it)
+
+
+class FaceDomainError(ValueError):
+    """The loops of a face cannot be built (missing pcurve, open loop, ...).
+
+    `face_name` names the face so the caller can report it and skip it.
+    """
+
+    def __init__(self, face_name, reason):
+        super().__init__("face %s: %s" % (face_name, reason))
+        self.face_name = face_name
+        self.reason = reason
+
+
+# ----------------------------------------------------------------------------
+# Surface evaluators: (u, v) arrays -> P, Su, Sv, each (m, 3), world units.
+# ----------------------------------------------------------------------------
+
+class _OccEvaluator:
+    """Per-point OCC evaluation (any surface type)."""
+
+    kind = "occ"
+
+    def __init__(self, surface):
+        self._s = surface
+
+    def d1(self, u, v):
+        s = self._s
+        m = len(u)
+        out = np.empty((3, m, 3))
+        value, dn = s.value, s.getDN
+        for i in range(m):
+            ui, vi = float(u[i]), float(v[i])
+            p = value(ui, vi)
+            a = dn(ui, vi, 1, 0)
+            b = dn(ui, vi, 0, 1)
+            out[0, i] = (p.x, p.y, p.z)
+            out[1, i] = (a.x, a.y, a.z)
+            out[2, i] = (b.x, b.y, b.z)
+        return out[0], out[1], out[2]
+
+
+class _FaceEvaluator(_OccEvaluator):
+    """Per-point evaluation through the face (when Face.Surface disagrees)."""
+
+    kind = "face"
+
+    def __init__(self, face):
+        self._f = face
+
+    def d1(self, u, v):
+        f = self._f
+        m = len(u)
+        out = np.empty((3, m, 3))
+        for i in range(m):
+            ui, vi = float(u[i]), float(v[i])
+            p = f.valueAt(ui, vi)
+            a, b = f.derivative1At(ui, vi)
+            out[0, i] = (p.x, p.y, p.z)
+            out[1, i] = (a.x, a.y, a.z)
+            out[2, i] = (b.x, b.y, b.z)
+        return out[0], out[1], out[2]
+
+
+def _vec(p):
+    return np.array([p.x, p.y, p.z], dtype=float)
+
+
+class _Frame:
+    """Origin and axes recovered from OCC evaluations (handles indirect axes)."""
+
+    def __init__(self, o, x, y, z):
+        self.o, self.x, self.y, self.z = o, x, y, z
+
+    def orthonormal(self, tol=1e-9):
+        a = np.array([self.x, self.y, self.z])
+        return np.allclose(a @ a.T, np.eye(3), atol=tol)
+
+
+def _radial(frame, u):
+    """cos(u) X + sin(u) Y and its u-derivative, (m, 3) each."""
+    c, s = np.cos(u)[:, None], np.sin(u)[:, None]
+    return c * frame.x + s * frame.y, -s * frame.x + c * frame.y
+
+
+class _PlaneEvaluator:
+    kind = "plane"
+
+    def __init__(self, surface):
+        o = _vec(surface.value(0.0, 0.0))
+        self.f = _Frame(o, _vec(surface.value(1.0, 0.0)) - o,
+                        _vec(surface.value(0.0, 1.0)) - o, None)
+        self.f.z = np.cross(self.f.x, self.f.y)
+
+    def d1(self, u, v):
+        f = self.f
+        p = f.o + u[:, None] * f.x + v[:, None] * f.y
+        return p, np.broadcast_to(f.x, p.shape), np.broadcast_to(f.y, p.shape)
+
+
+class _CylinderEvaluator:
+    # S = O + r (cos u X + sin u Y) + v Z
+    kind = "cylinder"
+
+    def __init__(self, surface):
+        r = float(surface.Radius)
+        p0 = _vec(surface.value(0.0, 0.0))
+        o = 0.5 * (p0 + _vec(surface.value(math.pi, 0.0)))
+        y = (_vec(surface.value(0.5 * math.pi, 0.0)) - o) / r
+        self.r = r
+        self.f = _Frame(o, (p0 - o) / r, y, _vec(surface.value(0.0, 1.0)) - p0)
+
+    def d1(self, u, v):
+        f, r = self.f, self.r
+        rad, drad = _radial(f, u)
+        p = f.o + r * rad + v[:, None] * f.z
+        return p, r * drad, np.broadcast_to(f.z, p.shape)
+
+
+class _ConeEvaluator:
+    # S = O + (R + v sin a)(cos u X + sin u Y) + v cos a Z
+    kind = "cone"
+
+    def __init__(self, surface):
+        rr = float(surface.Radius)
+        a = float(surface.SemiAngle)
+        self.rr, self.sa, self.ca = rr, math.sin(a), math.cos(a)
+        p0 = _vec(surface.value(0.0, 0.0))
+        if rr > 0:
+            o = 0.5 * (p0 + _vec(surface.value(math.pi, 0.0)))
+            x = (p0 - o) / rr
+            y = (_vec(surface.value(0.5 * math.pi, 0.0)) - o) / rr
+        else:  # reference circle is the apex: read the axes one unit along v
+            q0 = _vec(surface.value(0.0, 1.0))
+            qh = _vec(surface.value(math.pi, 1.0))
+            o = p0
+            c = 0.5 * (q0 + qh)
+            x = (q0 - c) / self.sa
+            y = (_vec(surface.value(0.5 * math.pi, 1.0)) - c) / self.sa
+        z = (_vec(surface.value(0.0, 1.0)) - p0 - self.sa * x) / self.ca
+        self.f = _Frame(o, x, y, z)
+
+    def d1(self, u, v):
+        f = self.f
+        rad, drad = _radial(f, u)
+        rv = (self.rr + v * self.sa)[:, None]
+        p = f.o + rv * rad + (v * self.ca)[:, None] * f.z
+        return p, rv * drad, self.sa * rad + self.ca * f.z
+
+
+class _SphereEvaluator:
+    # S = O + r cos v (cos u X + sin u Y) + r sin v Z
+    kind = "sphere"
+
+    def __init__(self, surface):
+        r = float(surface.Radius)
+        p0 = _vec(surface.value(0.0, 0.0))
+        o = 0.5 * (p0 + _vec(surface.value(math.pi, 0.0)))
+        self.r = r
+        self.f = _Frame(o, (p0 - o) / r,
+                        (_vec(surface.value(0.5 * math.pi, 0.0)) - o) / r,
+                        (_vec(surface.value(0.0, 0.5 * math.pi)) - o) / r)
+
+    def d1(self, u, v):
+        f, r = self.f, self.r
+        rad, drad = _radial(f, u)
+        cv, sv = np.cos(v)[:, None], np.sin(v)[:, None]
+        p = f.o + r * (cv * rad + sv * f.z)
+        return p, r * cv * drad, r * (-sv * rad + cv * f.z)
+
+
+class _TorusEvaluator:
+    # S = O + (R + r cos v)(cos u X + sin u Y) + r sin v Z
+    kind = "torus"
+
+    def __init__(self, surface):
+        big, small = float(surface.MajorRadius), float(surface.MinorRadius)
+        p0 = _vec(surface.value(0.0, 0.0))
+        o = 0.5 * (p0 + _vec(surface.value(math.pi, 0.0)))
+        x = (p0 - o) / (big + small)
+        y = (_vec(surface.value(0.5 * math.pi, 0.0)) - o) / (big + small)
+        z = (_vec(surface.value(0.0, 0.5 * math.pi)) - o - big * x) / small
+        self.big, self.small = big, small
+        self.f = _Frame(o, x, y, z)
+
+    def d1(self, u, v):
+        f, big, small = self.f, self.big, self.small
+        rad, drad = _radial(f, u)
+        cv, sv = np.cos(v)[:, None], np.sin(v)[:, None]
+        rv = big + small * cv
+        p = f.o + rv * rad + small * sv * f.z
+        return p, rv * drad, small * (-sv * rad + cv * f.z)
+
+
+_ANALYTIC = {
+    "Plane": _PlaneEvaluator,
+    "Cylinder": _CylinderEvaluator,
+    "Cone": _ConeEvaluator,
+    "Sphere": _SphereEvaluator,
+    "Toroid": _TorusEvaluator,
+}
+
+
+def _probe_points(face, n=5):
+    u0, u1, v0, v1 = face.ParameterRange
+    rng = np.random.default_rng(12345)
+    return (u0 + (u1 - u0) * rng.random(n), v0 + (v1 - v0) * rng.random(n))
+
+
+def _agrees(ev, face, scale):
+    """True when `ev` reproduces face.valueAt / derivative1At at a few points."""
+    u, v = _probe_points(face)
+    try:
+        p, su, sv = ev.d1(u, v)
+    except Exception:
+        return False
+    ref = _FaceEvaluator(face)
+    q, qu, qv = ref.d1(u, v)
+    tol = 1e-9 * max(scale, 1.0)
+    dscale = max(1.0, float(np.abs(qu).max()), float(np.abs(qv).max()))
+    return (np.abs(p - q).max() <= tol
+            and np.abs(su - qu).max() <= 1e-9 * dscale
+            and np.abs(sv - qv).max() <= 1e-9 * dscale)
+
+
+def _make_evaluator(face, scale):
+    """Fastest evaluator that agrees with OCC on this face."""
+    try:
+        surface = face.Surface
+    except Exception:
+        return _FaceEvaluator(face)
+    cls = _ANALYTIC.get(type(surface).__name__)
+    if cls is not None:
+        try:
+            ev = cls(surface)
+            frame = getattr(ev, "f", None)
+            if (frame is None or frame.orthonormal()) and _agrees(ev, face, scale):
+                return ev
+        except Exception:
+            pass
+    ev = _OccEvaluator(surface)
+    if _agrees(ev, face, scale):
+        return ev
+    return _FaceEvaluator(face)
+
+
+# ----------------------------------------------------------------------------
+# Loops
+# ----------------------------------------------------------------------------
+
+class LoopEdge:
+    """One occurrence of an edge in a trimming loop.
+
+    `edge` is the Part.Edge as found in the face's wire; `pcurve` its Geom2d
+    curve on this face (for a seam, the pcurve of *this* occurrence).  The loop
+    runs along the pcurve from edge parameter `t_start` to `t_end` (t_start >
+    t_end when it runs against the edge's parameterisation).  `shift` is a
+    (du, dv) multiple of the periods added to the pcurve to make the loop
+    continuous.  `seam`: the edge occurs twice in this face; `degenerated`: the
+    edge is a pole (its whole uv segment maps to one world point).
+    """
+
+    def __init__(self, edge, pcurve, t_start, t_end, seam, degenerated):
+        self.edge = edge
+        self.pcurve = pcurve
+        self.t_start = float(t_start)
+        self.t_end = float(t_end)
+        self.seam = bool(seam)
+        self.degenerated = bool(degenerated)
+        self.shift = np.zeros(2)
+
+    def uv(self, t):
+        """uv (k, 2) on this occurrence's pcurve at edge parameters `t`."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        c = self.pcurve
+        out = np.empty((len(t), 2))
+        for i, ti in enumerate(t):
+            p = c.value(float(ti))
+            out[i] = (p.x, p.y)
+        return out + self.shift
+
+    def uv_start(self):
+        return self.uv([self.t_start])[0]
+
+    def uv_end(self):
+        return self.uv([self.t_end])[0]
+
+    def sample_params(self):
+        """Edge parameters, in loop order, to draw this pcurve as a polyline."""
+        name = type(self.pcurve).__name__
+        n = 1 if name == "Line2d" else 32
+        if name.startswith("BSpline"):
+            try:
+                n = int(min(256, max(32, 4 * self.pcurve.NbKnots)))
+            except Exception:
+                pass
+        return np.linspace(self.t_start, self.t_end, n + 1)
+
+
+class Loop:
+    """A closed trimming loop in uv.
+
+    `edges`: the LoopEdge occurrences in loop order.  `uv` (n, 2): a polyline
+    through the pcurves (closed implicitly: segment i joins node i to node
+    (i+1) % n).  `segment_edge` (n,): index into `edges` of segment i.
+    `pole` (n,): True on segments of degenerated edges.  `area`: signed
+    shoelace area in uv (> 0 for the outer loop).  `max_gap`: the largest uv
+    gap between consecutive pcurve ends (before joining them).
+    """
+
+    def __init__(self, edges, outer, uv, segment_edge, max_gap):
+        self.edges = edges
+        self.outer = bool(outer)
+        self.uv = uv
+        self.segment_edge = segment_edge
+        self.pole = np.array([edges[k].degenerated for k in segment_edge], dtype=bool)
+        self.max_gap = float(max_gap)
+        self.area = signed_area(uv)
+
+
+def signed_area(uv):
+    """Shoelace signed area of the closed polygon `uv` (n, 2); > 0 if CCW."""
+    x, y = uv[:, 0], uv[:, 1]
+    return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+
+
+def _orientation_forward(shape):
+    return shape.Orientation == "Forward"
+
+
+class FaceDomain:
+    """The uv domain and surface evaluation of one `Part.Face`.
+
+    Attributes
+    ----------
+    face : Part.Face
+    name : str                      used in error messages
+    reversed : bool                 the face is "Reversed": outward normal is
+                                    -(Su x Sv); see the module docstring
+    loops : list[Loop]              loops[0] is the outer loop (CCW in uv),
+                                    the others holes (CW in uv)
+    poles : list[(LoopEdge, xyz)]   degenerated edges and their world point
+    bounds : (umin, umax, vmin, vmax) uv box containing every loop
+    periods : (pu or None, pv or None)
+    evaluator_kind : str            "plane", "cylinder", ..., "occ" or "face"
+    scale : float                   bounding-box diagonal of the face (world)
+    """
+
+    def __init__(self, face, name=None):
+        if not hasattr(face, "ShapeType") or face.ShapeType != "Face":
+            raise TypeError("FaceDomain needs a Part.Face, got %r"
+                            % getattr(face, "ShapeType", type(face).__name__))
+        self.face = face
+        self.name = name or "Face(hash=%d)" % face.hashCode()
+        self.reversed = face.Orientation == "Reversed"
+        try:
+            self.scale = float(face.BoundBox.DiagonalLength) or 1.0
+            surface = face.Surface
+            self.periods = (surface.UPeriod() if surface.isUPeriodic() else None,
+                            surface.VPeriod() if surface.isVPeriodic() else None)
+        except Exception as ex:
+            raise FaceDomainError(self.name, "surface unreadable (%s)" % ex)
+        self._ev = _make_evaluator(face, self.scale)
+        self.evaluator_kind = self._ev.kind
+        self.loops = self._build_loops()
+        self.poles = [(le, _vec(le.edge.Vertexes[0].Point))
+                      for lp in self.loops for le in lp.edges if le.degenerated]
+        pts = np.vstack([lp.uv for lp in self.loops])
+        u0, u1, v0, v1 = face.ParameterRange
+        self.bounds = (min(u0, pts[:, 0].min()), max(u1, pts[:, 0].max()),
+                       min(v0, pts[:, 1].min()), max(v1, pts[:, 1].max()))
+        self._segs = None
+
+    # -- loops ---------------------------------------------------------------
+
+    def _occurrences(self, wire):
+        face = self.face
+        try:
+            edges = wire.OrderedEdges
+        except Exception:
+            edges = wire.Edges
+        if not edges:
+            raise FaceDomainError(self.name, "empty wire")
+        occ = []
+        for e in edges:
+            try:
+                res = face.curveOnSurface(e)
+            except Exception as ex:
+                raise FaceDomainError(self.name, "no pcurve for an edge (%s)" % ex)
+            if not res:
+                raise FaceDomainError(self.name, "an edge has no pcurve on the face")
+            pcurve, first, last = res
+            # Edges explored from the face carry the face orientation composed
+            # in; traverse them as in the forward face so loops are CCW in uv.
+            forward = _orientation_forward(e) != self.reversed
+            t0, t1 = (first, last) if forward else (last, first)
+            try:
+                seam = bool(e.isSeam(face))
+            except Exception:
+                seam = False
+            occ.append(LoopEdge(e, pcurve, t0, t1, seam, e.Degenerated))
+        return occ
+
+    def _uv_tolerance(self, occ):
+        u0, u1, v0, v1 = self.face.ParameterRange
+        ext = math.hypot(u1 - u0, v1 - v0)
+        return max(1e-9, 1e-5 * ext)
+
+    def _chain(self, occ):
+        """Order occurrences so each starts where the previous ends (in uv),
+        shifting pcurves by whole periods where needed.  Returns (occ, gap)."""
+        tol = self._uv_tolerance(occ)
+        pu, pv = self.periods
+
+        def best_shift(a, b):
+            """Period shift s making b + s closest to a; returns (dist, s)."""
+            d = a - b
+            s = np.zeros(2)
+            if pu:
+                s[0] = pu * round(d[0] / pu)
+            if pv:
+                s[1] = pv * round(d[1] / pv)
+            return float(np.hypot(*(d - s))), s
+
+        rest = list(occ[1:])
+        chain = [occ[0]]
+        gaps = []
+        while rest:
+            end = chain[-1].uv_end()
+            plain = [float(np.hypot(*(end - le.uv_start()))) for le in rest]
+            if plain[0] <= tol:  # keep the wire explorer's order when it fits
+                k, d, s = 0, plain[0], np.zeros(2)
+            else:
+                k = int(np.argmin(plain))
+                d, s = plain[k], np.zeros(2)
+                if d > tol:  # maybe a pcurve stored one period away
+                    shifted = [best_shift(end, le.uv_start()) for le in rest]
+                    k = int(np.argmin([c[0] for c in shifted]))
+                    d, s = shifted[k]
+            le = rest.pop(k)
+            le.shift = le.shift + s
+            chain.append(le)
+            gaps.append(d)
+        d, s = float(np.hypot(*(chain[-1].uv_end() - chain[0].uv_start()))), None
+        gaps.append(d)
+        gap = max(gaps)
+        if gap > tol:
+            raise FaceDomainError(
+                self.name, "loop does not close in uv (gap %.3g > %.3g)" % (gap, tol))
+        return chain, gap
+
+    def _build_loops(self):
+        face = self.face
+        try:
+            wires = face.Wires
+            outer = face.OuterWire
+        except Exception as ex:
+            raise FaceDomainError(self.name, "wires unreadable (%s)" % ex)
+        if not wires:
+            raise FaceDomainError(self.name, "face has no wire")
+        loops = []
+        for w in wires:
+            occ, gap = self._chain(self._occurrences(w))
+            uv, seg = [], []
+            for k, le in enumerate(occ):
+                pts = le.uv(le.sample_params()[:-1])
+                uv.append(pts)
+                seg.extend([k] * len(pts))
+            uv = np.vstack(uv)
+            if len(uv) < 3 and not any(le.degenerated for le in occ):
+                raise FaceDomainError(self.name, "loop with fewer than 3 uv points")
+            loops.append(Loop(occ, w.isSame(outer), uv, np.array(seg, dtype=int), gap))
+        if sum(lp.outer for lp in loops) != 1:
+            # OuterWire not among Wires by identity: take the largest loop.
+            k = int(np.argmax([abs(lp.area) for lp in loops]))
+            for i, lp in enumerate(loops):
+                lp.outer = i == k
+        loops.sort(key=lambda lp: not lp.outer)
+        if loops[0].area <= 0:
+            raise FaceDomainError(self.name, "outer loop is not counter-clockwise in uv "
+                                  "(area %.3g)" % loops[0].area)
+        for lp in loops[1:]:
+            if lp.area >= 0:
+                raise FaceDomainError(self.name, "hole loop is not clockwise in uv "
+                                      "(area %.3g)" % lp.area)
+        return loops
+
+    # -- evaluation (vectorised) -------------------------------------------
+
+    @staticmethod
+    def _split(uv):
+        uv = np.asarray(uv, dtype=float)
+        if uv.ndim != 2 or uv.shape[1] != 2:
+            raise ValueError("uv must have shape (m, 2), got %r" % (uv.shape,))
+        return uv[:, 0], uv[:, 1]
+
+    def d1(self, uv):
+        """(xyz, xu, xv), each (m, 3) world units, at uv (m, 2)."""
+        u, v = self._split(uv)
+        p, su, sv = self._ev.d1(u, v)
+        return np.asarray(p), np.asarray(su), np.asarray(sv)
+
+    def xyz(self, uv):
+        """World points (m, 3) of uv (m, 2)."""
+        return self.d1(uv)[0]
+
+    def metric(self, uv):
+        """First fundamental form (E, F, G) as (m, 3) at uv (m, 2):
+        E = xu.xu, F = xu.xv, G = xv.xv (world length squared per uv^2)."""
+        _, su, sv = self.d1(uv)
+        return np.stack([np.einsum("ij,ij->i", su, su),
+                         np.einsum("ij,ij->i", su, sv),
+                         np.einsum("ij,ij->i", sv, sv)], axis=1)
+
+    def normal(self, uv):
+        """Unit outward normals (m, 3) at uv (m, 2) (face orientation applied).
+
+        Where xu x xv vanishes (poles, apexes) the normal is the limit taken
+        from a point nudged towards the middle of the parameter range."""
+        uv = np.array(uv, dtype=float)
+        _, su, sv = self.d1(uv)
+        n = np.cross(su, sv)
+        ln = np.linalg.norm(n, axis=1)
+        ref = np.linalg.norm(su, axis=1) * np.linalg.norm(sv, axis=1)
+        bad = ~(ln > 1e-12 * np.maximum(ref, 1e-300)) | (ln == 0)
+        if bad.any():
+            u0, u1, v0, v1 = self.bounds
+            mid = np.array([0.5 * (u0 + u1), 0.5 * (v0 + v1)])
+            q = uv[bad]
+            q = q + 1e-7 * (mid - q) + 1e-9 * np.array([u1 - u0, v1 - v0])
+            _, a, b = self.d1(q)
+            n[bad] = np.cross(a, b)
+            ln[bad] = np.linalg.norm(n[bad], axis=1)
+        n = n / ln[:, None]
+        return -n if self.reversed else n
+
+    # -- evaluation (scalar) -----------------------------------------------
+
+    def xyz_at(self, u, v):
+        """World point of (u, v) as a tuple (x, y, z)."""
+        p = self._ev.d1(np.array([u], float), np.array([v], float))[0][0]
+        return (float(p[0]), float(p[1]), float(p[2]))
+
+    def metric_at(self, u, v):
+        """(E, F, G) at one uv point, as floats."""
+        return tuple(float(x) for x in self.metric(np.array([[u, v]], float))[0])
+
+    def normal_at(self, u, v):
+        """Unit outward normal at one uv point, as a tuple."""
+        return tuple(float(x) for x in self.normal(np.array([[u, v]], float))[0])
+
+    # -- domain --------------------------------------------------------------
+
+    def _segments(self):
+        if self._segs is None:
+            a = np.vstack([lp.uv for lp in self.loops])
+            b = np.vstack([np.roll(lp.uv, -1, axis=0) for lp in self.loops])
+            self._segs = (a, b)
+        return self._segs
+
+    def inside(self, uv):
+        """Boolean mask (m,): uv points inside the trimmed domain (even-odd
+        rule over the loop polylines; points on a loop are undefined)."""
+        u, v = self._split(uv)
+        a, b = self._segments()
+        out = np.zeros(len(u), dtype=bool)
+        chunk = max(1, 2_000_000 // max(1, len(a)))
+        for s in range(0, len(u), chunk):
+            pu = u[s:s + chunk, None]
+            pv = v[s:s + chunk, None]
+            ay, by = a[None, :, 1], b[None, :, 1]
+            straddle = (ay > pv) != (by > pv)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                xc = a[None, :, 0] + (pv - ay) * (b[None, :, 0] - a[None, :, 0]) / (by - ay)
+            cross = straddle & (pu < xc)
+            out[s:s + chunk] = (np.count_nonzero(cross, axis=1) % 2) == 1
+        return out
+
+    def sample_interior(self, n, rng=None):
+        """`n` uv points (n, 2) uniformly distributed *in uv* over the
+        trimmed domain (rejection sampling in `bounds`)."""
+        if n < 0:
+            raise ValueError("n must be >= 0")
+        rng = np.random.default_rng(rng)
+        u0, u1, v0, v1 = self.bounds
+        got = []
+        total = 0
+        for _ in range(1000):
+            if total >= n:
+                break
+            m = max(64, 2 * (n - total))
+            q = np.column_stack([u0 + (u1 - u0) * rng.random(m),
+                                 v0 + (v1 - v0) * rng.random(m)])
+            q = q[self.inside(q)]
+            got.append(q)
+            total += len(q)
+        pts = np.vstack(got) if got else np.zeros((0, 2))
+        if len(pts) < n:
+            raise ValueError("face %s: could not sample %d interior points" % (self.name, n))
+        return pts[:n]
+
+    def metric_area(self):
+        """World area of the trimmed face: midpoint rule for the integral of
+        sqrt(EG - F^2) over a 200 x 200 uv grid masked by `inside`.
+        For tests and diagnostics (coarse, about 1 %)."""
+        u0, u1, v0, v1 = self.bounds
+        k = 200
+        du, dv = (u1 - u0) / k, (v1 - v0) / k
+        gu, gv = np.meshgrid(u0 + du * (np.arange(k) + 0.5), v0 + dv * (np.arange(k) + 0.5))
+        q = np.column_stack([gu.ravel(), gv.ravel()])
+        q = q[self.inside(q)]
+        m = self.metric(q)
+        return float(np.sum(np.sqrt(np.maximum(m[:, 0] * m[:, 2] - m[:, 1] ** 2, 0.0))) * du * dv)
