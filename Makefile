@@ -1,0 +1,40 @@
+# sizingwb: `make demo` (the main job) and `make test` (the whole suite).
+# Both first run the idempotent scripts/setup.sh (apt packages, FreeCAD Mod
+# link; `test` also builds .venv-np2). Always Debian's /usr/bin/python3: the
+# python3 first on PATH may be another interpreter without FreeCAD.
+
+SYS_PY := /usr/bin/python3
+FREECAD_LIB := /usr/lib/freecad-python3/lib
+
+.PHONY: all demo test setup setup-test lint test-core test-core-np2 test-freecad clean
+
+all: test
+
+setup:
+	bash scripts/setup.sh
+
+setup-test:
+	bash scripts/setup.sh --venv
+
+demo: setup
+	PYTHONPATH="$(CURDIR):$(FREECAD_LIB)" $(SYS_PY) -m sizingwb.demo
+
+test: setup-test
+	bash scripts/run_tests.sh
+
+# Single stages, for quicker local runs.
+lint:
+	bash scripts/run_tests.sh lint
+
+test-core:
+	bash scripts/run_tests.sh core
+
+test-core-np2: setup-test
+	bash scripts/run_tests.sh core-np2
+
+test-freecad: setup
+	bash scripts/run_tests.sh freecad
+
+clean:
+	rm -rf .venv-np2 .pytest_cache
+	find . -name '.?*' -prune -o -name __pycache__ -type d -prune -exec rm -rf {} +
