@@ -28,7 +28,8 @@ import math
 
 import numpy as np
 
-import Part  # noqa: F401  (FreeCAD must be importable; the cad layer wraps it)
+import FreeCAD  # noqa: F401  (must load before Part, or importing Part crashes)
+import Part  # noqa: F401
 
 
 class FaceDomainError(ValueError):

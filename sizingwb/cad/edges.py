@@ -1,0 +1,510 @@
+"""Edge discretisation shared by faces: `EdgeMesh` and `face_boundary`.
+
+Every edge of the faces is discretised once; a face sees the edge's nodes
+through its own pcurve, so two faces sharing an edge use exactly the same
+world nodes (and the same global node ids).
+
+Node spacing on an edge follows the sizing rules of the paper applied along
+the curve:
+
+* the global size d_global;
+* curvature under the maximum spanning angle phi: d_phi = 2 r sin(phi / 2)
+  (eq. 8), r = 1 / curvature of the edge;
+* on boundary-layer edges the first-layer size alpha;
+* clipped below by min_size;
+* graded: the size may grow at most by `growth_ratio` from one segment to the
+  next, along edges and across vertices (small sizes spread from where they
+  are set).
+
+The number of segments is n = ceil(integral ds / h(s)) and nodes sit at equal
+increments of that integral, so no segment is longer than the local size.
+
+`face_boundary(domain, edge_mesh)` returns the face's boundary in uv, ready for
+the background mesh: loops of node uv, world points, node and edge ids, and
+the size at each boundary vertex = mean world length of its two adjacent
+boundary segments (section "Background Mesh").
+
+Units: sizes and lengths are world units; uv is the face's parameter space.
+"""
+
+import heapq
+import math
+
+import numpy as np
+
+
+def _is_shape(obj, kind=None):
+    st = getattr(obj, "ShapeType", None)
+    return st is not None and (kind is None or st == kind)
+
+
+def collect_faces(shape_or_faces):
+    """List of Part.Face from a Part.Face, a shape with faces, or a sequence
+    of those.  Raises TypeError for non-shapes / faceless shapes and
+    ValueError for an empty input."""
+    if _is_shape(shape_or_faces):
+        items = [shape_or_faces]
+    elif isinstance(shape_or_faces, (list, tuple)):
+        items = list(shape_or_faces)
+    else:
+        raise TypeError("expected a Part.Shape, a Part.Face or a list of faces, got %s"
+                        % type(shape_or_faces).__name__)
+    if not items:
+        raise ValueError("no faces given (empty selection)")
+    faces = []
+    for it in items:
+        if not _is_shape(it):
+            raise TypeError("expected Part shapes, got %s" % type(it).__name__)
+        if it.ShapeType == "Face":
+            faces.append(it)
+        elif it.ShapeType in ("Edge", "Vertex", "Wire"):
+            raise TypeError("a %s is not a face" % it.ShapeType)
+        else:
+            if not it.Faces:
+                raise TypeError("the %s has no faces" % it.ShapeType)
+            faces.extend(it.Faces)
+    return faces
+
+
+class _Registry:
+    """Identity set of sub-shapes: hashCode buckets, isSame inside a bucket."""
+
+    def __init__(self):
+        self._by_hash = {}
+        self.items = []
+
+    def find(self, shape):
+        for k in self._by_hash.get(shape.hashCode(), ()):
+            if self.items[k].isSame(shape):
+                return k
+        return None
+
+    def add(self, shape):
+        k = self.find(shape)
+        if k is None:
+            k = len(self.items)
+            self.items.append(shape)
+            self._by_hash.setdefault(shape.hashCode(), []).append(k)
+        return k
+
+
+def _vec(p):
+    return np.array([p.x, p.y, p.z], dtype=float)
+
+
+class EdgeMesh:
+    """Discretisation of every edge of the given faces, shared by its faces.
+
+    Parameters
+    ----------
+    shape_or_faces : Part.Shape | Part.Face | list of Part.Face
+    global_size : float          d_global (world units, > 0)
+    min_size : float or None     lower bound of every size (world units)
+    max_spanning_angle : float or None
+                                 phi in degrees (0 < phi < 180): edge segments
+                                 span at most phi of their curve's turning
+    layer_edges : mapping {edge: alpha} or None
+                                 boundary-layer edges and their first size;
+                                 keys are Part.Edge, an edge id (int), or
+                                 "EdgeN" (N-th edge of a shape given as input)
+    growth_ratio : float > 1     largest ratio between neighboring segments
+
+    Attributes (per edge id i, 0 <= i < len(edges))
+    ----------
+    edges[i] : Part.Edge
+    params[i] : (k,) edge parameters of the nodes, increasing
+    points[i] : (k, 3) world nodes; the end nodes are the vertices' points
+    node_ids[i] : (k,) global node ids; vertex nodes are shared between edges
+    sizes[i] : (k,) the graded target size at each node
+    degenerated[i] : bool   a pole: params = (first, last), both nodes are the
+                            vertex; faces subdivide it in uv (face_boundary)
+    nodes : (N, 3) world coordinates of all global node ids
+    faces : list of Part.Face
+    """
+
+    def __init__(self, shape_or_faces, global_size, min_size=None,
+                 max_spanning_angle=None, layer_edges=None, growth_ratio=1.25):
+        self.global_size = _positive(global_size, "global_size")
+        self.min_size = None if min_size is None else _positive(min_size, "min_size")
+        if self.min_size is not None and self.min_size > self.global_size:
+            raise ValueError("min_size (%g) exceeds global_size (%g)"
+                             % (self.min_size, self.global_size))
+        if max_spanning_angle is not None:
+            phi = float(max_spanning_angle)
+            if not (0.0 < phi < 180.0):
+                raise ValueError("max_spanning_angle must be in (0, 180) degrees, got %r"
+                                 % max_spanning_angle)
+            self.max_spanning_angle = phi
+        else:
+            self.max_spanning_angle = None
+        self.growth_ratio = float(growth_ratio)
+        if not (self.growth_ratio > 1.0 and math.isfinite(self.growth_ratio)):
+            raise ValueError("growth_ratio must be > 1, got %r" % growth_ratio)
+
+        self._input_shape = shape_or_faces if (
+            _is_shape(shape_or_faces) and shape_or_faces.ShapeType != "Face") else None
+        self.faces = collect_faces(shape_or_faces)
+        self._edges = _Registry()
+        self._vertices = _Registry()
+        for f in self.faces:
+            for e in f.Edges:
+                self._edges.add(e)
+        self.edges = self._edges.items
+        self.degenerated = [bool(e.Degenerated) for e in self.edges]
+        self._ends = []
+        for e in self.edges:
+            va, vb = self._end_vertices(e)
+            self._ends.append((self._vertices.add(va), self._vertices.add(vb)))
+        self.layer_sizes = self._resolve_layers(layer_edges or {})
+        self._mesh()
+
+    # -- identity ------------------------------------------------------------
+
+    def edge_id(self, edge):
+        """Id of `edge` (any orientation); ValueError if not on these faces."""
+        if not _is_shape(edge, "Edge"):
+            raise TypeError("expected a Part.Edge, got %r"
+                            % getattr(edge, "ShapeType", type(edge).__name__))
+        k = self._edges.find(edge)
+        if k is None:
+            raise ValueError("the edge is not on the given faces")
+        return k
+
+    def _resolve_layers(self, layer_edges):
+        out = {}
+        for key, alpha in dict(layer_edges).items():
+            if isinstance(key, str):
+                if self._input_shape is None or not key.startswith("Edge"):
+                    raise ValueError("edge name %r needs a shape input (not a face list)"
+                                     % key)
+                try:
+                    edge = self._input_shape.Edges[int(key[4:]) - 1]
+                except (ValueError, IndexError):
+                    raise ValueError("no edge named %r in the shape" % key)
+                k = self.edge_id(edge)
+            elif isinstance(key, (int, np.integer)) and not isinstance(key, bool):
+                if not 0 <= key < len(self.edges):
+                    raise ValueError("edge id %r out of range" % key)
+                k = int(key)
+            else:
+                k = self.edge_id(key)
+            out[k] = _positive(alpha, "boundary layer size alpha")
+        return out
+
+    @staticmethod
+    def _end_vertices(e):
+        """(vertex at FirstParameter, vertex at LastParameter)."""
+        vs = e.Vertexes
+        if len(vs) == 1:
+            return vs[0], vs[0]
+        if e.Degenerated:
+            return vs[0], vs[-1]
+        t0, t1 = e.ParameterRange
+        p0 = _vec(e.valueAt(t0))
+        d = [np.linalg.norm(_vec(v.Point) - p0) for v in vs]
+        a = int(np.argmin(d))
+        return vs[a], vs[1 - a] if len(vs) == 2 else vs[-1]
+
+    # -- sizing --------------------------------------------------------------
+
+    def _samples(self, e):
+        """Parameters, arc lengths and curve-driven sizes along one edge."""
+        t0, t1 = e.ParameterRange
+        try:
+            curve_type = type(e.Curve).__name__
+        except Exception:
+            curve_type = "?"
+        if curve_type in ("Line", "LineSegment"):
+            k = 16
+        else:
+            k = 64
+            try:
+                k = int(min(512, max(64, 4 * e.Curve.NbKnots)))
+            except Exception:
+                pass
+        t = np.linspace(t0, t1, k + 1)
+        p = np.array([_vec(e.valueAt(float(x))) for x in t])
+        s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+        length = float(e.Length)
+        if s[-1] > 0:
+            s *= length / s[-1]
+        h = np.full(len(t), self.global_size)
+        if self.max_spanning_angle is not None and curve_type not in ("Line", "LineSegment"):
+            fac = 2.0 * math.sin(math.radians(self.max_spanning_angle) / 2.0)
+            for j, x in enumerate(t):
+                try:
+                    kappa = abs(float(e.curvatureAt(float(x))))
+                except Exception:
+                    kappa = 0.0
+                if kappa > 0:
+                    h[j] = min(h[j], fac / kappa)  # eq. 8 with r = 1/kappa
+        return t, s, h, curve_type
+
+    def _mesh(self):
+        n_edges = len(self.edges)
+        lip = 2.0 * (self.growth_ratio - 1.0) / (self.growth_ratio + 1.0)
+        samples = [None] * n_edges
+        offsets = [0] * n_edges
+        total = 0
+        for i, e in enumerate(self.edges):
+            if self.degenerated[i]:
+                continue
+            t, s, h, ctype = self._samples(e)
+            if i in self.layer_sizes:
+                h[:] = self.layer_sizes[i]
+            if self.min_size is not None:
+                h = np.maximum(h, self.min_size)
+            samples[i] = [t, s, h, ctype]
+            offsets[i] = total
+            total += len(t)
+        n_vert = len(self._vertices.items)
+        # Grading: h(x) <= h(y) + lip * dist(x, y) along the edge graph, where
+        # lip = 2 (g - 1) / (g + 1) makes adjacent segments differ by <= g.
+        # Multi-source Dijkstra over edge samples and vertices.
+        hv = np.full(total + n_vert, np.inf)
+        adj = [[] for _ in range(total + n_vert)]
+        for i, smp in enumerate(samples):
+            if smp is None:
+                continue
+            t, s, h, _ = smp
+            o = offsets[i]
+            hv[o:o + len(t)] = h
+            ds = np.diff(s)
+            for j in range(len(t) - 1):
+                adj[o + j].append((o + j + 1, ds[j]))
+                adj[o + j + 1].append((o + j, ds[j]))
+            va, vb = self._ends[i]
+            for node, v in ((o, va), (o + len(t) - 1, vb)):
+                adj[node].append((total + v, 0.0))
+                adj[total + v].append((node, 0.0))
+        heap = [(hv[k], k) for k in range(total) if math.isfinite(hv[k])]
+        heapq.heapify(heap)
+        while heap:
+            hk, k = heapq.heappop(heap)
+            if hk > hv[k]:
+                continue
+            for nb, w in adj[k]:
+                c = hk + lip * w
+                if c < hv[nb]:
+                    hv[nb] = c
+                    heapq.heappush(heap, (c, nb))
+        self.vertex_sizes = hv[total:]
+
+        # Node placement and global ids: vertices first.
+        self.nodes_list = [_vec(v.Point) for v in self._vertices.items]
+        self.params, self.points, self.node_ids, self.sizes = [], [], [], []
+        seg_count = [0] * n_edges
+        for i, e in enumerate(self.edges):
+            if samples[i] is not None:
+                t, s, _, ctype = samples[i]
+                o = offsets[i]
+                samples[i][2] = hv[o:o + len(t)]
+                seg_count[i] = self._segment_count(e, s, samples[i][2])
+        self._ensure_loop_segments(seg_count)
+        for i, e in enumerate(self.edges):
+            va, vb = self._ends[i]
+            if samples[i] is None:
+                t0, t1 = e.ParameterRange
+                pv = self.nodes_list[va]
+                self.params.append(np.array([t0, t1]))
+                self.points.append(np.array([pv, pv]))
+                self.node_ids.append(np.array([va, va]))
+                self.sizes.append(np.full(2, np.nan))
+                continue
+            t, s, h, ctype = samples[i]
+            tn = self._place(e, t, s, h, seg_count[i], ctype)
+            inner = [_vec(e.valueAt(float(x))) for x in tn[1:-1]]
+            first = len(self.nodes_list)
+            self.nodes_list.extend(inner)
+            ids = np.concatenate([[va], np.arange(first, first + len(inner)), [vb]]).astype(int)
+            self.params.append(tn)
+            self.points.append(np.array([self.nodes_list[va]] + inner + [self.nodes_list[vb]]))
+            self.node_ids.append(ids)
+            self.sizes.append(np.interp(tn, t, h))
+        self.nodes = np.array(self.nodes_list)
+        del self.nodes_list
+
+    @staticmethod
+    def _integral(s, h):
+        """Cumulative integral of ds / h for h linear between samples."""
+        ds = np.diff(s)
+        h0, h1 = h[:-1], h[1:]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r = np.where(np.abs(h1 - h0) > 1e-12 * h0,
+                         ds * np.log(h1 / h0) / (h1 - h0), ds / h0)
+        return np.concatenate([[0.0], np.cumsum(r)])
+
+    def _segment_count(self, e, s, h):
+        n = int(math.ceil(self._integral(s, h)[-1] - 1e-6))
+        closed = e.isClosed()
+        return max(3 if closed else 1, n)
+
+    def _ensure_loop_segments(self, seg_count):
+        """Every wire needs at least 3 boundary segments in uv."""
+        for _ in range(3):
+            changed = False
+            for f in self.faces:
+                for w in f.Wires:
+                    ids = [self._edges.find(e) for e in w.Edges]
+                    live = [k for k in ids if k is not None and not self.degenerated[k]]
+                    if live and sum(seg_count[k] for k in live) < 3:
+                        k = max(live, key=lambda k: self.edges[k].Length)
+                        seg_count[k] += 3 - sum(seg_count[j] for j in live)
+                        changed = True
+            if not changed:
+                break
+
+    def _place(self, e, t, s, h, n, ctype):
+        """Edge parameters of n + 1 nodes at equal increments of int ds/h."""
+        cum = self._integral(s, h)
+        targets = np.linspace(0.0, cum[-1], n + 1)[1:-1]
+        sk = np.interp(targets, cum, s)
+        t0, t1 = t[0], t[-1]
+        if ctype in ("Line", "LineSegment"):
+            tk = t0 + (t1 - t0) * sk / s[-1]
+        else:
+            tk = np.empty(len(sk))
+            for j, x in enumerate(sk):
+                try:
+                    tk[j] = e.getParameterByLength(float(x))
+                except Exception:
+                    tk[j] = np.interp(x, s, t)
+            fallback = ~((tk > t0) & (tk < t1))
+            tk[fallback] = np.interp(sk[fallback], s, t)
+            tk = np.sort(tk)
+        return np.concatenate([[t0], tk, [t1]])
+
+    # -- face side -----------------------------------------------------------
+
+    def occurrence_nodes(self, occurrence):
+        """Nodes of one edge occurrence of a face loop (a face.LoopEdge), in
+        loop order: (edge id, params (k,), uv (k, 2), xyz (k, 3), ids (k,))."""
+        i = self.edge_id(occurrence.edge)
+        t = self.params[i]
+        xyz = self.points[i]
+        ids = self.node_ids[i]
+        if occurrence.t_start > occurrence.t_end:
+            t, xyz, ids = t[::-1], xyz[::-1], ids[::-1]
+        lo, hi = sorted((occurrence.t_start, occurrence.t_end))
+        t0, t1 = self.params[i][0], self.params[i][-1]
+        if abs(lo - t0) > 1e-9 * max(1.0, abs(t1 - t0)) or abs(hi - t1) > 1e-9 * max(1.0, abs(t1 - t0)):
+            # pcurve range differs from the edge range (not SameRange): map linearly
+            tp = lo + (t - t0) * (hi - lo) / (t1 - t0)
+        else:
+            tp = t
+        return i, t, occurrence.uv(tp), xyz, ids
+
+
+class BoundaryLoop:
+    """One boundary loop of a face, as nodes in uv (closed implicitly).
+
+    uv (k, 2), xyz (k, 3) world, node_ids (k,), sizes (k,) world lengths;
+    per segment i (node i -> node (i+1) % k): edge_ids (k,), pole (k,) bool
+    (degenerated edge: both ends are the same world point), seam (k,) bool.
+    outer: True for the outer loop (counter-clockwise in uv), else a hole
+    (clockwise).
+    """
+
+    def __init__(self, uv, xyz, node_ids, edge_ids, pole, seam, outer):
+        self.uv = uv
+        self.xyz = xyz
+        self.node_ids = node_ids
+        self.edge_ids = edge_ids
+        self.pole = pole
+        self.seam = seam
+        self.outer = outer
+        self.segment_lengths = np.linalg.norm(np.roll(xyz, -1, axis=0) - xyz, axis=1)
+        self.sizes = _vertex_sizes(self.segment_lengths, pole)
+
+
+def _vertex_sizes(seg, pole):
+    """Mean of the two adjacent segment lengths; pole segments (length 0 by
+    construction) are ignored, and nodes between two pole segments take the
+    size of the nearest node that has one along the loop."""
+    seg = np.where(pole, np.nan, seg)
+    prev = np.roll(seg, 1)
+    both = np.vstack([prev, seg])
+    count = np.sum(~np.isnan(both), axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        size = np.where(count > 0, np.nansum(both, axis=0) / count, np.nan)
+    bad = np.isnan(size)
+    if bad.any() and not bad.all():
+        good = np.flatnonzero(~bad)
+        k = len(size)
+        for j in np.flatnonzero(bad):
+            d = np.minimum((good - j) % k, (j - good) % k)
+            size[j] = size[good[np.argmin(d)]]
+    return size
+
+
+class FaceBoundary:
+    """Boundary of one face in uv: `loops` (BoundaryLoop, the outer first).
+
+    `uv`, `xyz`, `sizes`, `node_ids`: all loops' nodes stacked, for the
+    background mesh (size at each boundary vertex = mean adjacent 3D segment
+    length)."""
+
+    def __init__(self, domain, loops):
+        self.domain = domain
+        self.loops = loops
+        self.uv = np.vstack([lp.uv for lp in loops])
+        self.xyz = np.vstack([lp.xyz for lp in loops])
+        self.sizes = np.concatenate([lp.sizes for lp in loops])
+        self.node_ids = np.concatenate([lp.node_ids for lp in loops])
+
+
+def face_boundary(face_domain, edge_mesh):
+    """Boundary of `face_domain` built from the shared nodes of `edge_mesh`.
+
+    Each loop of the domain becomes a BoundaryLoop whose nodes are the edge
+    nodes (world points and ids identical for every face of an edge) with uv
+    from this face's pcurves.  A pole (degenerated edge) is subdivided in uv
+    so its spacing matches the uv length of the segments next to it; all its
+    nodes carry the pole's vertex id and world point.  Raises ValueError when
+    a loop edge is not in `edge_mesh`."""
+    loops = []
+    for lp in face_domain.loops:
+        parts = [edge_mesh.occurrence_nodes(le) for le in lp.edges]
+        # Pole spacing from the uv segments adjacent to it in this loop.
+        for k, le in enumerate(lp.edges):
+            if not le.degenerated:
+                continue
+            i, t, uv, xyz, ids = parts[k]
+            near = []
+            for j in (k - 1, (k + 1) % len(parts)):
+                if lp.edges[j].degenerated:
+                    continue
+                uvj = parts[j][2]
+                if len(uvj) >= 2:
+                    a, b = (uvj[-2], uvj[-1]) if j == k - 1 else (uvj[0], uvj[1])
+                    near.append(float(np.hypot(*(b - a))))
+            span = float(np.hypot(*(uv[-1] - uv[0])))
+            du = np.mean(near) if near else span / 4.0
+            n = int(min(512, max(1, round(span / du)))) if du > 0 else 1
+            tt = np.linspace(t[0], t[-1], n + 1)
+            tp = np.linspace(le.t_start, le.t_end, n + 1)
+            parts[k] = (i, tt, le.uv(tp), np.repeat(xyz[:1], n + 1, axis=0),
+                        np.repeat(ids[:1], n + 1))
+        uv, xyz, nid, eid, pole, seam = [], [], [], [], [], []
+        for le, (i, t, uvk, xk, idk) in zip(lp.edges, parts):
+            m = len(t) - 1  # drop the last node: the next occurrence starts there
+            uv.append(uvk[:m])
+            xyz.append(xk[:m])
+            nid.append(idk[:m])
+            eid.append(np.full(m, i))
+            pole.append(np.full(m, le.degenerated))
+            seam.append(np.full(m, le.seam))
+        loops.append(BoundaryLoop(np.vstack(uv), np.vstack(xyz), np.concatenate(nid),
+                                  np.concatenate(eid), np.concatenate(pole),
+                                  np.concatenate(seam), lp.outer))
+    return FaceBoundary(face_domain, loops)
+
+
+def _positive(x, what):
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        raise TypeError("%s must be a number, got %r" % (what, x))
+    if not (v > 0 and math.isfinite(v)):
+        raise ValueError("%s must be a positive finite length, got %r" % (what, x))
+    return v

@@ -1,0 +1,64 @@
+"""Set-up for tests/cad: headless FreeCAD (Part) under /usr/bin/python3.
+
+The root conftest puts FreeCAD's lib folder on sys.path; this one adds it
+again if needed and skips the whole folder with a clear reason when FreeCAD
+still cannot be imported.
+"""
+
+import importlib.util
+import os
+import sys
+
+import pytest
+
+FREECAD_LIB = "/usr/lib/freecad-python3/lib"
+
+if importlib.util.find_spec("FreeCAD") is None and os.path.isdir(FREECAD_LIB):
+    sys.path.append(FREECAD_LIB)
+
+HAVE_FREECAD = importlib.util.find_spec("FreeCAD") is not None
+
+if not HAVE_FREECAD:
+    collect_ignore_glob = ["test_*.py"]
+
+
+def pytest_report_header(config):
+    if not HAVE_FREECAD:
+        return "tests/cad skipped: FreeCAD is not importable (run under /usr/bin/python3 " \
+               "with %s present)" % FREECAD_LIB
+    return None
+
+
+@pytest.fixture(scope="session")
+def fc():
+    """The FreeCAD and Part modules (skips when they cannot be imported)."""
+    FreeCAD = pytest.importorskip("FreeCAD", reason="FreeCAD is not importable")
+    Part = pytest.importorskip("Part", reason="FreeCAD's Part module is not importable")
+    return FreeCAD, Part
+
+
+@pytest.fixture(scope="session")
+def sample_shapes(fc):
+    """Named solids built in code: plate with holes, cylinder, sphere, cone,
+    frustum, torus, box, filleted box, and placed/mirrored copies."""
+    FreeCAD, Part = fc
+    from sizingwb.cad import shapes
+    out = {
+        "plate": shapes.plate_with_holes(),
+        "box": Part.makeBox(10, 7, 5),
+        "cylinder": shapes.cylinder(),
+        "sphere": shapes.sphere(),
+        "cone": shapes.cone(),
+        "frustum": shapes.cone(3.0, 1.0, 4.0),
+        "torus": shapes.torus(),
+        "filleted_box": shapes.filleted_box(),
+    }
+    pl = FreeCAD.Placement(FreeCAD.Vector(3, -2, 7),
+                           FreeCAD.Rotation(FreeCAD.Vector(1, 2, 3), 37))
+    for name in ("cylinder", "sphere", "cone", "torus"):
+        s = out[name].copy()
+        s.Placement = pl
+        out[name + "_placed"] = s
+        out[name + "_mirrored"] = out[name].mirror(FreeCAD.Vector(1, 1, 0),
+                                                   FreeCAD.Vector(1, 0.3, 0.2))
+    return out

@@ -1,0 +1,260 @@
+"""FaceDomain: loops, seams, poles, orientation and surface evaluation.
+
+Oracles are OCC itself (face.valueAt / derivative1At / normalAt,
+isPartOfDomain, face.Area, shape.isInside) and finite differences."""
+
+import math
+
+import numpy as np
+import pytest
+
+FreeCAD = pytest.importorskip("FreeCAD", reason="FreeCAD is not importable")
+Part = pytest.importorskip("Part", reason="FreeCAD's Part module is not importable")
+
+from sizingwb.cad.face import FaceDomain, FaceDomainError, signed_area  # noqa: E402
+
+ANALYTIC = {"Plane": "plane", "Cylinder": "cylinder", "Cone": "cone",
+            "Sphere": "sphere", "Toroid": "torus"}
+
+
+def all_faces(sample_shapes, names=None):
+    for name, shape in sample_shapes.items():
+        if names is not None and name not in names:
+            continue
+        for i, f in enumerate(shape.Faces):
+            yield "%s.Face%d" % (name, i + 1), shape, f
+
+
+def occ_d1(face, uv):
+    p, a, b = [], [], []
+    for u, v in uv:
+        p.append(tuple(face.valueAt(u, v)))
+        da, db = face.derivative1At(u, v)
+        a.append(tuple(da))
+        b.append(tuple(db))
+    return np.array(p), np.array(a), np.array(b)
+
+
+def test_plate_loops_outer_ccw_holes_cw(sample_shapes):
+    plate = sample_shapes["plate"]
+    holes_seen = 0
+    for i, f in enumerate(plate.Faces):
+        d = FaceDomain(f, "plate.Face%d" % (i + 1))
+        assert len(d.loops) == len(f.Wires)
+        assert d.loops[0].outer and d.loops[0].area > 0
+        for lp in d.loops[1:]:
+            assert not lp.outer and lp.area < 0
+            holes_seen += 1
+        for lp in d.loops:
+            assert lp.max_gap < 1e-9
+    assert holes_seen == 4  # two holes on the top face, two on the bottom
+
+
+def test_loops_close_in_uv_and_in_space(sample_shapes):
+    for name, shape, f in all_faces(sample_shapes):
+        d = FaceDomain(f, name)
+        for lp in d.loops:
+            les = lp.edges
+            for a, b in zip(les, les[1:] + les[:1]):
+                ua, ub = a.uv_end(), b.uv_start()
+                assert np.hypot(*(ua - ub)) < 1e-9, name
+                pa, pb = d.xyz(np.array([ua, ub]))
+                assert np.linalg.norm(pa - pb) < 1e-9 * d.scale, name
+
+
+def test_planar_loop_area_matches_face_area(sample_shapes):
+    # Shoelace in uv times the constant sqrt(det M) of a plane = world area.
+    for name, shape, f in all_faces(sample_shapes, ("plate", "box", "cylinder", "cone")):
+        d = FaceDomain(f, name)
+        if d.evaluator_kind != "plane":
+            continue
+        E, F, G = d.metric(d.loops[0].uv[:1])[0]
+        area = sum(lp.area for lp in d.loops) * math.sqrt(E * G - F * F)
+        assert area == pytest.approx(f.Area, rel=0.02), name
+
+
+def test_metric_area_matches_face_area(sample_shapes):
+    for name, shape, f in all_faces(sample_shapes):
+        d = FaceDomain(f, name)
+        assert d.metric_area() == pytest.approx(f.Area, rel=0.03), name
+
+
+def test_cylinder_seam_has_two_pcurves(sample_shapes):
+    f = sample_shapes["cylinder"].Faces[0]
+    d = FaceDomain(f, "cylinder.Face1")
+    seams = [le for le in d.loops[0].edges if le.seam]
+    assert len(seams) == 2
+    assert seams[0].edge.isSame(seams[1].edge)
+    t = np.linspace(min(seams[0].t_start, seams[0].t_end),
+                    max(seams[0].t_start, seams[0].t_end), 7)
+    ua, ub = seams[0].uv(t), seams[1].uv(t)
+    # Same edge, two sides of the domain: u differs by the period, same world points.
+    assert np.allclose(np.abs(ua[:, 0] - ub[:, 0]), 2 * math.pi)
+    assert np.allclose(d.xyz(ua), d.xyz(ub), atol=1e-12)
+    # The two occurrences run in opposite directions.
+    assert (seams[0].t_end - seams[0].t_start) * (seams[1].t_end - seams[1].t_start) < 0
+
+
+def test_sphere_poles_and_seam(sample_shapes):
+    f = sample_shapes["sphere"].Faces[0]
+    d = FaceDomain(f, "sphere.Face1")
+    lp = d.loops[0]
+    assert lp.area > 0 and lp.area == pytest.approx(2 * math.pi * math.pi, rel=1e-9)
+    assert sum(le.seam for le in lp.edges) == 2
+    assert len(d.poles) == 2
+    for le, point in d.poles:
+        t = np.linspace(le.t_start, le.t_end, 9)
+        uv = le.uv(t)
+        assert np.ptp(uv[:, 0]) > 6.0  # a segment along u in uv ...
+        assert np.ptp(uv[:, 1]) < 1e-12  # ... at fixed v
+        assert np.allclose(d.xyz(uv), point, atol=1e-9)  # that is one world point
+    assert lp.pole.sum() > 0
+    assert all(lp.edges[k].degenerated for k in lp.segment_edge[lp.pole])
+
+
+def test_cone_apex_is_a_pole(sample_shapes):
+    d = FaceDomain(sample_shapes["cone"].Faces[0], "cone.Face1")
+    assert len(d.poles) == 1
+    le, point = d.poles[0]
+    assert np.allclose(point, [0, 0, 5], atol=1e-9)
+    assert np.allclose(d.xyz(le.uv(np.linspace(le.t_start, le.t_end, 5))), point, atol=1e-9)
+
+
+def test_normals_point_out_of_solids(sample_shapes):
+    rng = np.random.default_rng(1)
+    for name, shape, f in all_faces(sample_shapes):
+        d = FaceDomain(f, name)
+        uv = d.sample_interior(5, rng)
+        p, n = d.xyz(uv), d.normal(uv)
+        eps = 1e-3 * min(d.scale, shape.BoundBox.DiagonalLength)
+        for pi, ni in zip(p, n):
+            out = FreeCAD.Vector(*(pi + eps * ni))
+            inn = FreeCAD.Vector(*(pi - eps * ni))
+            assert not shape.isInside(out, 1e-9, True), name
+            assert shape.isInside(inn, 1e-9, True), name
+
+
+def test_normal_matches_cross_product_and_occ(sample_shapes):
+    rng = np.random.default_rng(2)
+    for name, shape, f in all_faces(sample_shapes):
+        d = FaceDomain(f, name)
+        uv = d.sample_interior(6, rng)
+        n = d.normal(uv)
+        _, xu, xv = occ_d1(f, uv)
+        c = np.cross(xu, xv)
+        c /= np.linalg.norm(c, axis=1)[:, None]
+        if f.Orientation == "Reversed":
+            c = -c
+        assert np.allclose(n, c, atol=1e-9), name
+        ref = np.array([tuple(f.normalAt(u, v)) for u, v in uv])
+        assert np.allclose(n, ref, atol=1e-9), name
+
+
+def test_metric_matches_finite_differences(sample_shapes):
+    from sizingwb.cad import shapes
+    extra = {"patch": shapes.bspline_patch()}
+    rng = np.random.default_rng(3)
+    for name, shape, f in list(all_faces(sample_shapes)) + list(all_faces(extra)):
+        d = FaceDomain(f, name)
+        uv = d.sample_interior(5, rng)
+        u0, u1, v0, v1 = d.bounds
+        hu, hv = 1e-6 * (u1 - u0), 1e-6 * (v1 - v0)
+        xu = (d.xyz(uv + [hu, 0]) - d.xyz(uv - [hu, 0])) / (2 * hu)
+        xv = (d.xyz(uv + [0, hv]) - d.xyz(uv - [0, hv])) / (2 * hv)
+        fd = np.column_stack([(xu * xu).sum(1), (xu * xv).sum(1), (xv * xv).sum(1)])
+        m = d.metric(uv)
+        scale = np.maximum(m[:, [0]], m[:, [2]])
+        assert np.allclose(m / scale, fd / scale, atol=1e-5), name
+        assert (m[:, 0] * m[:, 2] - m[:, 1] ** 2 > 0).all(), name
+
+
+def test_analytic_closed_forms_agree_with_occ(sample_shapes):
+    rng = np.random.default_rng(4)
+    kinds = set()
+    for name, shape, f in all_faces(sample_shapes):
+        d = FaceDomain(f, name)
+        expected = ANALYTIC.get(type(f.Surface).__name__)
+        assert d.evaluator_kind == expected, name
+        kinds.add(d.evaluator_kind)
+        u0, u1, v0, v1 = f.ParameterRange
+        uv = np.column_stack([u0 + (u1 - u0) * rng.random(20), v0 + (v1 - v0) * rng.random(20)])
+        p, a, b = d.d1(uv)
+        q, qa, qb = occ_d1(f, uv)
+        assert np.allclose(p, q, atol=1e-10 * d.scale), name
+        assert np.allclose(a, qa, atol=1e-10 * d.scale), name
+        assert np.allclose(b, qb, atol=1e-10 * d.scale), name
+    assert kinds == {"plane", "cylinder", "cone", "sphere", "torus"}
+
+
+def test_scalar_versions_match_vectorised(sample_shapes):
+    f = sample_shapes["torus_placed"].Faces[0]
+    d = FaceDomain(f)
+    u, v = 1.1, 2.3
+    assert np.allclose(d.xyz_at(u, v), tuple(f.valueAt(u, v)))
+    assert np.allclose(d.normal_at(u, v), tuple(f.normalAt(u, v)))
+    assert np.allclose(d.metric_at(u, v), d.metric(np.array([[u, v]]))[0])
+
+
+def _distance_to_loops(d, uv):
+    a = np.vstack([lp.uv for lp in d.loops])
+    b = np.vstack([np.roll(lp.uv, -1, axis=0) for lp in d.loops])
+    ab = b - a
+    t = np.clip(((uv[:, None, :] - a[None]) * ab[None]).sum(2) / np.maximum((ab * ab).sum(1), 1e-300),
+                0, 1)
+    proj = a[None] + t[..., None] * ab[None]
+    return np.linalg.norm(uv[:, None, :] - proj, axis=2).min(axis=1)
+
+
+def test_inside_agrees_with_occ_is_part_of_domain(sample_shapes):
+    rng = np.random.default_rng(5)
+    for name, shape, f in all_faces(sample_shapes, ("plate", "cylinder", "sphere", "frustum",
+                                                    "filleted_box")):
+        d = FaceDomain(f, name)
+        u0, u1, v0, v1 = d.bounds
+        uv = np.column_stack([u0 + (u1 - u0) * rng.random(300), v0 + (v1 - v0) * rng.random(300)])
+        far = _distance_to_loops(d, uv) > 0.01 * math.hypot(u1 - u0, v1 - v0)
+        uv = uv[far]
+        ref = np.array([f.isPartOfDomain(u, v) for u, v in uv])
+        assert (d.inside(uv) == ref).all(), name
+        assert ref.any(), name
+
+
+def test_sample_interior(sample_shapes):
+    d = FaceDomain(sample_shapes["plate"].Faces[4])
+    a = d.sample_interior(200, np.random.default_rng(7))
+    b = d.sample_interior(200, np.random.default_rng(7))
+    assert a.shape == (200, 2) and np.array_equal(a, b)
+    assert d.inside(a).all()
+    assert all(d.face.isPartOfDomain(u, v) for u, v in a)
+
+
+def test_broken_face_raises_face_domain_error(fc):
+    # A face on a cylinder made from a bare 3D circle has no pcurve.
+    circle = Part.makeCircle(2, FreeCAD.Vector(0, 0, 1))
+    bad = Part.Face(Part.Cylinder(), Part.Wire([circle]))
+    with pytest.raises(FaceDomainError) as err:
+        FaceDomain(bad, "Broken.Face1")
+    assert err.value.face_name == "Broken.Face1"
+    assert "Broken.Face1" in str(err.value)
+    assert isinstance(err.value, ValueError)
+
+
+def test_non_face_input_is_a_type_error(sample_shapes):
+    with pytest.raises(TypeError):
+        FaceDomain(sample_shapes["box"].Edges[0])
+    with pytest.raises(TypeError):
+        FaceDomain(sample_shapes["box"])
+    with pytest.raises(TypeError):
+        FaceDomain("Face1")
+
+
+def test_bad_uv_shape_is_a_value_error(sample_shapes):
+    d = FaceDomain(sample_shapes["box"].Faces[0])
+    with pytest.raises(ValueError):
+        d.xyz(np.zeros((3, 3)))
+
+
+def test_signed_area_orientation():
+    sq = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
+    assert signed_area(sq) == pytest.approx(1.0)
+    assert signed_area(sq[::-1]) == pytest.approx(-1.0)
