@@ -1,0 +1,163 @@
+"""The workbench's own triangulator: one face domain in uv, sized in world.
+
+Algorithm (frontal-Delaunay in the surface metric, after Rebay 1993 and the
+Riemannian parametric-space meshing of Tristano, Owen & Canann 1998):
+
+1. Constrained Delaunay triangulation (in uv, exact predicates) of the fixed
+   boundary nodes inside a box; boundary segments are recovered by flips and
+   marked constrained; triangles outside the outer loop or inside holes are
+   dropped by parity of constrained edges crossed (``kernel``).
+2. The surface metric (E, F, G) is sampled once, batched, on a uv grid and
+   read back bilinearly with plain floats (``metricfield``). Lengths are
+   ``|du|_M = sqrt(E du^2 + 2F du dv + G dv^2)``.
+3. Frontal point insertion (``frontal``): triangles too large for the sizing
+   function (metric circumradius over target) form a front ordered by size
+   bins, smallest first (the paper's advice); each front edge gets a point on
+   its metric bisector at the target distance; the size is a weighted mean of
+   queries at the edge ends, the new point and the new element's centroid.
+   Points go in by splitting and Lawson flips with the metric empty-circle
+   test. Points outside the domain or too close (metric) to a vertex or a
+   boundary segment are rejected. The mesh is valid after every step, so
+   there is no leftover polygon; the loop terminates (see ``frontal``).
+4. Optimisation (``optimize``): quality-driven edge swaps and metric
+   ideal-point smoothing, measured on world triangles when ``xyz`` is given;
+   boundary nodes never move.
+
+Periodic faces arrive cut open along the seam, so planar meshing of the uv
+polygon is right. Pole segments (flagged by the caller) get exactly one
+triangle each, whose apex is placed along the uv normal by the metric height.
+
+Entry point: :func:`triangulate` with a :class:`Domain`.
+"""
+
+from dataclasses import dataclass, field
+import math
+import time
+
+import numpy as np
+
+from .domain import Domain, signed_area
+from .kernel import TriMesh, BoundaryRecoveryError
+from .metricfield import MetricGrid
+from .frontal import FrontalMesher
+from .optimize import Optimizer
+
+__all__ = ["Domain", "TriangulationResult", "triangulate",
+           "BoundaryRecoveryError", "signed_area"]
+
+
+@dataclass
+class TriangulationResult:
+    """Output of :func:`triangulate`.
+
+    ``uv``: (n, 2) points in uv; the first ``n_boundary`` are the boundary
+    nodes exactly as given, in loop order. ``triangles``: (m, 3) int indices,
+    counter-clockwise in uv. ``stats``: counts and timings (seconds).
+    """
+
+    uv: np.ndarray
+    triangles: np.ndarray
+    n_boundary: int
+    stats: dict = field(default_factory=dict)
+
+
+def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
+                max_points=None, metric_grid=65, growth=None):
+    """Mesh ``domain`` (a :class:`Domain`); returns a TriangulationResult.
+
+    ``limit``: a triangle whose metric circumradius is below ``limit`` times
+    that of the equilateral triangle of the target size is accepted.
+    ``max_points``: hard cap on inserted interior points (None: about 50x
+    the estimated count, never unbounded). ``metric_grid``: samples per side
+    of the metric grid. ``growth``: optional cap on the target size relative
+    to the front edge length (a gradation limit), None for none.
+    Raises ValueError/TypeError for bad input (see ``Domain.check``) and
+    ``BoundaryRecoveryError`` (a ValueError) for crossing boundary loops.
+    """
+    if not isinstance(domain, Domain):
+        raise TypeError("triangulate() needs a Domain")
+    if not domain._checked:
+        domain.check()
+    if not (limit > 1.0):
+        raise ValueError("limit must be > 1")
+    t0 = time.perf_counter()
+    loops = domain.loops
+    nodes_uv = domain.boundary_nodes()
+    nb = len(nodes_uv)
+    u0, v0 = nodes_uv.min(axis=0)
+    u1, v1 = nodes_uv.max(axis=0)
+    pad = 1e-9 * max(u1 - u0, v1 - v0)
+    grid = MetricGrid(domain.metric, (u0 - pad, u1 + pad, v0 - pad, v1 + pad),
+                      n=metric_grid)
+    nodes = []
+    for u, v in nodes_uv.tolist():
+        nodes.append((u, v) + tuple(grid.at(u, v)))
+    segments = []
+    poles = set()
+    off = 0
+    for loop, pmask in zip(loops, domain.pole_segments):
+        k = len(loop)
+        for j in range(k):
+            a, b = off + j, off + (j + 1) % k
+            segments.append((a, b))
+            if pmask[j]:
+                poles.add((min(a, b), max(a, b)))
+        off += k
+    mesh = TriMesh()
+    mesh.build_cdt(nodes, segments)
+    inside = mesh.interior_flags()
+    t1 = time.perf_counter()
+
+    # sizes at the boundary nodes (batched when the caller offers it)
+    if domain.sizes is not None:
+        hb = np.asarray(domain.sizes(nodes_uv), dtype=float).reshape(-1)
+        if hb.shape != (nb,):
+            raise ValueError("sizes(uv) must return (m,) values")
+        H = hb.tolist()
+    else:
+        H = [float(domain.size(u, v)) for u, v in nodes_uv.tolist()]
+    for i, h in enumerate(H):
+        if not (h > 0.0 and math.isfinite(h)):
+            raise ValueError(f"size at boundary node {i} is {h!r}; the sizing "
+                             "function must be finite and > 0")
+    H += [1.0] * 4  # box corners (outside the domain, never used)
+    if max_points is None:
+        # estimate the element count from boundary sizes; the cap is generous
+        hmin = min(H[:nb])
+        area_w = _world_area_estimate(grid, nodes_uv, domain.area())
+        max_points = int(50 * area_w / (0.433 * hmin * hmin)) + 10 * nb + 1000
+        max_points = min(max_points, 20_000_000)
+    front = FrontalMesher(mesh, inside, domain.size, grid, H, poles=poles,
+                          limit=limit, max_points=max_points, growth=growth)
+    fstats = front.run()
+    t2 = time.perf_counter()
+    inside = bytearray(1 if s != 3 else 0 for s in front.ST)
+    ostats = {}
+    if optimise and rounds > 0:
+        opt = Optimizer(mesh, inside, nb + 4, grid, xyz=domain.xyz, poles=poles)
+        ostats = opt.run(rounds=rounds)
+    t3 = time.perf_counter()
+
+    tri = np.asarray(mesh.T, dtype=np.int64).reshape(-1, 3)
+    tri = tri[np.frombuffer(bytes(inside), dtype=np.uint8).astype(bool)]
+    # drop the four box corners (ids nb..nb+3) from the numbering
+    if np.any((tri >= nb) & (tri < nb + 4)):
+        raise RuntimeError("internal error: a domain triangle uses a box corner")
+    tri = np.where(tri >= nb + 4, tri - 4, tri)
+    uv = np.column_stack([mesh.U, mesh.V])
+    uv = np.concatenate([uv[:nb], uv[nb + 4:]])
+    uv[:nb] = nodes_uv  # boundary nodes exactly as given
+    stats = dict(fstats)
+    stats.update(ostats)
+    stats.update(time_cdt=t1 - t0, time_front=t2 - t1, time_optimise=t3 - t2,
+                 time_total=t3 - t0, n_points=len(uv), n_triangles=len(tri))
+    return TriangulationResult(uv=uv, triangles=tri, n_boundary=nb, stats=stats)
+
+
+def _world_area_estimate(grid, nodes_uv, area_uv):
+    """Rough world area: uv area times the mean sqrt(det M) over the grid."""
+    e = np.asarray(grid.E)
+    f = np.asarray(grid.F)
+    g = np.asarray(grid.G)
+    j = float(np.mean(np.sqrt(np.maximum(e * g - f * f, 0.0))))
+    return max(area_uv, 0.0) * max(j, 1e-300)

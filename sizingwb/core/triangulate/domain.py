@@ -1,0 +1,150 @@
+"""The input of the triangulator: one face domain in uv.
+
+A :class:`Domain` holds the fixed boundary nodes (uv), the sizing function
+(world lengths) and the surface metric (first fundamental form), and checks
+them once so that the meshing kernel can trust its input.
+"""
+
+from dataclasses import dataclass, field
+from typing import Callable, Optional, Sequence
+
+import math
+
+import numpy as np
+
+__all__ = ["Domain", "signed_area"]
+
+
+def signed_area(loop):
+    """Signed area (uv units squared) of a closed polygon given as (k, 2) nodes.
+
+    Positive for a counter-clockwise loop; the last node connects to the first.
+    """
+    p = np.asarray(loop, dtype=float)
+    x, y = p[:, 0], p[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+
+
+@dataclass
+class Domain:
+    """One face domain in the parameter space (u, v) of a surface.
+
+    loops
+        list of (k_i, 2) arrays of fixed boundary nodes in uv. ``loops[0]`` is
+        the outer loop (counter-clockwise), the others are holes (clockwise).
+        Each loop is closed implicitly (its last node connects to its first).
+        The nodes are kept exactly and appear first in the output, in order.
+        Periodic faces come "cut open" along the seam: the seam is part of
+        the outer loop twice, once on each side.
+    size
+        ``size(u, v) -> float``: the sizing function, a target edge length in
+        world units (the paper's ``d_x = f(x, y)``). Must return finite > 0.
+    metric
+        ``metric(uv (m, 2)) -> (m, 3)`` the first fundamental form (E, F, G)
+        at each uv point; ``None`` means the identity (uv is world).
+    sizes
+        optional batched ``sizes(uv (m, 2)) -> (m,)``, used where the
+        triangulator can batch its size queries.
+    xyz
+        optional ``xyz(uv (m, 2)) -> (m, 3)`` world points; when given, the
+        optimisation measures element quality on the world triangles.
+    pole_segments
+        optional, one sequence of booleans per loop; ``pole_segments[i][j]``
+        marks the segment from node j to node j + 1 of loop i as a pole (all
+        of its uv nodes map to one world point). Such segments are meshed with
+        exactly one (necessarily zero-area in world) triangle each and never
+        measured as degenerate in uv.
+    """
+
+    loops: Sequence
+    size: Callable[[float, float], float]
+    metric: Optional[Callable] = None
+    sizes: Optional[Callable] = None
+    xyz: Optional[Callable] = None
+    pole_segments: Optional[Sequence] = None
+    _checked: bool = field(default=False, init=False, repr=False)
+
+    def check(self):
+        """Validate and normalise the input; raise ValueError/TypeError.
+
+        After the call ``self.loops`` is a list of float (k, 2) arrays and
+        ``self.pole_segments`` a list of bool arrays (one per loop).
+        """
+        if not callable(self.size):
+            raise TypeError("Domain.size must be a callable size(u, v) -> float")
+        for name in ("metric", "sizes", "xyz"):
+            f = getattr(self, name)
+            if f is not None and not callable(f):
+                raise TypeError(f"Domain.{name} must be callable or None")
+        if isinstance(self.loops, np.ndarray) and self.loops.ndim == 2:
+            raise TypeError("Domain.loops must be a list of (k, 2) arrays, "
+                            "not a single array")
+        loops = []
+        for i, loop in enumerate(self.loops):
+            a = np.asarray(loop, dtype=float)
+            if a.ndim != 2 or a.shape[1] != 2:
+                raise ValueError(f"loop {i} must have shape (k, 2), got {a.shape}")
+            if len(a) < 3:
+                raise ValueError(f"loop {i} needs at least 3 nodes, has {len(a)}")
+            if not np.all(np.isfinite(a)):
+                raise ValueError(f"loop {i} has non-finite coordinates")
+            if np.any(np.all(a == np.roll(a, -1, axis=0), axis=1)):
+                raise ValueError(f"loop {i} repeats a node consecutively "
+                                 "(zero-length segment in uv)")
+            area = signed_area(a)
+            if i == 0 and not area > 0:
+                raise ValueError("the outer loop (loops[0]) must be "
+                                 "counter-clockwise (positive uv area)")
+            if i > 0 and not area < 0:
+                raise ValueError(f"hole loop {i} must be clockwise "
+                                 "(negative uv area)")
+            loops.append(a)
+        if not loops:
+            raise ValueError("Domain needs at least the outer loop")
+        allpts = np.concatenate(loops)
+        if len(np.unique(allpts, axis=0)) != len(allpts):
+            raise ValueError("boundary nodes must be distinct in uv "
+                             "(a seam appears as two different uv copies)")
+        self.loops = loops
+        if self.pole_segments is None:
+            self.pole_segments = [np.zeros(len(a), dtype=bool) for a in loops]
+        else:
+            if len(self.pole_segments) != len(loops):
+                raise ValueError("pole_segments needs one entry per loop")
+            ps = []
+            for i, (m, a) in enumerate(zip(self.pole_segments, loops)):
+                m = np.asarray(m, dtype=bool).reshape(-1)
+                if len(m) != len(a):
+                    raise ValueError(f"pole_segments[{i}] must have one flag "
+                                     f"per segment ({len(a)}), got {len(m)}")
+                ps.append(m)
+            self.pole_segments = ps
+        u0, v0 = allpts.min(axis=0)
+        u1, v1 = allpts.max(axis=0)
+        s = self.size(float(0.5 * (u0 + u1)), float(0.5 * (v0 + v1)))
+        if not isinstance(s, (float, int, np.floating, np.integer)):
+            raise TypeError("Domain.size(u, v) must return a float")
+        self._checked = True
+        return self
+
+    @property
+    def n_boundary(self):
+        """Number of fixed boundary nodes (they come first in the output)."""
+        return int(sum(len(a) for a in self.loops))
+
+    def boundary_nodes(self):
+        """(n_boundary, 2) uv nodes of all loops, in order."""
+        return np.concatenate([np.asarray(a, dtype=float) for a in self.loops])
+
+    def area(self):
+        """Area in uv of the domain (outer loop minus the holes)."""
+        return float(sum(signed_area(a) for a in self.loops))
+
+
+def check_size_value(h, u, v):
+    """Return ``h`` as a float, or raise ValueError if it is not finite > 0."""
+    h = float(h)
+    if not (h > 0.0 and math.isfinite(h)):
+        raise ValueError(f"size({u!r}, {v!r}) returned {h!r}; the sizing "
+                         "function must be finite and > 0")
+    return h

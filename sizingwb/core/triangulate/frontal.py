@@ -1,0 +1,421 @@
+"""Frontal-Delaunay point insertion in the surface metric (Rebay 1993 style).
+
+Start: the constrained Delaunay triangulation (uv) of the fixed boundary
+nodes. Every triangle is classified by the ratio of its circumradius, measured
+in the metric, to the circumradius of the equilateral triangle of the target
+size: ``ratio = sqrt(3) R_M / h`` (1 for a perfect element). Triangles with
+ratio below ``limit`` are *done*; the others *wait*. A waiting triangle with a
+*front* edge (a boundary segment or an edge shared with a done triangle) is
+*active*. Active triangles sit in a priority queue ordered first by size bin
+(smallest sizes first, the paper's advice for large transitions) and within a
+bin by ratio (worst first). The front edge of the popped triangle gets a new
+point on its metric bisector, placed like Rebay's point so that the new
+element has the target size but stays inside the circumcircle of the popped
+triangle. The target size is a weighted harmonic mean of the sizing function
+at the front edge's end points, at the new point and at the new element's
+centroid, so small regions are not missed under large elements. The point is
+inserted (split + Lawson flips with the metric empty-circle test) unless it
+falls outside the domain or too near an existing vertex or a boundary segment
+(measured in the metric); then the popped triangle is marked done instead.
+
+Termination: each pop either inserts a point (at most ``max_points``) or
+marks one triangle done for good; a triangle only returns to the queue when an
+insertion rebuilt it. The triangulation is valid after every step, so there is
+never a leftover polygon to close.
+"""
+
+import heapq
+import math
+
+from .kernel import clearly_ccw, orient
+
+__all__ = ["FrontalMesher"]
+
+_SQRT3 = math.sqrt(3.0)
+_NEXT = (1, 2, 0)
+_PREV = (2, 0, 1)
+
+WAIT, ACTIVE, DONE, OUTSIDE = 0, 1, 2, 3
+
+
+class FrontalMesher:
+    """State of one frontal-Delaunay run on a ``TriMesh`` (see module text).
+
+    ``mesh``: TriMesh whose first ``nfixed`` vertices are the boundary nodes
+    and whose constrained edges are the boundary segments. ``inside``: per
+    triangle 1 inside the domain. ``size``: scalar sizing function (world
+    length). ``grid``: MetricGrid. ``H``: list of sizes at the existing
+    vertices. ``poles``: set of (min, max) vertex pairs that are pole
+    segments.
+    """
+
+    def __init__(self, mesh, inside, size, grid, H, poles=(), limit=1.3,
+                 min_dist=0.7, min_bnd_dist=0.55, bin_ratio=1.5,
+                 max_points=None, growth=None):
+        self.m = mesh
+        self.size = size
+        self.grid = grid
+        self.H = H
+        self.poles = set(poles)
+        self.limit = limit
+        self.min_dist = min_dist
+        self.min_bnd_dist = min_bnd_dist
+        self.inv_log_bin = 1.0 / math.log(bin_ratio)
+        self.max_points = max_points
+        self.growth = growth
+        nt = mesh.ntri
+        self.ST = [DONE if inside[t] else OUTSIDE for t in range(nt)]
+        self.VER = [0] * nt
+        self.heap = []
+        self.stats = dict(inserted=0, rejected_outside=0, rejected_near=0,
+                          rejected_edge=0, pops=0, flips=0, size_calls=0)
+
+    # ------------------------------------------------------------ helpers
+    def _size(self, u, v):
+        h = self.size(u, v)
+        self.stats["size_calls"] += 1
+        if not (h > 0.0 and h < math.inf):
+            raise ValueError(f"size({u!r}, {v!r}) returned {h!r}; the sizing "
+                             "function must be finite and > 0")
+        return float(h)
+
+    def _ratio(self, t):
+        """(ratio, h) of triangle t: sqrt(3) * metric circumradius / size."""
+        m = self.m
+        T, U, V = m.T, m.U, m.V
+        k = 3 * t
+        a, b, c = T[k], T[k + 1], T[k + 2]
+        ME, MF, MG, H = m.ME, m.MF, m.MG, self.H
+        e = (ME[a] + ME[b] + ME[c]) * (1.0 / 3.0)
+        f = (MF[a] + MF[b] + MF[c]) * (1.0 / 3.0)
+        g = (MG[a] + MG[b] + MG[c]) * (1.0 / 3.0)
+        ax, ay = U[a], V[a]
+        x1, y1 = U[b] - ax, V[b] - ay
+        x2, y2 = U[c] - ax, V[c] - ay
+        x3, y3 = x2 - x1, y2 - y1
+        l1 = e * x1 * x1 + 2.0 * f * x1 * y1 + g * y1 * y1
+        l2 = e * x2 * x2 + 2.0 * f * x2 * y2 + g * y2 * y2
+        l3 = e * x3 * x3 + 2.0 * f * x3 * y3 + g * y3 * y3
+        det = e * g - f * f
+        area2 = (x1 * y2 - x2 * y1) * math.sqrt(det if det > 0.0 else 0.0)
+        h = 3.0 / (1.0 / H[a] + 1.0 / H[b] + 1.0 / H[c])
+        if area2 <= 0.0:
+            return math.inf, h
+        # R = l1 l2 l3 / (4 A) with lengths; area2 = 2 A
+        r = math.sqrt(l1 * l2 * l3) / (2.0 * area2)
+        return _SQRT3 * r / h, h
+
+    def classify(self, t):
+        """Set ST[t] to DONE or WAIT from its ratio; the centroid size is
+        queried only for a triangle that would otherwise be done."""
+        ratio, h = self._ratio(t)
+        limit = self.limit
+        if ratio < limit:
+            m = self.m
+            T = m.T
+            k = 3 * t
+            a, b, c = T[k], T[k + 1], T[k + 2]
+            hc = self._size((m.U[a] + m.U[b] + m.U[c]) / 3.0,
+                            (m.V[a] + m.V[b] + m.V[c]) / 3.0)
+            # weighted harmonic mean: vertices weight 1 each, centroid 3
+            H = self.H
+            h2 = 6.0 / (1.0 / H[a] + 1.0 / H[b] + 1.0 / H[c] + 3.0 / hc)
+            if ratio * h / h2 < limit:
+                self.ST[t] = DONE
+                return DONE
+            ratio = ratio * h / h2
+            h = h2
+        self.ST[t] = WAIT
+        return ratio, h
+
+    def _front_edge(self, t):
+        """Local index of a front edge of t (constrained or next to a done
+        triangle), preferring boundary segments; -1 if none."""
+        m = self.m
+        k = 3 * t
+        C, N, ST = m.C, m.N, self.ST
+        best = -1
+        for i in range(3):
+            if C[k + i]:
+                return i
+            n = N[k + i]
+            if n >= 0 and ST[n] == DONE and best < 0:
+                best = i
+        return best
+
+    def activate(self, t, ratio, h):
+        """Queue waiting triangle t if it has a front edge."""
+        if self._front_edge(t) < 0:
+            return
+        self.ST[t] = ACTIVE
+        b = int(math.floor(math.log(h) * self.inv_log_bin))
+        heapq.heappush(self.heap, (b, -ratio, self.VER[t], t))
+
+    def _touch(self, t):
+        VER = self.VER
+        if t >= len(VER):
+            VER.extend([0] * (t + 1 - len(VER)))
+            self.ST.extend([WAIT] * (t + 1 - len(self.ST)))
+        VER[t] += 1
+
+    # ------------------------------------------------------------- the run
+    def start(self):
+        """Classify the initial triangles and queue the active ones."""
+        ST = self.ST
+        waiting = []
+        for t in range(self.m.ntri):
+            if ST[t] == OUTSIDE:
+                continue
+            r = self.classify(t)
+            if r != DONE:
+                waiting.append((t, r))
+        for t, (ratio, h) in waiting:
+            self.activate(t, ratio, h)
+
+    def run(self):
+        """Insert points until no triangle is active. Returns stats dict."""
+        self.start()
+        m = self.m
+        heap = self.heap
+        ST, VER = self.ST, self.VER
+        stats = self.stats
+        max_points = self.max_points
+        while heap:
+            _, _, ver, t = heapq.heappop(heap)
+            if ST[t] != ACTIVE or VER[t] != ver:
+                continue
+            stats["pops"] += 1
+            i = self._front_edge(t)
+            if i < 0:
+                ST[t] = WAIT
+                continue
+            if max_points is not None and stats["inserted"] >= max_points:
+                self._mark_done(t)
+                continue
+            changed = self._advance(t, i)
+            if changed is None:
+                self._mark_done(t)
+            elif t not in changed and ST[t] == ACTIVE:
+                r = self.classify(t)
+                if r != DONE:
+                    self.activate(t, r[0], r[1])
+        return stats
+
+    def _mark_done(self, t):
+        self.ST[t] = DONE
+        self.VER[t] += 1
+        m = self.m
+        k = 3 * t
+        for i in range(3):
+            n = m.N[k + i]
+            if n >= 0 and self.ST[n] == WAIT:
+                r = self._ratio(n)
+                self.activate(n, r[0], r[1])
+
+    def _place(self, t, i, h):
+        """Point on the metric bisector of the front edge i of t (Rebay)."""
+        m = self.m
+        T, U, V = m.T, m.U, m.V
+        k = 3 * t
+        a, b, c = T[k + _NEXT[i]], T[k + _PREV[i]], T[k + i]
+        ME, MF, MG = m.ME, m.MF, m.MG
+        e = 0.5 * (ME[a] + ME[b])
+        f = 0.5 * (MF[a] + MF[b])
+        g = 0.5 * (MG[a] + MG[b])
+        au, av = U[a], V[a]
+        eu, ev = U[b] - au, V[b] - av
+        mu, mv = au + 0.5 * eu, av + 0.5 * ev
+        if (min(a, b), max(a, b)) in self.poles:
+            # Pole segment: zero world length. Step off it along the uv
+            # normal by the equilateral height, measured in the metric.
+            nu, nv = -ev, eu
+            ln = math.sqrt(e * nu * nu + 2.0 * f * nu * nv + g * nv * nv)
+            d = 0.5 * _SQRT3 * h / ln
+            return mu + d * nu, mv + d * nv
+        al = e * eu + f * ev
+        be = f * eu + g * ev
+        l2 = eu * al + ev * be
+        det = e * g - f * f
+        if l2 <= 0.0 or det <= 0.0:
+            return None
+        s = 1.0 / math.sqrt(det * l2)
+        nu, nv = -be * s, al * s  # unit metric normal, left of a -> b
+        p = 0.5 * math.sqrt(l2)
+        # third vertex in (along, normal) metric coordinates about the midpoint
+        cu, cv = U[c] - mu, V[c] - mv
+        yc = (e * cu + f * cv) * nu + (f * cu + g * cv) * nv
+        xc = (cu * al + cv * be) / math.sqrt(l2)
+        rho = h / _SQRT3
+        if rho < p:
+            rho = p
+        if yc > 0.0:
+            q = (xc * xc + yc * yc - p * p) / (2.0 * yc)
+            if q > 0.0:
+                lim = (p * p + q * q) / (2.0 * q)
+                if rho > lim:
+                    rho = lim
+        d = rho + math.sqrt(max(rho * rho - p * p, 0.0))
+        return mu + d * nu, mv + d * nv
+
+    def _advance(self, t, i):
+        """Try to insert the point for front edge i of t.
+
+        Returns the set of triangles changed, or None when rejected."""
+        m = self.m
+        T, U, V, H = m.T, m.U, m.V, self.H
+        k = 3 * t
+        a, b = T[k + _NEXT[i]], T[k + _PREV[i]]
+        ha, hb = H[a], H[b]
+        h0 = 2.0 / (1.0 / ha + 1.0 / hb)
+        if self.growth is not None:
+            e = 0.5 * (m.ME[a] + m.ME[b])
+            f = 0.5 * (m.MF[a] + m.MF[b])
+            g = 0.5 * (m.MG[a] + m.MG[b])
+            du, dv = U[b] - U[a], V[b] - V[a]
+            la = math.sqrt(max(e * du * du + 2 * f * du * dv + g * dv * dv, 0.0))
+            if (min(a, b), max(a, b)) not in self.poles:
+                h0 = min(h0, self.growth * la)
+        x = self._place(t, i, h0)
+        if x is None:
+            return None
+        hx = self._size(x[0], x[1])
+        hc = self._size((U[a] + U[b] + x[0]) / 3.0, (V[a] + V[b] + x[1]) / 3.0)
+        # weighted harmonic mean: edge ends 1 each, new point 1, centroid 2
+        h = 5.0 / (1.0 / ha + 1.0 / hb + 1.0 / hx + 2.0 / hc)
+        if self.growth is not None and h > h0 and h0 < 2.0 / (1.0 / ha + 1.0 / hb):
+            h = h0
+        if abs(h - h0) > 0.1 * h0:
+            x = self._place(t, i, h)
+            if x is None:
+                return None
+            hx = self._size(x[0], x[1])
+        xu, xv = x
+        s, code = m.locate(xu, xv, t, blocked=self._blocked_view())
+        if code < 0:
+            self.stats["rejected_outside"] += 1
+            return None
+        if code > 0 and m.C[3 * s + code - 1]:
+            self.stats["rejected_edge"] += 1
+            return None
+        E, F, G = self.grid.at(xu, xv)
+        if self._too_close(s, xu, xv, E, F, G, h):
+            self.stats["rejected_near"] += 1
+            return None
+        if code > 0:
+            # on an interior edge: both triangles must become valid
+            j = code - 1
+            if not self._edge_split_ok(s, j, xu, xv):
+                self.stats["rejected_edge"] += 1
+                return None
+        p = m.add_vertex(xu, xv, E, F, G)
+        H.append(hx)
+        if code == 0:
+            tris = m.split(s, p)
+        else:
+            tris = m.split_edge(s, code - 1, p)
+            self.stats["edge_splits"] = self.stats.get("edge_splits", 0) + 1
+        for tt in tris:
+            self._touch(tt)
+        changed = set(tris)
+        stack = [(tt, m.index_in(tt, p)) for tt in tris]
+        self.stats["flips"] += m.legalize(p, stack, metric=True, changed=changed)
+        self.stats["inserted"] += 1
+        ST = self.ST
+        for tt in changed:
+            self.VER[tt] += 1
+        waiting = []
+        for tt in changed:
+            r = self.classify(tt)
+            if r != DONE:
+                waiting.append((tt, r))
+        N = m.N
+        for tt, (ratio, hh) in waiting:
+            self.activate(tt, ratio, hh)
+        # neighbors of new done triangles may have become active
+        for tt in changed:
+            if ST[tt] != DONE:
+                continue
+            kk = 3 * tt
+            for j in range(3):
+                n = N[kk + j]
+                if n >= 0 and ST[n] == WAIT and n not in changed:
+                    r = self._ratio(n)
+                    self.activate(n, r[0], r[1])
+        return changed
+
+    def _edge_split_ok(self, s, j, xu, xv):
+        """True when putting (xu, xv) on edge j of s leaves the four new
+        triangles clearly counter-clockwise."""
+        m = self.m
+        T, N, U, V = m.T, m.N, m.U, m.V
+        k = 3 * s
+        u = N[k + j]
+        if u < 0 or self.ST[u] == OUTSIDE:
+            return False
+        p0, p1, p2 = T[k + j], T[k + _NEXT[j]], T[k + _PREV[j]]
+        ku = 3 * u
+        i = 0 if N[ku] == s else (1 if N[ku + 1] == s else 2)
+        q0 = T[ku + i]
+        return (clearly_ccw(U[p0], V[p0], U[p1], V[p1], xu, xv) and
+                clearly_ccw(U[p0], V[p0], xu, xv, U[p2], V[p2]) and
+                clearly_ccw(U[q0], V[q0], U[p2], V[p2], xu, xv) and
+                clearly_ccw(U[q0], V[q0], xu, xv, U[p1], V[p1]))
+
+    def _blocked_view(self):
+        return _Outside(self.ST)
+
+    def _too_close(self, s, xu, xv, E, F, G, h):
+        """True when (xu, xv) is within min_dist*h (metric at x) of a vertex
+        of s or of its neighbors, or within min_bnd_dist*h of a boundary
+        segment of those triangles."""
+        m = self.m
+        T, N, C, U, V = m.T, m.N, m.C, m.U, m.V
+        d2min = (self.min_dist * h) ** 2
+        b2min = (self.min_bnd_dist * h) ** 2
+        ks = 3 * s
+        tris = [s, N[ks], N[ks + 1], N[ks + 2]]
+        ST = self.ST
+        for tt in tris:
+            if tt < 0 or ST[tt] == OUTSIDE:
+                continue
+            k = 3 * tt
+            for j in range(3):
+                v = T[k + j]
+                du, dv = U[v] - xu, V[v] - xv
+                if E * du * du + 2.0 * F * du * dv + G * dv * dv < d2min:
+                    return True
+                if C[k + j]:
+                    a, b = T[k + _NEXT[j]], T[k + _PREV[j]]
+                    if (min(a, b), max(a, b)) in self.poles:
+                        continue
+                    if _seg_dist2(U[a], V[a], U[b], V[b], xu, xv, E, F, G) < b2min:
+                        return True
+        return False
+
+
+class _Outside:
+    """Read-only view: True for triangles outside the domain."""
+
+    __slots__ = ("st",)
+
+    def __init__(self, st):
+        self.st = st
+
+    def __getitem__(self, t):
+        return self.st[t] == OUTSIDE
+
+
+def _seg_dist2(ax, ay, bx, by, x, y, E, F, G):
+    """Squared metric distance from (x, y) to segment a-b (constant metric)."""
+    eu, ev = bx - ax, by - ay
+    pu, pv = x - ax, y - ay
+    ee = E * eu * eu + 2.0 * F * eu * ev + G * ev * ev
+    if ee <= 0.0:
+        return E * pu * pu + 2.0 * F * pu * pv + G * pv * pv
+    s = (E * eu * pu + F * (eu * pv + ev * pu) + G * ev * pv) / ee
+    if s < 0.0:
+        s = 0.0
+    elif s > 1.0:
+        s = 1.0
+    du, dv = pu - s * eu, pv - s * ev
+    return E * du * du + 2.0 * F * du * dv + G * dv * dv

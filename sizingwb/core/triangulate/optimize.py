@@ -1,0 +1,252 @@
+"""Mesh optimisation after the front: edge swaps and smoothing.
+
+Both work in uv and keep every triangle clearly counter-clockwise in uv; the
+boundary nodes never move. Element shape is measured with the shape measure
+``q = 4 sqrt(3) A / (l1^2 + l2^2 + l3^2)`` (1 for equilateral, 0 degenerate):
+on the world triangle when world points are available, otherwise in the
+surface metric averaged over the triangle's vertices.
+
+* Swaps: an interior edge is flipped when that raises the worse of its two
+  triangles (ties broken by the better one).
+* Smoothing: each free vertex is moved towards the mean of the "ideal" apexes
+  of its ring edges (the apex making each ring edge an equilateral triangle
+  in the local metric). Under a locally constant metric this is the metric
+  analogue of Laplacian smoothing that respects grading. A move is kept only
+  when the worst element of the ring does not get worse.
+"""
+
+import math
+
+from .kernel import clearly_ccw
+
+__all__ = ["Optimizer"]
+
+_NEXT = (1, 2, 0)
+_PREV = (2, 0, 1)
+_Q = 4.0 * math.sqrt(3.0)
+
+
+class Optimizer:
+    """Swaps and smoothing on a TriMesh (see module text).
+
+    ``inside``: per triangle truthy for triangles in the domain; ``fixed``:
+    number of leading vertices that never move (boundary nodes and box
+    corners); ``grid``: MetricGrid; ``xyz``: optional batched world map.
+    """
+
+    def __init__(self, mesh, inside, fixed, grid, xyz=None, poles=()):
+        self.m = mesh
+        self.inside = inside
+        self.fixed = fixed
+        self.grid = grid
+        self.xyz = xyz
+        self.poles = set(poles)
+        self.X = self.Y = self.Z = None
+        if xyz is not None:
+            self._eval_xyz_all()
+
+    def _eval_xyz_all(self):
+        import numpy as np
+        m = self.m
+        uv = np.column_stack([m.U, m.V])
+        p = np.asarray(self.xyz(uv), dtype=float)
+        if p.shape != (len(m.U), 3):
+            raise ValueError(f"xyz(uv) must return (m, 3), got {p.shape}")
+        self.X, self.Y, self.Z = p[:, 0].tolist(), p[:, 1].tolist(), p[:, 2].tolist()
+
+    # ------------------------------------------------------------ quality
+    def q3(self, a, b, c):
+        """Shape measure of triangle (a, b, c) (see module text)."""
+        m = self.m
+        U, V = m.U, m.V
+        au, av = U[a], V[a]
+        x1, y1 = U[b] - au, V[b] - av
+        x2, y2 = U[c] - au, V[c] - av
+        auv = x1 * y2 - x2 * y1
+        if auv <= 0.0:
+            return -1.0
+        X = self.X
+        if X is not None:
+            Y, Z = self.Y, self.Z
+            ux, uy, uz = X[b] - X[a], Y[b] - Y[a], Z[b] - Z[a]
+            vx, vy, vz = X[c] - X[a], Y[c] - Y[a], Z[c] - Z[a]
+            wx, wy, wz = vx - ux, vy - uy, vz - uz
+            cx = uy * vz - uz * vy
+            cy = uz * vx - ux * vz
+            cz = ux * vy - uy * vx
+            s = (ux * ux + uy * uy + uz * uz + vx * vx + vy * vy + vz * vz +
+                 wx * wx + wy * wy + wz * wz)
+            a2 = math.sqrt(cx * cx + cy * cy + cz * cz)
+            if s > 0.0 and a2 > 1e-9 * s:
+                return 0.5 * _Q * a2 / s
+        ME, MF, MG = m.ME, m.MF, m.MG
+        e = ME[a] + ME[b] + ME[c]
+        f = MF[a] + MF[b] + MF[c]
+        g = MG[a] + MG[b] + MG[c]
+        x3, y3 = x2 - x1, y2 - y1
+        s = (e * (x1 * x1 + x2 * x2 + x3 * x3) +
+             2.0 * f * (x1 * y1 + x2 * y2 + x3 * y3) +
+             g * (y1 * y1 + y2 * y2 + y3 * y3))
+        det = e * g - f * f
+        if s <= 0.0 or det <= 0.0:
+            return 0.0
+        return 0.5 * _Q * auv * math.sqrt(det) / s
+
+    def qt(self, t):
+        T = self.m.T
+        k = 3 * t
+        return self.q3(T[k], T[k + 1], T[k + 2])
+
+    # -------------------------------------------------------------- swaps
+    def _qcache(self):
+        m = self.m
+        inside = self.inside
+        self.Q = [self.qt(t) if inside[t] else 2.0 for t in range(m.ntri)]
+
+    def swap_pass(self, good=0.8):
+        """One sweep of quality-improving flips over the triangles whose shape
+        measure is below ``good``; returns the flip count."""
+        m = self.m
+        T, N, C = m.T, m.N, m.C
+        inside = self.inside
+        Q = self.Q
+        flips = 0
+        for t in range(m.ntri):
+            if Q[t] >= good:
+                continue
+            for i in range(3):
+                k = 3 * t
+                u = N[k + i]
+                if u < 0 or C[k + i] or not inside[u]:
+                    continue
+                ku = 3 * u
+                j = 0 if N[ku] == t else (1 if N[ku + 1] == t else 2)
+                p0, p1, p2 = T[k + i], T[k + _NEXT[i]], T[k + _PREV[i]]
+                q0 = T[ku + j]
+                qa, qb = Q[t], Q[u]
+                na, nb = self.q3(p0, p1, q0), self.q3(q0, p2, p0)
+                old_lo, old_hi = min(qa, qb), max(qa, qb)
+                new_lo, new_hi = min(na, nb), max(na, nb)
+                if new_lo > old_lo + 1e-6 or (new_lo > old_lo - 1e-9 and
+                                              new_hi > old_hi + 1e-6):
+                    if m.flip_is_valid(t, i):
+                        m.flip(t, i)
+                        Q[t], Q[u] = na, nb
+                        flips += 1
+                        if na >= good:
+                            break
+        return flips
+
+    # ---------------------------------------------------------- smoothing
+    def _rings(self):
+        """Per free vertex: list of (t, local index) of interior triangles."""
+        m = self.m
+        T = m.T
+        inside = self.inside
+        rings = {}
+        fixed = self.fixed
+        for t in range(m.ntri):
+            if not inside[t]:
+                continue
+            k = 3 * t
+            for i in range(3):
+                v = T[k + i]
+                if v >= fixed:
+                    rings.setdefault(v, []).append(t)
+        return rings
+
+    def smooth_pass(self, relax=1.0, good=0.97):
+        """One sweep of ideal-point smoothing of the vertices whose ring has
+        an element with shape measure below ``good``; returns the number of
+        moves."""
+        m = self.m
+        T, U, V = m.T, m.U, m.V
+        ME, MF, MG = m.ME, m.MF, m.MG
+        rings = self._rings()
+        half_s3 = 0.5 * math.sqrt(3.0)
+        cand = {}
+        Q = self.Q
+        for v, tris in rings.items():
+            if min([Q[t] for t in tris]) >= good:
+                continue
+            e, f, g = ME[v], MF[v], MG[v]
+            det = e * g - f * f
+            if det <= 0.0:
+                continue
+            su = sv = 0.0
+            n = 0
+            for t in tris:
+                k = 3 * t
+                i = 0 if T[k] == v else (1 if T[k + 1] == v else 2)
+                b, c = T[k + _NEXT[i]], T[k + _PREV[i]]
+                eu, ev = U[c] - U[b], V[c] - V[b]
+                al = e * eu + f * ev
+                be = f * eu + g * ev
+                l2 = eu * al + ev * be
+                if l2 <= 0.0:
+                    continue
+                # unit metric normal left of b -> c, scaled by the edge length
+                s = half_s3 / math.sqrt(det)
+                su += U[b] + 0.5 * eu - be * s
+                sv += V[b] + 0.5 * ev + al * s
+                n += 1
+            if n:
+                cu, cv = su / n, sv / n
+                cand[v] = (U[v] + relax * (cu - U[v]), V[v] + relax * (cv - V[v]))
+        if not cand:
+            return 0
+        verts = list(cand)
+        xyz_new = None
+        if self.xyz is not None:
+            import numpy as np
+            uv = np.array([cand[v] for v in verts], dtype=float)
+            p = np.asarray(self.xyz(uv), dtype=float)
+            xyz_new = p.tolist()
+        grid = self.grid
+        moved = 0
+        X, Y, Z = self.X, self.Y, self.Z
+        Q = self.Q
+        for idx, v in enumerate(verts):
+            tris = rings[v]
+            old = min([Q[t] for t in tris])
+            ou, ov = U[v], V[v]
+            oe, of, og = ME[v], MF[v], MG[v]
+            nu, nv = cand[v]
+            U[v], V[v] = nu, nv
+            ME[v], MF[v], MG[v] = grid.at(nu, nv)
+            if X is not None:
+                ox, oy, oz = X[v], Y[v], Z[v]
+                X[v], Y[v], Z[v] = xyz_new[idx]
+            ok = True
+            new = 2.0
+            qs = []
+            for t in tris:
+                k = 3 * t
+                a, b, c = T[k], T[k + 1], T[k + 2]
+                if not clearly_ccw(U[a], V[a], U[b], V[b], U[c], V[c]):
+                    ok = False
+                    break
+                q = self.q3(a, b, c)
+                qs.append(q)
+                if q < new:
+                    new = q
+            if ok and new >= old:
+                moved += 1
+                for t, q in zip(tris, qs):
+                    Q[t] = q
+            else:
+                U[v], V[v] = ou, ov
+                ME[v], MF[v], MG[v] = oe, of, og
+                if X is not None:
+                    X[v], Y[v], Z[v] = ox, oy, oz
+        return moved
+
+    def run(self, rounds=3):
+        """Alternate swaps and smoothing; returns a small stats dict."""
+        stats = dict(swaps=0, moves=0)
+        self._qcache()
+        for _ in range(rounds):
+            stats["swaps"] += self.swap_pass()
+            stats["moves"] += self.smooth_pass()
+        stats["swaps"] += self.swap_pass()
+        return stats
