@@ -116,6 +116,58 @@ def spatial_order(xy, seed=0):
     return np.concatenate(out)
 
 
+class VertexGrid:
+    """A uniform grid over the vertices: every cell names a nearby vertex.
+
+    Point location starts its walk from that vertex's triangle, so walks stay
+    short for random query order.  Cells without a vertex borrow one from the
+    nearest filled cell.  A grid built earlier stays usable after later
+    insertions (vertices never disappear), it only gets less sharp.
+    """
+
+    def __init__(self, x, y, vt):
+        x = np.asarray(x, dtype=float)
+        y = np.asarray(y, dtype=float)
+        vt = np.asarray(vt, dtype=np.int64)
+        used = vt >= 0
+        self.n_at_build = int(used.sum())
+        self.lo = (float(x[used].min()), float(y[used].min()))
+        sx = float(x[used].max()) - self.lo[0]
+        sy = float(y[used].max()) - self.lo[1]
+        g = int(max(1, min(1024, math.sqrt(used.sum() / 2.0))))
+        self.g = g
+        self.scale = (g / sx if sx > 0 else 1.0, g / sy if sy > 0 else 1.0)
+        ids = np.nonzero(used)[0]
+        owner = np.full(g * g, -1, dtype=np.int64)
+        owner[self.cells(x[ids], y[ids])] = ids
+        owner = owner.reshape(g, g)
+        while (owner < 0).any():
+            filled = owner.copy()
+            for shift, axis in ((1, 0), (-1, 0), (1, 1), (-1, 1)):
+                src = np.roll(owner, shift, axis=axis)
+                take = (filled < 0) & (src >= 0)
+                filled[take] = src[take]
+            owner = filled
+        self.owner = owner.ravel()
+        self.owner_list = self.owner.tolist()
+
+    def cells(self, qx, qy):
+        """Cell index of each query point (numpy arrays)."""
+        g = self.g
+        i = np.clip(((qx - self.lo[0]) * self.scale[0]).astype(np.int64), 0, g - 1)
+        j = np.clip(((qy - self.lo[1]) * self.scale[1]).astype(np.int64), 0, g - 1)
+        return i * g + j
+
+    def cell(self, px, py):
+        """Cell index of one point (floats)."""
+        g = self.g
+        i = int((px - self.lo[0]) * self.scale[0])
+        j = int((py - self.lo[1]) * self.scale[1])
+        i = 0 if i < 0 else (g - 1 if i >= g else i)
+        j = 0 if j < 0 else (g - 1 if j >= g else j)
+        return i * g + j
+
+
 class Delaunay:
     """Delaunay triangulation of points in uv, built and grown incrementally.
 
@@ -143,6 +195,9 @@ class Delaunay:
         self._vt = []
         self._free = []
         self._last = 0
+        self._last_cell = -1
+        self._n_inserted = 0
+        self._grid = None
         self._version = 0
         self._cache = None
         self._vmap = list(range(len(arr)))
@@ -202,6 +257,7 @@ class Delaunay:
             self._tn[3 * t + 2] = 0
         self._vt[a] = self._vt[b] = self._vt[c] = 0
         self._last = 0
+        self._n_inserted = 3
 
     # ------------------------------------------------------------ predicates
     def _orient(self, a, b, px, py):
@@ -261,7 +317,10 @@ class Delaunay:
         triangulations (Edelsbrunner 1990).
         """
         tv, tn = self._tv, self._tn
-        t = self._last if start is None else start
+        if start is None:
+            t = self._start_near(px, py)
+        else:
+            t = start
         if tv[3 * t] == _DEAD:
             t = self._any_live()
         if tv[3 * t + 2] == GHOST:
@@ -305,6 +364,29 @@ class Delaunay:
                 return t
         raise RuntimeError("point location did not terminate (corrupt mesh)")
 
+    def grid(self):
+        """The :class:`VertexGrid`, rebuilt when the vertex count doubled."""
+        g = self._grid
+        if g is None or self._n_inserted > 2 * g.n_at_build:
+            g = self._grid = VertexGrid(self._x, self._y, self._vt)
+        return g
+
+    def _start_near(self, px, py):
+        """A live triangle near (px, py): the last one if in the same cell."""
+        g = self.grid()
+        c = g.cell(px, py)
+        if c == self._last_cell and self._tv[3 * self._last] != _DEAD:
+            return self._last
+        self._last_cell = c
+        t = self._vt[g.owner_list[c]]
+        return t if t >= 0 else self._last
+
+    def start_triangles(self, qx, qy):
+        """Start triangles for batched walks to the (m,) query arrays."""
+        g = self.grid()
+        vt = self.arrays()["vt"]
+        return vt[g.owner[g.cells(qx, qy)]]
+
     def _any_live(self):
         for t in range(len(self._tv) // 3):
             if self._tv[3 * t] != _DEAD:
@@ -335,23 +417,71 @@ class Delaunay:
         return self._grow_cavity(t0, px, py)
 
     def _grow_cavity(self, t0, px, py):
-        tn = self._tn
-        conflict = self._conflict
+        return self._cavity_with_boundary(t0, px, py)[0]
+
+    def _cavity_with_boundary(self, t0, px, py):
+        """Cavity triangles grown from t0 and its boundary edges.
+
+        Returns (cavity list, boundary list of (e0, e1, outside, inside))
+        where e0->e1 has the cavity on its left.  The incircle filter is
+        inlined: this is the hot loop of insertion and interpolation.
+        """
+        tv, tn = self._tv, self._tn
+        x, y = self._x, self._y
         cav = [t0]
-        seen = {t0}
+        inside = {t0}
+        rejected = set()
+        edges = []
         stack = [t0]
+        conflict = self._conflict
         while stack:
             t = stack.pop()
             b3 = 3 * t
             for i in range(3):
                 nb = tn[b3 + i]
-                if nb in seen:
+                if nb in inside:
                     continue
-                seen.add(nb)
-                if conflict(nb, px, py):
+                if nb in rejected:
+                    hit = False
+                else:
+                    n3 = 3 * nb
+                    c = tv[n3 + 2]
+                    if c == GHOST:
+                        hit = conflict(nb, px, py)
+                    else:
+                        a = tv[n3]
+                        b = tv[n3 + 1]
+                        adx = x[a] - px
+                        ady = y[a] - py
+                        bdx = x[b] - px
+                        bdy = y[b] - py
+                        cdx = x[c] - px
+                        cdy = y[c] - py
+                        alift = adx * adx + ady * ady
+                        blift = bdx * bdx + bdy * bdy
+                        clift = cdx * cdx + cdy * cdy
+                        t1 = bdx * cdy
+                        t2 = cdx * bdy
+                        t3 = cdx * ady
+                        t4 = adx * cdy
+                        t5 = adx * bdy
+                        t6 = bdx * ady
+                        det = alift * (t1 - t2) + blift * (t3 - t4) + clift * (t5 - t6)
+                        perm = ((abs(t1) + abs(t2)) * alift + (abs(t3) + abs(t4)) * blift
+                                + (abs(t5) + abs(t6)) * clift)
+                        if abs(det) > _ICC_BOUND * perm:
+                            hit = det > 0
+                        else:
+                            hit = incircle_exact(x[a], y[a], x[b], y[b], x[c], y[c],
+                                                 px, py) > 0
+                if hit:
+                    inside.add(nb)
                     cav.append(nb)
                     stack.append(nb)
-        return cav
+                else:
+                    rejected.add(nb)
+                    edges.append((tv[b3 + (i + 1) % 3], tv[b3 + (i + 2) % 3], nb, t))
+        return cav, edges
 
     def cavity_boundary(self, cav):
         """Boundary edges of a cavity, counter-clockwise around it.
@@ -406,16 +536,9 @@ class Delaunay:
             t0 = self.locate(px, py)
             if tv[3 * t0 + 2] != GHOST:
                 self._check_duplicate(t0, px, py)
-            cav = self._grow_cavity(t0, px, py)
-        inside = set(cav)
-        # boundary edges (e0, e1, outside neighbor, cavity triangle)
-        edges = []
-        for t in cav:
-            b3 = 3 * t
-            for i in range(3):
-                nb = tn[b3 + i]
-                if nb not in inside:
-                    edges.append((tv[b3 + (i + 1) % 3], tv[b3 + (i + 2) % 3], nb, t))
+            cav, edges = self._cavity_with_boundary(t0, px, py)
+        else:
+            edges = self.cavity_boundary(cav)
         nnew = len(edges)
         # reuse the cavity slots, then free slots, then grow
         ids = list(cav)
@@ -467,6 +590,7 @@ class Delaunay:
                 tn[nb3 + 1] = t
             else:
                 tn[nb3 + 2] = t
+        self._n_inserted += 1
         self._version += 1
         self._cache = None
 

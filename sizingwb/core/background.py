@@ -1,0 +1,274 @@
+"""The background mesh: sizing vertices in uv and the sizing function over them.
+
+Section "Background Mesh" of the paper: a Delaunay triangulation in the
+parameter space holds *sizing vertices*, each carrying a target element size
+(a world length).  The sizing function ``d = f(u, v)`` interpolates those sizes,
+by natural-neighbor (Sibson) interpolation by default or linearly (equation 1)
+for comparison.
+
+Four bounding corner nodes sit on the given uv bounds expanded by a margin, so
+that every query inside the bounds lies inside the triangulation.  A corner's
+size is the size of the inserted vertex nearest to it (distances measured in uv
+normalised by the bounds' extent on each axis), so corners never introduce a
+size that no real sizing vertex asked for.
+"""
+
+import math
+
+import numpy as np
+
+from .delaunay import GHOST, Delaunay, DuplicatePointError
+from .interpolation import (barycentric_weights, barycentric_weights_batch,
+                            sibson_from_cavity, sibson_weights,
+                            sibson_weights_batch, _on_hull_edge, _barycentric)
+
+__all__ = ["BackgroundMesh", "METHODS"]
+
+METHODS = ("natural", "linear")
+CORNER = "corner"
+
+
+def _check_size(size):
+    try:
+        s = float(size)
+    except (TypeError, ValueError):
+        raise TypeError("size must be a number, got %r" % (size,))
+    if not math.isfinite(s) or s <= 0.0:
+        raise ValueError("size must be a finite positive length, got %r" % (size,))
+    return s
+
+
+class BackgroundMesh:
+    """Sizing vertices in uv with a Delaunay background mesh over them.
+
+    Parameters
+    ----------
+    bounds : (umin, umax, vmin, vmax)
+        The uv box queries may come from.  Queries outside it raise
+        ``ValueError`` (a relative tolerance of 1e-9 of the extent is allowed).
+    interpolation : {"natural", "linear"}
+        Default method of :meth:`size_at` and :meth:`sizes_at`.
+    margin : float
+        Corner nodes are placed at the bounds expanded by this fraction of the
+        extent on each axis.
+    """
+
+    def __init__(self, bounds, interpolation="natural", margin=0.05):
+        try:
+            umin, umax, vmin, vmax = (float(b) for b in bounds)
+        except (TypeError, ValueError):
+            raise TypeError("bounds must be (umin, umax, vmin, vmax)")
+        if not all(math.isfinite(b) for b in (umin, umax, vmin, vmax)):
+            raise ValueError("bounds must be finite, got %r" % (bounds,))
+        if not (umax > umin and vmax > vmin):
+            raise ValueError("bounds must have umax > umin and vmax > vmin, got %r"
+                             % (bounds,))
+        self._method = self._check_method(interpolation)
+        self.bounds = (umin, umax, vmin, vmax)
+        du, dv = umax - umin, vmax - vmin
+        self._extent = (du, dv)
+        self._tol = (1e-9 * du, 1e-9 * dv)
+        mu, mv = margin * du, margin * dv
+        corners = [(umin - mu, vmin - mv), (umax + mu, vmin - mv),
+                   (umax + mu, vmax + mv), (umin - mu, vmax + mv)]
+        self._tri = Delaunay(corners)
+        self._sizes = [math.nan] * 4
+        self._sources = [CORNER] * 4
+        self._corner_best = [math.inf] * 4
+        self._array_cache = None
+
+    # ------------------------------------------------------------ validation
+    @staticmethod
+    def _check_method(method):
+        if method not in METHODS:
+            raise ValueError("interpolation must be one of %s, got %r" % (METHODS, method))
+        return method
+
+    def _check_point(self, u, v):
+        umin, umax, vmin, vmax = self.bounds
+        tu, tv = self._tol
+        if not (math.isfinite(u) and math.isfinite(v)):
+            raise ValueError("uv point (%r, %r) is not finite" % (u, v))
+        if not (umin - tu <= u <= umax + tu and vmin - tv <= v <= vmax + tv):
+            raise ValueError("uv point (%r, %r) is outside the background mesh "
+                             "bounds %r" % (u, v, self.bounds))
+
+    def _check_points(self, uv):
+        uv = np.asarray(uv, dtype=float)
+        if uv.ndim != 2 or uv.shape[1] != 2:
+            raise ValueError("uv must have shape (m, 2), got %s" % (uv.shape,))
+        if not np.all(np.isfinite(uv)):
+            raise ValueError("uv contains NaN or inf")
+        umin, umax, vmin, vmax = self.bounds
+        tu, tv = self._tol
+        out = ((uv[:, 0] < umin - tu) | (uv[:, 0] > umax + tu)
+               | (uv[:, 1] < vmin - tv) | (uv[:, 1] > vmax + tv))
+        if out.any():
+            k = int(np.nonzero(out)[0][0])
+            raise ValueError("%d uv point(s) outside the background mesh bounds %r, "
+                             "first (%r, %r)" % (out.sum(), self.bounds, uv[k, 0], uv[k, 1]))
+        return uv
+
+    def _require_vertices(self):
+        if len(self._sizes) == 4:
+            raise ValueError("the background mesh has no sizing vertex yet")
+
+    # ------------------------------------------------------------ vertices
+    def _update_corners(self, u, v, size):
+        du, dv = self._extent
+        for k in range(4):
+            cu, cv = self._tri._x[k], self._tri._y[k]
+            d = math.hypot((u - cu) / du, (v - cv) / dv)
+            if d < self._corner_best[k]:
+                self._corner_best[k] = d
+                self._sizes[k] = size
+
+    def add_vertex(self, u, v, size, source="boundary"):
+        """Insert a sizing vertex at uv (u, v) with target ``size`` (world).
+
+        Returns its index.  A vertex at exactly the same uv as an existing
+        one keeps the smaller of the two sizes and returns the existing index.
+        """
+        u, v, size = float(u), float(v), _check_size(size)
+        self._check_point(u, v)
+        try:
+            i = self._tri.insert(u, v)
+        except DuplicatePointError as exc:
+            i = exc.vertex
+            if i < 4:
+                raise ValueError("a sizing vertex cannot sit on a corner node")
+            if size < self._sizes[i]:
+                self._sizes[i] = size
+                self._array_cache = None
+            return i
+        self._sizes.append(size)
+        self._sources.append(str(source))
+        self._update_corners(u, v, size)
+        self._array_cache = None
+        return i
+
+    def _weights_and_cavity(self, u, v, method):
+        """Weights at (u, v) and, for the natural method, the cavity to reuse."""
+        tri = self._tri
+        if method == "linear":
+            return barycentric_weights(tri, u, v), None
+        t0 = tri.locate(u, v)
+        x, y = tri._x, tri._y
+        for vid in tri.triangle(t0):
+            if vid != GHOST and x[vid] == u and y[vid] == v:
+                return ([vid], [1.0]), None
+        if _on_hull_edge(tri, t0, u, v):
+            return _barycentric(tri, t0, u, v), None
+        cav, boundary = tri._cavity_with_boundary(t0, u, v)
+        return sibson_from_cavity(tri, u, v, cav, boundary), cav
+
+    def _interpolate(self, weights):
+        ids, w = weights
+        sizes = self._sizes
+        return math.fsum(sizes[i] * wi for i, wi in zip(ids, w))
+
+    def would_change(self, u, v, size, epsilon=0.05):
+        """The paper's insertion test at uv (u, v) for a proposed ``size``.
+
+        True when the currently interpolated size differs from ``size`` by
+        more than ``epsilon * size`` (and always while the mesh is empty).
+        """
+        return self._decide(float(u), float(v), _check_size(size), epsilon)[0]
+
+    def _decide(self, u, v, size, epsilon):
+        if not (0.0 <= float(epsilon) < 1.0):
+            raise ValueError("epsilon must be in [0, 1), got %r" % (epsilon,))
+        self._check_point(u, v)
+        if len(self._sizes) == 4:
+            return True, None
+        weights, cav = self._weights_and_cavity(u, v, self._method)
+        current = self._interpolate(weights)
+        return abs(current - size) > epsilon * size, cav
+
+    def insert_if_changes(self, u, v, size, epsilon=0.05, source="boundary"):
+        """Insert a sizing vertex only if it changes the size by > epsilon.
+
+        The cavity found for the interpolation is reused for the insertion,
+        as the paper suggests.  Returns True when the vertex was inserted.
+        """
+        u, v, size = float(u), float(v), _check_size(size)
+        change, cav = self._decide(u, v, size, epsilon)
+        if not change:
+            return False
+        if cav is None:
+            self.add_vertex(u, v, size, source)
+        else:
+            self._tri.insert(u, v, cavity=cav)
+            self._sizes.append(size)
+            self._sources.append(str(source))
+            self._update_corners(u, v, size)
+            self._array_cache = None
+        return True
+
+    # ------------------------------------------------------------ the sizing function
+    def size_at(self, u, v, method=None):
+        """Target element size (world length) at the uv point (u, v)."""
+        method = self._method if method is None else self._check_method(method)
+        u, v = float(u), float(v)
+        self._check_point(u, v)
+        self._require_vertices()
+        if method == "linear":
+            weights = barycentric_weights(self._tri, u, v)
+        else:
+            weights = sibson_weights(self._tri, u, v)
+        return self._interpolate(weights)
+
+    def sizes_at(self, uv, method=None):
+        """Target sizes (world lengths) at (m, 2) uv points, vectorised."""
+        method = self._method if method is None else self._check_method(method)
+        uv = self._check_points(uv)
+        self._require_vertices()
+        if method == "linear":
+            qidx, vidx, w = barycentric_weights_batch(self._tri, uv)
+        else:
+            qidx, vidx, w = sibson_weights_batch(self._tri, uv, aggregate=False)
+        sizes = self.sizes
+        return np.bincount(qidx, weights=w * sizes[vidx], minlength=len(uv))
+
+    __call__ = size_at
+
+    # ------------------------------------------------------------ export
+    @property
+    def interpolation(self):
+        """The default interpolation method, "natural" or "linear"."""
+        return self._method
+
+    @property
+    def triangulation(self):
+        """The underlying :class:`~sizingwb.core.delaunay.Delaunay`."""
+        return self._tri
+
+    def _arrays(self):
+        if self._array_cache is None:
+            self._array_cache = (np.asarray(self._sizes, dtype=float),
+                                 np.asarray(self._sources, dtype=object))
+        return self._array_cache
+
+    @property
+    def points(self):
+        """(n, 2) uv positions of all vertices, the four corners first."""
+        return self._tri.points
+
+    @property
+    def sizes(self):
+        """(n,) target sizes (world lengths) of all vertices."""
+        return self._arrays()[0]
+
+    @property
+    def sources(self):
+        """(n,) rule that placed each vertex ("corner", "boundary", ...)."""
+        return self._arrays()[1]
+
+    @property
+    def triangles(self):
+        """(m, 3) background triangles (counter-clockwise, in uv)."""
+        return self._tri.triangles
+
+    def __len__(self):
+        """Number of sizing vertices, corners excluded."""
+        return len(self._sizes) - 4

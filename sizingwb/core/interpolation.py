@@ -1,0 +1,424 @@
+"""Linear and natural-neighbor interpolation over a Delaunay triangulation (uv).
+
+Linear interpolation (paper, equation 1) weights the three vertices of the
+Delaunay triangle containing the query with their barycentric coordinates.
+
+Natural-neighbor interpolation (equations 3 and 4) weights every vertex of
+the query's *cavity* (the triangles whose circumcircle strictly contains it)
+with Sibson's local coordinate: the area its Voronoi cell loses when the query
+is inserted, over the area of the query's own cell.
+
+The areas are computed the way Watson (1994) suggests, from circumcenters of
+the conflicting triangles only, without assembling any Voronoi polygon.  The
+Voronoi cell of a vertex v is the fan of the circumcenters of its triangles;
+split at the edge midpoints it contributes, per triangle t = (v, w1, w2)
+counter-clockwise with circumcenter c_t, the signed area
+
+    Q(v, t) = [(w1 - w2) x (c_t - v)] / 4.
+
+Inserting the query p removes the cavity triangles and adds the fan
+(e0, e1, p) over the cavity boundary, so the area v loses is
+
+    stolen(v) = sum_{t in cavity, v in t} Q(v, t) - sum_{new t', v in t'} Q(v, t')
+
+and only triangles that actually exist enter (for a query strictly inside the
+hull no new triangle is degenerate), which keeps the evaluation stable when
+the query lies on an edge or close to a circumcircle.  Coordinates are taken
+relative to the query for accuracy.
+
+Both interpolators return NaN outside the convex hull of the data sites (the
+Voronoi cell of an outside query is unbounded).  On the hull boundary the
+natural-neighbor coordinates reduce to linear interpolation along the hull
+edge, which is what is returned there.
+"""
+
+import math
+
+import numpy as np
+
+from .delaunay import GHOST, Delaunay, validate_points
+from .predicates import incircle_batch, orient2d_batch
+
+__all__ = ["LinearInterpolator", "NaturalNeighborInterpolator",
+           "sibson_weights", "sibson_weights_batch",
+           "barycentric_weights", "barycentric_weights_batch",
+           "locate_batch"]
+
+
+# ---------------------------------------------------------------- scalar path
+def _barycentric(tri, t, px, py):
+    a, b, c = tri.triangle(t)
+    x, y = tri._x, tri._y
+    ax, ay, bx, by, cx, cy = x[a], y[a], x[b], y[b], x[c], y[c]
+    det = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+    wa = ((bx - px) * (cy - py) - (by - py) * (cx - px)) / det
+    wb = ((cx - px) * (ay - py) - (cy - py) * (ax - px)) / det
+    return [a, b, c], [wa, wb, 1.0 - wa - wb]
+
+
+def _on_hull_edge(tri, t, px, py):
+    """True when the point (in the closure of finite t) lies on a hull edge."""
+    tv, tn = tri._tv, tri._tn
+    for i in range(3):
+        if tv[3 * tn[3 * t + i] + 2] == GHOST:
+            a = tv[3 * t + (i + 1) % 3]
+            b = tv[3 * t + (i + 2) % 3]
+            if tri._orient(a, b, px, py) == 0:
+                return True
+    return False
+
+
+def barycentric_weights(tri, px, py):
+    """Barycentric weights of (px, py) in its Delaunay triangle (equation 1).
+
+    Returns (vertex ids, weights) or None outside the convex hull.
+    """
+    t = tri.locate(px, py)
+    if tri.is_ghost(t):
+        return None
+    return _barycentric(tri, t, px, py)
+
+
+def sibson_weights(tri, px, py):
+    """Sibson natural-neighbor coordinates of the point (px, py) (uv).
+
+    Returns (vertex ids, weights): weights >= 0 summing to 1, one entry per
+    natural neighbor, or None outside the convex hull.
+    """
+    t0 = tri.locate(px, py)
+    if tri.is_ghost(t0):
+        return None
+    x, y, tv = tri._x, tri._y, tri._tv
+    for i in range(3):
+        v = tv[3 * t0 + i]
+        if x[v] == px and y[v] == py:
+            return [v], [1.0]
+    if _on_hull_edge(tri, t0, px, py):
+        return _barycentric(tri, t0, px, py)
+    cav, boundary = tri._cavity_with_boundary(t0, px, py)
+    return sibson_from_cavity(tri, px, py, cav, boundary)
+
+
+def sibson_from_cavity(tri, px, py, cav, boundary):
+    """Sibson coordinates of (px, py) from its cavity and cavity boundary.
+
+    ``cav`` and ``boundary`` are what :meth:`Delaunay._cavity_with_boundary`
+    returns for a point strictly inside the hull and not at a vertex; the same
+    cavity can then be handed to :meth:`Delaunay.insert`.
+    """
+    x, y, tv = tri._x, tri._y, tri._tv
+    stolen = {}
+    for t in cav:
+        b3 = 3 * t
+        a, b, c = tv[b3], tv[b3 + 1], tv[b3 + 2]
+        ax, ay = x[a] - px, y[a] - py
+        bx, by = x[b] - px, y[b] - py
+        cx, cy = x[c] - px, y[c] - py
+        bax, bay = bx - ax, by - ay
+        cax, cay = cx - ax, cy - ay
+        d = 2.0 * (bax * cay - bay * cax)
+        lb = bax * bax + bay * bay
+        lc = cax * cax + cay * cay
+        ox = ax + (cay * lb - bay * lc) / d
+        oy = ay + (bax * lc - cax * lb) / d
+        # Q(v, t) = (w1 - w2) x (c_t - v), the factor 1/4 dropped
+        qa = (bx - cx) * (oy - ay) - (by - cy) * (ox - ax)
+        qb = (cx - ax) * (oy - by) - (cy - ay) * (ox - bx)
+        qc = (ax - bx) * (oy - cy) - (ay - by) * (ox - cx)
+        stolen[a] = stolen.get(a, 0.0) + qa
+        stolen[b] = stolen.get(b, 0.0) + qb
+        stolen[c] = stolen.get(c, 0.0) + qc
+    for e0, e1, _, _ in boundary:
+        e0x, e0y = x[e0] - px, y[e0] - py
+        e1x, e1y = x[e1] - px, y[e1] - py
+        d = 2.0 * (e0x * e1y - e0y * e1x)
+        l0 = e0x * e0x + e0y * e0y
+        l1 = e1x * e1x + e1y * e1y
+        ox = (e1y * l0 - e0y * l1) / d
+        oy = (e0x * l1 - e1x * l0) / d
+        stolen[e0] -= e1x * (oy - e0y) - e1y * (ox - e0x)
+        stolen[e1] += e0x * (oy - e1y) - e0y * (ox - e1x)
+    ids = list(stolen)
+    w = [max(stolen[v], 0.0) for v in ids]
+    total = math.fsum(w)
+    return ids, [wi / total for wi in w]
+
+
+# ---------------------------------------------------------------- batched path
+def locate_batch(tri, uv):
+    """Containing triangle of every query point (visibility walks in lock-step).
+
+    Returns (m,) triangle ids: finite triangles whose closure contains the
+    point, or ghost triangles for points outside the convex hull.
+    """
+    a = tri.arrays()
+    tv, tn, ghost, x, y = a["tv"], a["tn"], a["ghost"], a["x"], a["y"]
+    qx, qy = uv[:, 0], uv[:, 1]
+    cur = tri.start_triangles(qx, qy)
+    active = np.arange(len(uv))
+    for _ in range(len(tv) + 8):
+        if not len(active):
+            return cur
+        t = cur[active]
+        v = tv[t]
+        px, py = qx[active], qy[active]
+        o = np.empty((len(active), 3))
+        for i in range(3):
+            p, q = v[:, (i + 1) % 3], v[:, (i + 2) % 3]
+            o[:, i] = orient2d_batch(x[p], y[p], x[q], y[q], px, py)
+        k = np.argmin(o, axis=1)
+        move = o[np.arange(len(active)), k] < 0
+        nxt = tn[t[move], k[move]]
+        cur[active[move]] = nxt
+        active = active[move][~ghost[nxt]]
+    raise RuntimeError("batched point location did not terminate")
+
+
+def _check_queries(uv):
+    arr = np.asarray(uv, dtype=float)
+    if arr.ndim != 2 or arr.shape[1] != 2:
+        raise ValueError("query points must have shape (m, 2), got %s" % (arr.shape,))
+    if not np.all(np.isfinite(arr)):
+        raise ValueError("query points contain NaN or inf")
+    return arr
+
+
+def _barycentric_batch(a, t, qx, qy):
+    v = a["tv"][t]
+    x, y = a["x"], a["y"]
+    ax, ay, bx, by, cx, cy = x[v[:, 0]], y[v[:, 0]], x[v[:, 1]], y[v[:, 1]], x[v[:, 2]], y[v[:, 2]]
+    det = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+    wa = ((bx - qx) * (cy - qy) - (by - qy) * (cx - qx)) / det
+    wb = ((cx - qx) * (ay - qy) - (cy - qy) * (ax - qx)) / det
+    return v, np.column_stack([wa, wb, 1.0 - wa - wb])
+
+
+def barycentric_weights_batch(tri, uv):
+    """Barycentric weights for (m, 2) queries.
+
+    Returns (qidx, vidx, w) flat arrays: query index, vertex id, weight.
+    Queries outside the convex hull have no entry.
+    """
+    uv = _check_queries(uv)
+    a = tri.arrays()
+    t = locate_batch(tri, uv)
+    inside = np.nonzero(~a["ghost"][t])[0]
+    v, w = _barycentric_batch(a, t[inside], uv[inside, 0], uv[inside, 1])
+    return np.repeat(inside, 3), v.ravel(), w.ravel()
+
+
+def sibson_weights_batch(tri, uv, aggregate=True):
+    """Sibson coordinates for (m, 2) queries, vectorised over all of them.
+
+    Returns (qidx, vidx, w) flat arrays: query index, vertex id, weight;
+    the weights of one query sum to 1.  With ``aggregate`` each (query,
+    vertex) pair appears once with a weight >= 0; without it a vertex may
+    appear several times with partial (possibly negative) areas, which is
+    cheaper and sums to the same interpolated values.  Queries outside the
+    convex hull have no entry.
+    """
+    uv = _check_queries(uv)
+    a = tri.arrays()
+    tv, tn, ghost, x, y = a["tv"], a["tn"], a["ghost"], a["x"], a["y"]
+    m = len(uv)
+    ntri = len(tv)
+    t_loc = locate_batch(tri, uv)
+    inside = ~ghost[t_loc]
+    qx, qy = uv[:, 0], uv[:, 1]
+
+    # queries at a data site or on the hull boundary: linear weights there
+    special = np.zeros(m, dtype=bool)
+    iq = np.nonzero(inside)[0]
+    v3 = tv[t_loc[iq]]
+    at_site = np.zeros(len(iq), dtype=bool)
+    for i in range(3):
+        at_site |= (x[v3[:, i]] == qx[iq]) & (y[v3[:, i]] == qy[iq])
+        nb_ghost = ghost[tn[t_loc[iq], i]]
+        if nb_ghost.any():
+            p, q = v3[:, (i + 1) % 3], v3[:, (i + 2) % 3]
+            s = np.nonzero(nb_ghost)[0]
+            o = orient2d_batch(x[p[s]], y[p[s]], x[q[s]], y[q[s]], qx[iq[s]], qy[iq[s]])
+            at_site[s[o == 0]] = True
+    special[iq[at_site]] = True
+    sq = np.nonzero(special)[0]
+    sv, sw = _barycentric_batch(a, t_loc[sq], qx[sq], qy[sq])
+
+    # cavities by breadth-first growth, all queries in lock-step; the
+    # members of each query's cavity are kept in a dense (m, K) table
+    q0 = np.nonzero(inside & ~special)[0]
+    rank = np.full(m, -1, dtype=np.int64)
+    rank[q0] = np.arange(len(q0))
+    members = np.full((len(q0), 8), -1, dtype=np.int64)
+    members[:, 0] = t_loc[q0]
+    count = np.ones(len(q0), dtype=np.int64)
+    cav_q = [q0]
+    cav_t = [t_loc[q0]]
+    empty = np.zeros(0, dtype=np.int64)
+    bnd_q, bnd_t, bnd_i = [empty], [empty], [empty]
+    fq, ft = q0, t_loc[q0]
+    while len(fq):
+        cq = np.repeat(fq, 3)
+        src = np.repeat(ft, 3)
+        slots = np.tile(np.arange(3), len(fq))
+        ct = tn[ft].ravel()
+        # each cavity triangle is expanded once, so its three edges are
+        # classified here: towards a member (inner edge), a newly
+        # conflicting triangle (inner), or a ghost / non-conflicting one
+        # (cavity boundary)
+        test = ~ghost[ct]
+        sel = np.nonzero(test)[0]
+        test[sel] = ~(members[rank[cq[sel]]] == ct[sel, None]).any(axis=1)
+        sel = np.nonzero(test)[0]
+        v = tv[ct[sel]]
+        qs = cq[sel]
+        det = incircle_batch(x[v[:, 0]], y[v[:, 0]], x[v[:, 1]], y[v[:, 1]],
+                             x[v[:, 2]], y[v[:, 2]], qx[qs], qy[qs])
+        hit = np.zeros(len(ct), dtype=bool)
+        hit[sel] = det > 0
+        bnd = ghost[ct] | (test & ~hit)
+        bnd_q.append(cq[bnd])
+        bnd_t.append(src[bnd])
+        bnd_i.append(slots[bnd])
+        keys = np.unique(cq[hit] * ntri + ct[hit])
+        fq, ft = keys // ntri, keys % ntri
+        if not len(fq):
+            break
+        r = rank[fq]
+        # slot of each new member: its query's count plus its order in the run
+        first = np.r_[True, r[1:] != r[:-1]]
+        run_start = np.maximum.accumulate(np.where(first, np.arange(len(r)), 0))
+        slot = count[r] + np.arange(len(r)) - run_start
+        need = int(slot.max()) + 1
+        if need > members.shape[1]:
+            grown = np.full((len(q0), max(need, 2 * members.shape[1])), -1, dtype=np.int64)
+            grown[:, :members.shape[1]] = members
+            members = grown
+        members[r, slot] = ft
+        np.add.at(count, r, 1)
+        cav_q.append(fq)
+        cav_t.append(ft)
+    cq = np.concatenate(cav_q)
+    ct = np.concatenate(cav_t)
+    px, py = qx[cq], qy[cq]
+
+    # old cavity triangles: Q(v, t) for each of the three vertices
+    v = tv[ct]
+    ax, ay = x[v[:, 0]] - px, y[v[:, 0]] - py
+    bx, by = x[v[:, 1]] - px, y[v[:, 1]] - py
+    cx, cy = x[v[:, 2]] - px, y[v[:, 2]] - py
+    bax, bay, cax, cay = bx - ax, by - ay, cx - ax, cy - ay
+    d = 2.0 * (bax * cay - bay * cax)
+    lb = bax * bax + bay * bay
+    lc = cax * cax + cay * cay
+    ox = ax + (cay * lb - bay * lc) / d
+    oy = ay + (bax * lc - cax * lb) / d
+    q_old = np.column_stack([
+        (bx - cx) * (oy - ay) - (by - cy) * (ox - ax),
+        (cx - ax) * (oy - by) - (cy - ay) * (ox - bx),
+        (ax - bx) * (oy - cy) - (ay - by) * (ox - cx)])
+
+    # boundary edges (e0, e1) of each cavity, found during its growth
+    bq = np.concatenate(bnd_q)
+    bt = np.concatenate(bnd_t)
+    bi = np.concatenate(bnd_i)
+    e0 = tv[bt, (bi + 1) % 3]
+    e1 = tv[bt, (bi + 2) % 3]
+    e0x, e0y = x[e0] - qx[bq], y[e0] - qy[bq]
+    e1x, e1y = x[e1] - qx[bq], y[e1] - qy[bq]
+    d = 2.0 * (e0x * e1y - e0y * e1x)
+    l0 = e0x * e0x + e0y * e0y
+    l1 = e1x * e1x + e1y * e1y
+    ox = (e1y * l0 - e0y * l1) / d
+    oy = (e0x * l1 - e1x * l0) / d
+    q_e0 = -(e1x * (oy - e0y) - e1y * (ox - e0x))
+    q_e1 = e0x * (oy - e1y) - e0y * (ox - e1x)
+
+    qidx = np.concatenate([np.repeat(cq, 3), bq, bq])
+    vidx = np.concatenate([v.ravel(), e0, e1])
+    w = np.concatenate([q_old.ravel(), q_e0, q_e1])
+    if aggregate:
+        # one entry per (query, vertex), rounding negatives clipped
+        key = qidx * len(x) + vidx
+        ukey, inv = np.unique(key, return_inverse=True)
+        w = np.maximum(np.bincount(inv.ravel(), weights=w), 0.0)
+        qidx, vidx = ukey // len(x), ukey % len(x)
+    total = np.bincount(qidx, weights=w, minlength=m)
+    w = w / total[qidx]
+    return (np.concatenate([qidx, np.repeat(sq, 3)]),
+            np.concatenate([vidx, sv.ravel()]),
+            np.concatenate([w, sw.ravel()]))
+
+
+# ---------------------------------------------------------------- classes
+class _Interpolator:
+    _scalar = None
+    _batch = None
+    _batch_kw = {}
+
+    def __init__(self, points, values, triangulation=None):
+        if triangulation is None:
+            triangulation = Delaunay(validate_points(points))
+        elif not isinstance(triangulation, Delaunay):
+            raise TypeError("triangulation must be a sizingwb.core.delaunay.Delaunay")
+        self.tri = triangulation
+        vals = np.asarray(values, dtype=float)
+        if vals.ndim != 1 or len(vals) != triangulation.n_vertices:
+            raise ValueError("values must have shape (%d,), got %s"
+                             % (triangulation.n_vertices, vals.shape))
+        if not np.all(np.isfinite(vals)):
+            raise ValueError("values contain NaN or inf")
+        self.values = vals
+        self._vals_list = vals.tolist()
+
+    @property
+    def points(self):
+        return self.tri.points
+
+    def weights(self, u, v):
+        """(vertex indices, weights) at the uv point (u, v).
+
+        Outside the convex hull: two empty arrays.
+        """
+        r = type(self)._scalar(self.tri, float(u), float(v))
+        if r is None:
+            return np.zeros(0, dtype=np.int64), np.zeros(0)
+        return np.asarray(r[0], dtype=np.int64), np.asarray(r[1], dtype=float)
+
+    def value(self, u, v):
+        """Interpolated value at one uv point (fast scalar path); NaN outside."""
+        r = type(self)._scalar(self.tri, float(u), float(v))
+        if r is None:
+            return math.nan
+        vals = self._vals_list
+        return math.fsum(vals[i] * w for i, w in zip(*r))
+
+    def __call__(self, uv):
+        """Interpolated values at (m, 2) uv points; NaN outside the hull."""
+        uv = _check_queries(uv)
+        qidx, vidx, w = type(self)._batch(self.tri, uv, **self._batch_kw)
+        out = np.full(len(uv), np.nan)
+        hit = np.unique(qidx)
+        out[hit] = np.bincount(qidx, weights=w * self.values[vidx], minlength=len(uv))[hit]
+        return out
+
+
+class LinearInterpolator(_Interpolator):
+    """Barycentric interpolation in the containing Delaunay triangle (eq. 1).
+
+    ``LinearInterpolator(points, values)`` triangulates the (n, 2) uv points;
+    ``triangulation=`` shares an existing :class:`Delaunay`.  Calling it on
+    (m, 2) points returns (m,) values, NaN outside the convex hull.
+    """
+    _scalar = staticmethod(barycentric_weights)
+    _batch = staticmethod(barycentric_weights_batch)
+
+
+class NaturalNeighborInterpolator(_Interpolator):
+    """Sibson natural-neighbor interpolation (equations 3 and 4).
+
+    Same interface as :class:`LinearInterpolator`.  C1 away from the data
+    sites, reproduces linear functions exactly, equals the data at the sites.
+    """
+    _scalar = staticmethod(sibson_weights)
+    _batch = staticmethod(sibson_weights_batch)
+    _batch_kw = {"aggregate": False}
