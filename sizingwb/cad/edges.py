@@ -334,6 +334,23 @@ class EdgeMesh:
                          ds * np.log(h1 / h0) / (h1 - h0), ds / h0)
         return np.concatenate([[0.0], np.cumsum(r)])
 
+    @classmethod
+    def _invert(cls, s, h, n):
+        """Arc lengths of the n - 1 interior nodes at equal increments of
+        N(s) = int ds / h, inverted exactly for h linear between samples:
+        h(s) = h0 + m (s - s0) gives h = h0 exp(m (N - N0))."""
+        cum = cls._integral(s, h)
+        targets = np.linspace(0.0, cum[-1], n + 1)[1:-1]
+        j = np.clip(np.searchsorted(cum, targets, side="right") - 1, 0, len(s) - 2)
+        s0, h0, n0 = s[j], h[j], cum[j]
+        ds = s[j + 1] - s0
+        m = (h[j + 1] - h0) / np.where(ds > 0, ds, 1.0)
+        x = targets - n0
+        with np.errstate(over="ignore", invalid="ignore"):
+            curved = np.abs(m * x) > 1e-9
+            step = np.where(curved, h0 * np.expm1(m * x) / np.where(curved, m, 1.0), h0 * x)
+        return np.clip(s0 + step, s0, s[j + 1])
+
     def _segment_count(self, e, s, h):
         n = int(math.ceil(self._integral(s, h)[-1] - 1e-6))
         closed = e.isClosed()
@@ -356,9 +373,7 @@ class EdgeMesh:
 
     def _place(self, e, t, s, h, n, ctype):
         """Edge parameters of n + 1 nodes at equal increments of int ds/h."""
-        cum = self._integral(s, h)
-        targets = np.linspace(0.0, cum[-1], n + 1)[1:-1]
-        sk = np.interp(targets, cum, s)
+        sk = self._invert(s, h, n)
         t0, t1 = t[0], t[-1]
         if ctype in ("Line", "LineSegment"):
             tk = t0 + (t1 - t0) * sk / s[-1]

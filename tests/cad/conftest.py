@@ -20,6 +20,19 @@ HAVE_FREECAD = importlib.util.find_spec("FreeCAD") is not None
 
 if not HAVE_FREECAD:
     collect_ignore_glob = ["test_*.py"]
+else:
+    # Importing FreeCAD prepends every user Mod folder to sys.path; a
+    # Mod/sizingwb link to another checkout would then shadow this one.
+    # Load FreeCAD now, then put this checkout first and import it.
+    import FreeCAD  # noqa: F401
+    _REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    if "sizingwb" in sys.modules and not os.path.abspath(
+            sys.modules["sizingwb"].__file__).startswith(_REPO + os.sep):
+        raise RuntimeError("sizingwb was imported from %s, not from this checkout %s"
+                           % (sys.modules["sizingwb"].__file__, _REPO))
+    sys.path.insert(0, _REPO)
+    import sizingwb  # noqa: E402,F401
+    assert os.path.abspath(sizingwb.__file__).startswith(_REPO + os.sep), sizingwb.__file__
 
 
 def pytest_report_header(config):

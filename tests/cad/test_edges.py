@@ -1,0 +1,288 @@
+"""EdgeMesh and face_boundary: shared nodes, sizing rules, boundary sizes.
+
+Oracles: geometry recomputed in the test (chord lengths, angles at circle
+centers), OCC evaluation through each face (xyz of the boundary uv)."""
+
+import math
+from collections import defaultdict
+
+import numpy as np
+import pytest
+
+FreeCAD = pytest.importorskip("FreeCAD", reason="FreeCAD is not importable")
+Part = pytest.importorskip("Part", reason="FreeCAD's Part module is not importable")
+
+from sizingwb.cad.edges import EdgeMesh, face_boundary  # noqa: E402
+from sizingwb.cad.face import FaceDomain  # noqa: E402
+
+
+def boundaries(shape, em):
+    out = []
+    for i, f in enumerate(shape.Faces):
+        d = FaceDomain(f, "Face%d" % (i + 1))
+        out.append((d, face_boundary(d, em)))
+    return out
+
+
+def segments(points):
+    return np.linalg.norm(np.diff(points, axis=0), axis=1)
+
+
+def per_face_edge_nodes(fb):
+    """{edge id: [xyz sequence]} as seen through one face's loops, where the
+    xyz are evaluated through the face's own surface at the node uv."""
+    d = fb.domain
+    seqs = defaultdict(list)
+    for lp in fb.loops:
+        xyz = d.xyz(lp.uv)
+        k = len(lp.uv)
+        runs = []
+        for i in range(k):
+            e = int(lp.edge_ids[i])
+            if runs and runs[-1][0] == e and runs[-1][2] == i:
+                runs[-1][2] = i + 1
+            else:
+                runs.append([e, i, i + 1])
+        for e, a, b in runs:
+            idx = [j % k for j in range(a, b + 1)]
+            seqs[e].append((xyz[idx], lp.xyz[idx], lp.node_ids[idx]))
+    return seqs
+
+
+@pytest.mark.parametrize("name", ["box", "filleted_box", "plate", "cylinder", "sphere",
+                                  "torus", "cone", "sphere_mirrored"])
+def test_shared_edges_have_identical_nodes_on_both_faces(sample_shapes, name):
+    shape = sample_shapes[name]
+    em = EdgeMesh(shape, 1.3, max_spanning_angle=25)
+    diag = shape.BoundBox.DiagonalLength
+    seen = defaultdict(list)
+    for d, fb in boundaries(shape, em):
+        for e, runs in per_face_edge_nodes(fb).items():
+            for through_face, stored, ids in runs:
+                # Every boundary node maps back through this face's xyz(u, v).
+                assert np.abs(through_face - stored).max() <= 1e-7 * diag
+                seen[e].append((through_face, stored, ids))
+    for e, runs in seen.items():
+        if em.degenerated[e]:
+            continue
+        assert len(runs) == 2, "edge %d seen %d times in a closed solid" % (e, len(runs))
+        (fa, sa, ia), (fb_, sb, ib) = runs
+        if not np.array_equal(ia, ib):
+            fb_, sb, ib = fb_[::-1], sb[::-1], ib[::-1]
+        assert np.array_equal(ia, ib)
+        assert np.abs(sa - sb).max() == 0.0  # the node list belongs to the edge
+        own = em.points[e] if np.array_equal(ia, em.node_ids[e]) else em.points[e][::-1]
+        assert np.array_equal(sa, own)
+
+
+def test_nodes_through_each_face_agree_within_1e12(sample_shapes):
+    # On exact analytic solids both faces reproduce the shared world nodes
+    # through their own pcurves and surfaces.
+    for name in ("box", "filleted_box"):
+        shape = sample_shapes[name]
+        em = EdgeMesh(shape, 0.9)
+        seen = defaultdict(list)
+        for d, fb in boundaries(shape, em):
+            for e, runs in per_face_edge_nodes(fb).items():
+                for through_face, stored, ids in runs:
+                    seen[e].append((through_face, ids))
+        for e, runs in seen.items():
+            if em.degenerated[e]:
+                continue
+            (pa, ia), (pb, ib) = runs
+            if not np.array_equal(ia, ib):
+                pb, ib = pb[::-1], ib[::-1]
+            assert np.array_equal(ia, ib)
+            assert np.abs(pa - pb).max() <= 1e-12 * shape.BoundBox.DiagonalLength, (name, e)
+
+
+def test_vertex_nodes_are_shared_and_ids_consistent(sample_shapes):
+    shape = sample_shapes["filleted_box"]
+    em = EdgeMesh(shape, 1.0)
+    for i in range(len(em.edges)):
+        assert np.array_equal(em.nodes[em.node_ids[i]], em.points[i])
+        assert np.all(np.diff(em.params[i]) > 0)
+    # Each vertex of the solid is exactly one node id, at the vertex point.
+    for v in shape.Vertexes:
+        ends = [em.node_ids[i][j] for i in range(len(em.edges)) for j in (0, -1)
+                if np.linalg.norm(em.points[i][j] - np.array(tuple(v.Point))) < 1e-9]
+        assert len(set(ends)) == 1
+    # Interior nodes are unique to their edge.
+    inner = np.concatenate([ids[1:-1] for ids in em.node_ids])
+    assert len(inner) == len(set(inner.tolist()))
+
+
+def test_global_size_bounds_segments_on_straight_edges(sample_shapes):
+    shape = sample_shapes["box"]
+    h = 1.3
+    em = EdgeMesh(shape, h)
+    for i, e in enumerate(em.edges):
+        seg = segments(em.points[i])
+        assert seg.max() <= h * (1 + 1e-9)
+        assert len(seg) == math.ceil(e.Length / h - 1e-6)
+        assert np.allclose(seg, seg.mean(), rtol=1e-9)  # uniform size: equal spacing
+
+
+def test_spanning_angle_on_circles(sample_shapes):
+    shape = sample_shapes["cylinder"]
+    phi = 12.0
+    em = EdgeMesh(shape, 100.0, max_spanning_angle=phi)
+    circles = 0
+    for i, e in enumerate(em.edges):
+        if type(e.Curve).__name__ != "Circle":
+            continue
+        circles += 1
+        c = np.array(tuple(e.Curve.Center))
+        r = em.points[i] - c
+        r /= np.linalg.norm(r, axis=1)[:, None]
+        ang = np.degrees(np.arccos(np.clip((r[:-1] * r[1:]).sum(1), -1, 1)))
+        assert ang.max() <= phi * (1 + 1e-6)
+        assert ang.min() >= 0.8 * phi  # not needlessly fine either
+        # d_phi = 2 r sin(phi/2) (eq. 8) is the chord of a phi arc.
+        assert segments(em.points[i]).max() <= 2 * e.Curve.Radius * math.sin(math.radians(phi) / 2) * (1 + 1e-6)
+    assert circles == 2
+
+
+def test_min_size_limits_curvature_refinement(sample_shapes):
+    shape = sample_shapes["cylinder"]
+    em = EdgeMesh(shape, 100.0, max_spanning_angle=2.0, min_size=0.5)
+    for i, e in enumerate(em.edges):
+        seg = segments(em.points[i])
+        assert np.all(em.sizes[i] >= 0.5 - 1e-12)
+        assert seg.min() >= 0.5 * (1 - 1.0 / len(seg)) - 1e-9
+
+
+def test_boundary_layer_edge_and_grading(sample_shapes):
+    shape = sample_shapes["box"]  # 10 x 7 x 5
+    g = 1.25
+    layer = shape.Edges[0]
+    alpha = 0.05
+    em = EdgeMesh(shape, 2.0, layer_edges={layer: alpha}, growth_ratio=g)
+    k = em.edge_id(layer)
+    seg = segments(em.points[k])
+    assert seg.max() <= alpha * (1 + 1e-9) and seg.min() >= alpha * 0.99
+    graded = 0
+    for i in range(len(em.edges)):
+        s = segments(em.points[i])
+        ratio = np.maximum(s[1:] / s[:-1], s[:-1] / s[1:])
+        assert ratio.max() <= g * (1 + 1e-3), i
+        if i != k and s.min() < 0.5:
+            graded += 1
+    assert graded == 4  # the four edges meeting the layer edge's two vertices
+    # Across vertices: the first segment of a neighbor edge is close to alpha.
+    ends = set(em.node_ids[k][[0, -1]].tolist())
+    for i in range(len(em.edges)):
+        if i == k:
+            continue
+        s = segments(em.points[i])
+        for j, sj in ((0, s[0]), (-1, s[-1])):
+            if em.node_ids[i][j] in ends:
+                assert sj <= alpha * g * 1.1
+
+
+def test_layer_edges_by_name_and_id(sample_shapes):
+    shape = sample_shapes["box"]
+    a = EdgeMesh(shape, 2.0, layer_edges={"Edge3": 0.2})
+    b = EdgeMesh(shape, 2.0, layer_edges={a.edge_id(shape.Edges[2]): 0.2})
+    k = a.edge_id(shape.Edges[2])
+    assert np.array_equal(a.points[k], b.points[k])
+    assert segments(a.points[k]).max() <= 0.2 * (1 + 1e-9)
+
+
+def test_boundary_sizes_are_mean_adjacent_segment_lengths(sample_shapes):
+    for name in ("plate", "sphere", "cone"):
+        shape = sample_shapes[name]
+        em = EdgeMesh(shape, 0.8, max_spanning_angle=30)
+        for d, fb in boundaries(shape, em):
+            for lp in fb.loops:
+                seg = np.linalg.norm(np.roll(lp.xyz, -1, axis=0) - lp.xyz, axis=1)
+                prev = np.roll(seg, 1)
+                plain = ~lp.pole & ~np.roll(lp.pole, 1)
+                assert np.allclose(lp.sizes[plain], 0.5 * (seg + prev)[plain], rtol=1e-12)
+                assert np.all(lp.sizes > 0)
+            assert fb.uv.shape[0] == fb.sizes.shape[0] == fb.xyz.shape[0]
+
+
+def test_sphere_boundary_poles(sample_shapes):
+    shape = sample_shapes["sphere"]
+    em = EdgeMesh(shape, 0.7)
+    d = FaceDomain(shape.Faces[0])
+    fb = face_boundary(d, em)
+    lp = fb.loops[0]
+    assert lp.pole.sum() >= 8  # both poles subdivided in uv
+    for flag, a, b, ia, ib in zip(lp.pole, lp.xyz, np.roll(lp.xyz, -1, 0),
+                                  lp.node_ids, np.roll(lp.node_ids, -1)):
+        if flag:
+            assert np.array_equal(a, b) and ia == ib
+    # The loop stays counter-clockwise and the poles have distinct uv nodes.
+    x, y = lp.uv[:, 0], lp.uv[:, 1]
+    assert 0.5 * np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y) > 0
+    assert len(np.unique(np.round(lp.uv, 12), axis=0)) == len(lp.uv)
+
+
+def test_every_loop_has_at_least_three_nodes(fc):
+    # A disk bounded by two half circles, with a size larger than the disk.
+    c1 = Part.Edge(Part.ArcOfCircle(Part.Circle(FreeCAD.Vector(), FreeCAD.Vector(0, 0, 1), 1.0),
+                                    0.0, math.pi))
+    c2 = Part.Edge(Part.ArcOfCircle(Part.Circle(FreeCAD.Vector(), FreeCAD.Vector(0, 0, 1), 1.0),
+                                    math.pi, 2 * math.pi))
+    face = Part.Face(Part.Wire([c1, c2]))
+    em = EdgeMesh(face, 50.0)
+    fb = face_boundary(FaceDomain(face), em)
+    assert len(fb.loops[0].uv) >= 3
+
+
+def test_face_list_input_shares_nodes(sample_shapes):
+    box = sample_shapes["box"]
+    a, b = box.Faces[0], box.Faces[2]
+    common = [e for e in a.Edges if any(e.isSame(x) for x in b.Edges)]
+    assert len(common) == 1
+    em = EdgeMesh([a, b], 1.1)
+    assert len(em.edges) == 7
+    k = em.edge_id(common[0])
+    fa = face_boundary(FaceDomain(a), em)
+    fb = face_boundary(FaceDomain(b), em)
+    def ids(fbnd):  # both end nodes of every segment on edge k
+        return set(np.concatenate([np.r_[lp.node_ids[lp.edge_ids == k],
+                                         np.roll(lp.node_ids, -1)[lp.edge_ids == k]]
+                                   for lp in fbnd.loops]).tolist())
+    ids_a, ids_b = ids(fa), ids(fb)
+    assert ids_a == ids_b == set(em.node_ids[k].tolist())
+
+
+def test_bad_arguments(sample_shapes):
+    box = sample_shapes["box"]
+    with pytest.raises(ValueError):
+        EdgeMesh(box, 0.0)
+    with pytest.raises(ValueError):
+        EdgeMesh(box, -1.0)
+    with pytest.raises(TypeError):
+        EdgeMesh(box, "big")
+    with pytest.raises(ValueError):
+        EdgeMesh(box, 1.0, min_size=2.0)
+    with pytest.raises(ValueError):
+        EdgeMesh(box, 1.0, max_spanning_angle=0)
+    with pytest.raises(ValueError):
+        EdgeMesh(box, 1.0, max_spanning_angle=200)
+    with pytest.raises(ValueError):
+        EdgeMesh(box, 1.0, growth_ratio=1.0)
+    with pytest.raises(ValueError):
+        EdgeMesh([], 1.0)
+    with pytest.raises(TypeError):
+        EdgeMesh(box.Edges[0], 1.0)
+    with pytest.raises(TypeError):
+        EdgeMesh("Face1", 1.0)
+    other = Part.makeBox(1, 1, 1, FreeCAD.Vector(50, 0, 0)).Edges[0]
+    with pytest.raises(ValueError, match="not on the given faces"):
+        EdgeMesh(box, 1.0, layer_edges={other: 0.1})
+    with pytest.raises(ValueError):
+        EdgeMesh(box, 1.0, layer_edges={box.Edges[0]: 0.0})
+    with pytest.raises(ValueError):
+        EdgeMesh(box, 1.0, layer_edges={"Edge99": 0.1})
+    em = EdgeMesh(box.Faces[0], 1.0)
+    foreign = [e for e in box.Edges if not any(e.isSame(x) for x in box.Faces[0].Edges)]
+    with pytest.raises(ValueError, match="not on the given faces"):
+        em.edge_id(foreign[0])
+    # A face from another box: its edges are not in this mesh.
+    with pytest.raises(ValueError):
+        face_boundary(FaceDomain(Part.makeBox(2, 2, 2).Faces[0]), em)
