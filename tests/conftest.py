@@ -5,6 +5,8 @@
   when FreeCAD is not importable otherwise (nothing is imported here). In a
   virtualenv (``.venv-np2``) it is never added: tests/core must run without
   FreeCAD.
+* Outside tests/core, FreeCAD is imported before the first test module, so
+  an ``import Part`` that comes first cannot crash the interpreter.
 * When only tests/core is collected, every core test fails if FreeCAD, Part
   or Qt got imported: ``sizingwb.core`` must stay pure Python + numpy.
 * Fixtures: ``repo_root``, ``shared_models_dir`` (skips when ../shared/models
@@ -43,6 +45,20 @@ def _add_freecad_to_path():
 _add_freecad_to_path()
 
 
+def pytest_collect_file(file_path, parent):
+    """Import FreeCAD before any test module outside tests/core is imported:
+    on 0.20, ``import Part`` before ``import FreeCAD`` kills the interpreter
+    with a segmentation fault."""
+    if "FreeCAD" in sys.modules or file_path.suffix != ".py":
+        return None
+    try:
+        Path(file_path).resolve().relative_to(REPO_ROOT / "tests" / "core")
+    except ValueError:
+        if importlib.util.find_spec("FreeCAD") is not None:
+            importlib.import_module("FreeCAD")
+    return None
+
+
 # --- tests/core never loads FreeCAD or Qt -----------------------------------
 
 _ONLY_CORE = pytest.StashKey[bool]()
@@ -56,18 +72,28 @@ def _is_core_item(item):
     return True
 
 
+def _freecad_modules_loaded():
+    return {m for m in FREECAD_MODULES if m in sys.modules}
+
+
 def pytest_collection_modifyitems(session, config, items):
     # With other folders in the same run their imports would be blamed on core.
-    config.stash[_ONLY_CORE] = bool(items) and all(_is_core_item(i) for i in items)
+    only_core = bool(items) and all(_is_core_item(i) for i in items)
+    config.stash[_ONLY_CORE] = only_core
+    if only_core and _freecad_modules_loaded():
+        raise pytest.UsageError(
+            "sizingwb.core layering: collecting tests/core imported "
+            + ", ".join(sorted(_freecad_modules_loaded())))
 
 
 @pytest.fixture(autouse=True)
 def _core_stays_free_of_freecad(request):
+    before = _freecad_modules_loaded()
     yield
     if request.config.stash.get(_ONLY_CORE, False) and _is_core_item(request.node):
-        loaded = [m for m in FREECAD_MODULES if m in sys.modules]
+        loaded = _freecad_modules_loaded() - before
         if loaded:
-            pytest.fail(f"sizingwb.core layering: {', '.join(loaded)} imported during tests/core")
+            pytest.fail(f"sizingwb.core layering: this test imported {', '.join(sorted(loaded))}")
 
 
 # --- fixtures ---------------------------------------------------------------
