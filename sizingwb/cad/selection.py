@@ -30,7 +30,8 @@ def _sub_shape(obj, sub, kind):
     if not isinstance(sub, str):
         raise TypeError("sub-element name must be a string, got %r" % (sub,))
     if not sub.startswith(kind):
-        raise TypeError("%s.%s is not a %s" % (_obj_name(obj), sub, kind.lower()))
+        raise TypeError("%s.%s is not %s" % (_obj_name(obj), sub,
+                                             "a face" if kind == "Face" else "an edge"))
     try:
         index = int(sub[len(kind):])
     except ValueError:
