@@ -93,11 +93,15 @@ build_venv() {
         return 0
     fi
     local py
-    py="$(command -v python3)"
-    # Debian's own python3 needs python3-venv for `-m venv` (pyenv's does not).
-    if ! "$py" -c 'import ensurepip, venv' >/dev/null 2>&1; then
-        apt_install_missing python3-venv
+    py="$(command -v python3 || true)"
+    if [ -z "$py" ]; then
+        echo "setup: no python3 on PATH for $VENV" >&2
+        exit 1
     fi
+    # Debian's own python3 needs python3-venv for `-m venv` (pyenv's does not).
+    case "$(readlink -f "$py")" in
+        /usr/bin/*) apt_install_missing python3-venv ;;
+    esac
     log "building $VENV with $py ($("$py" -V 2>&1)): numpy>=2, pytest"
     rm -rf "$VENV"
     "$py" -m venv "$VENV"
