@@ -57,19 +57,20 @@ class _OccEvaluator:
         self._s = surface
 
     def d1(self, u, v):
-        s = self._s
-        m = len(u)
-        out = np.empty((3, m, 3))
-        value, dn = s.value, s.getDN
-        for i in range(m):
-            ui, vi = float(u[i]), float(v[i])
+        value, dn = self._s.value, self._s.getDN
+        rows = []
+        for ui, vi in zip(u.tolist(), v.tolist()):
             p = value(ui, vi)
             a = dn(ui, vi, 1, 0)
             b = dn(ui, vi, 0, 1)
-            out[0, i] = (p.x, p.y, p.z)
-            out[1, i] = (a.x, a.y, a.z)
-            out[2, i] = (b.x, b.y, b.z)
-        return out[0], out[1], out[2]
+            rows.append((p.x, p.y, p.z, a.x, a.y, a.z, b.x, b.y, b.z))
+        out = np.array(rows, dtype=float).reshape(len(rows), 9)
+        return out[:, 0:3], out[:, 3:6], out[:, 6:9]
+
+    def d1_at(self, u, v):
+        s = self._s
+        p, a, b = s.value(u, v), s.getDN(u, v, 1, 0), s.getDN(u, v, 0, 1)
+        return (p.x, p.y, p.z), (a.x, a.y, a.z), (b.x, b.y, b.z)
 
 
 class _FaceEvaluator(_OccEvaluator):
@@ -81,17 +82,18 @@ class _FaceEvaluator(_OccEvaluator):
         self._f = face
 
     def d1(self, u, v):
+        rows = []
+        for ui, vi in zip(u.tolist(), v.tolist()):
+            (p, a, b) = self.d1_at(ui, vi)
+            rows.append(p + a + b)
+        out = np.array(rows, dtype=float).reshape(len(rows), 9)
+        return out[:, 0:3], out[:, 3:6], out[:, 6:9]
+
+    def d1_at(self, u, v):
         f = self._f
-        m = len(u)
-        out = np.empty((3, m, 3))
-        for i in range(m):
-            ui, vi = float(u[i]), float(v[i])
-            p = f.valueAt(ui, vi)
-            a, b = f.derivative1At(ui, vi)
-            out[0, i] = (p.x, p.y, p.z)
-            out[1, i] = (a.x, a.y, a.z)
-            out[2, i] = (b.x, b.y, b.z)
-        return out[0], out[1], out[2]
+        p = f.valueAt(u, v)
+        a, b = f.derivative1At(u, v)
+        return (p.x, p.y, p.z), (a.x, a.y, a.z), (b.x, b.y, b.z)
 
 
 def _vec(p):
@@ -103,6 +105,10 @@ class _Frame:
 
     def __init__(self, o, x, y, z):
         self.o, self.x, self.y, self.z = o, x, y, z
+
+    def tuples(self):
+        """(o, x, y, z) as float tuples, for the scalar paths."""
+        return tuple(tuple(float(c) for c in a) for a in (self.o, self.x, self.y, self.z))
 
     def orthonormal(self, tol=1e-9):
         a = np.array([self.x, self.y, self.z])
@@ -129,6 +135,11 @@ class _PlaneEvaluator:
         p = f.o + u[:, None] * f.x + v[:, None] * f.y
         return p, np.broadcast_to(f.x, p.shape), np.broadcast_to(f.y, p.shape)
 
+    def d1_at(self, u, v):
+        o, x, y, _ = self.t
+        return ((o[0] + u * x[0] + v * y[0], o[1] + u * x[1] + v * y[1],
+                 o[2] + u * x[2] + v * y[2]), x, y)
+
 
 class _CylinderEvaluator:
     # S = O + r (cos u X + sin u Y) + v Z
@@ -147,6 +158,15 @@ class _CylinderEvaluator:
         rad, drad = _radial(f, u)
         p = f.o + r * rad + v[:, None] * f.z
         return p, r * drad, np.broadcast_to(f.z, p.shape)
+
+    def d1_at(self, u, v):
+        o, x, y, z = self.t
+        r = self.r
+        c, s = math.cos(u), math.sin(u)
+        rad = [c * x[k] + s * y[k] for k in range(3)]
+        p = tuple(o[k] + r * rad[k] + v * z[k] for k in range(3))
+        su = tuple(r * (c * y[k] - s * x[k]) for k in range(3))
+        return p, su, z
 
 
 class _ConeEvaluator:
@@ -179,6 +199,16 @@ class _ConeEvaluator:
         p = f.o + rv * rad + (v * self.ca)[:, None] * f.z
         return p, rv * drad, self.sa * rad + self.ca * f.z
 
+    def d1_at(self, u, v):
+        o, x, y, z = self.t
+        c, s = math.cos(u), math.sin(u)
+        rad = [c * x[k] + s * y[k] for k in range(3)]
+        rv = self.rr + v * self.sa
+        p = tuple(o[k] + rv * rad[k] + v * self.ca * z[k] for k in range(3))
+        su = tuple(rv * (c * y[k] - s * x[k]) for k in range(3))
+        sv = tuple(self.sa * rad[k] + self.ca * z[k] for k in range(3))
+        return p, su, sv
+
 
 class _SphereEvaluator:
     # S = O + r cos v (cos u X + sin u Y) + r sin v Z
@@ -199,6 +229,17 @@ class _SphereEvaluator:
         cv, sv = np.cos(v)[:, None], np.sin(v)[:, None]
         p = f.o + r * (cv * rad + sv * f.z)
         return p, r * cv * drad, r * (-sv * rad + cv * f.z)
+
+    def d1_at(self, u, v):
+        o, x, y, z = self.t
+        r = self.r
+        c, s = math.cos(u), math.sin(u)
+        cv, sv = math.cos(v), math.sin(v)
+        rad = [c * x[k] + s * y[k] for k in range(3)]
+        p = tuple(o[k] + r * (cv * rad[k] + sv * z[k]) for k in range(3))
+        su = tuple(r * cv * (c * y[k] - s * x[k]) for k in range(3))
+        sv_ = tuple(r * (cv * z[k] - sv * rad[k]) for k in range(3))
+        return p, su, sv_
 
 
 class _TorusEvaluator:
@@ -222,6 +263,17 @@ class _TorusEvaluator:
         rv = big + small * cv
         p = f.o + rv * rad + small * sv * f.z
         return p, rv * drad, small * (-sv * rad + cv * f.z)
+
+    def d1_at(self, u, v):
+        o, x, y, z = self.t
+        c, s = math.cos(u), math.sin(u)
+        cv, sv = math.cos(v), math.sin(v)
+        rad = [c * x[k] + s * y[k] for k in range(3)]
+        rv = self.big + self.small * cv
+        p = tuple(o[k] + rv * rad[k] + self.small * sv * z[k] for k in range(3))
+        su = tuple(rv * (c * y[k] - s * x[k]) for k in range(3))
+        sv_ = tuple(self.small * (cv * z[k] - sv * rad[k]) for k in range(3))
+        return p, su, sv_
 
 
 _ANALYTIC = {
@@ -248,6 +300,12 @@ def _agrees(ev, face, scale):
         return False
     ref = _FaceEvaluator(face)
     q, qu, qv = ref.d1(u, v)
+    try:
+        one = np.array(ev.d1_at(float(u[0]), float(v[0])))
+    except Exception:
+        return False
+    if np.abs(one - np.array([q[0], qu[0], qv[0]])).max() > 1e-9 * max(scale, 1.0, float(np.abs(qu).max()), float(np.abs(qv).max())):
+        return False
     tol = 1e-9 * max(scale, 1.0)
     dscale = max(1.0, float(np.abs(qu).max()), float(np.abs(qv).max()))
     return (np.abs(p - q).max() <= tol
@@ -266,6 +324,8 @@ def _make_evaluator(face, scale):
         try:
             ev = cls(surface)
             frame = getattr(ev, "f", None)
+            if frame is not None:
+                ev.t = frame.tuples()
             if (frame is None or frame.orthonormal()) and _agrees(ev, face, scale):
                 return ev
         except Exception:
@@ -568,18 +628,31 @@ class FaceDomain:
 
     # -- evaluation (scalar) -----------------------------------------------
 
+    def d1_at(self, u, v):
+        """(xyz, xu, xv) at one uv point, as 3-tuples of floats (world)."""
+        return self._ev.d1_at(float(u), float(v))
+
     def xyz_at(self, u, v):
         """World point of (u, v) as a tuple (x, y, z)."""
-        p = self._ev.d1(np.array([u], float), np.array([v], float))[0][0]
-        return (float(p[0]), float(p[1]), float(p[2]))
+        return self._ev.d1_at(float(u), float(v))[0]
 
     def metric_at(self, u, v):
         """(E, F, G) at one uv point, as floats."""
-        return tuple(float(x) for x in self.metric(np.array([[u, v]], float))[0])
+        _, a, b = self._ev.d1_at(float(u), float(v))
+        return (a[0] * a[0] + a[1] * a[1] + a[2] * a[2],
+                a[0] * b[0] + a[1] * b[1] + a[2] * b[2],
+                b[0] * b[0] + b[1] * b[1] + b[2] * b[2])
 
     def normal_at(self, u, v):
         """Unit outward normal at one uv point, as a tuple."""
-        return tuple(float(x) for x in self.normal(np.array([[u, v]], float))[0])
+        _, a, b = self._ev.d1_at(float(u), float(v))
+        n = (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+        ln = math.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])
+        if not ln > 1e-12 * math.sqrt((a[0] ** 2 + a[1] ** 2 + a[2] ** 2)
+                                      * (b[0] ** 2 + b[1] ** 2 + b[2] ** 2)) or ln == 0:
+            return tuple(float(c) for c in self.normal(np.array([[u, v]], float))[0])
+        k = -1.0 / ln if self.reversed else 1.0 / ln
+        return (n[0] * k, n[1] * k, n[2] * k)
 
     # -- domain --------------------------------------------------------------
 

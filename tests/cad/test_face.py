@@ -186,13 +186,21 @@ def test_analytic_closed_forms_agree_with_occ(sample_shapes):
     assert kinds == {"plane", "cylinder", "cone", "sphere", "torus"}
 
 
-def test_scalar_versions_match_vectorised(sample_shapes):
-    f = sample_shapes["torus_placed"].Faces[0]
-    d = FaceDomain(f)
-    u, v = 1.1, 2.3
-    assert np.allclose(d.xyz_at(u, v), tuple(f.valueAt(u, v)))
-    assert np.allclose(d.normal_at(u, v), tuple(f.normalAt(u, v)))
-    assert np.allclose(d.metric_at(u, v), d.metric(np.array([[u, v]]))[0])
+def test_scalar_versions_match_occ(sample_shapes):
+    from sizingwb.cad import shapes
+    extra = {"patch": shapes.bspline_patch()}
+    rng = np.random.default_rng(8)
+    for name, shape, f in list(all_faces(sample_shapes)) + list(all_faces(extra)):
+        d = FaceDomain(f, name)
+        for u, v in d.sample_interior(3, rng):
+            p, a, b = d.d1_at(u, v)
+            (q,), (qa,), (qb,) = occ_d1(f, [(u, v)])
+            assert np.allclose(p, q, atol=1e-10 * d.scale), name
+            assert np.allclose(a, qa, atol=1e-10 * d.scale) and np.allclose(b, qb, atol=1e-10 * d.scale), name
+            assert np.allclose(d.xyz_at(u, v), q, atol=1e-10 * d.scale), name
+            assert np.allclose(d.normal_at(u, v), tuple(f.normalAt(u, v)), atol=1e-9), name
+            E, F, G = d.metric_at(u, v)
+            assert np.allclose([E, F, G], [qa @ qa, qa @ qb, qb @ qb], rtol=1e-9, atol=1e-12), name
 
 
 def _distance_to_loops(d, uv):
