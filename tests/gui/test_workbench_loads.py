@@ -38,6 +38,8 @@ result["toolbar_items"] = wb.getToolbarItems().get("Sizing")
 import sizingwb, sizingwb.gui.workbench as sw
 result["file"] = os.path.realpath(sizingwb.__file__)
 result["commands"] = list(sw.COMMANDS)
+result["menu_name"] = sw.MENU_NAME
+result["menus"] = wb.listMenus()
 """
 
 
@@ -60,3 +62,5 @@ def test_workbench_loads_in_gui(run_freecad, fc_user_home, repo_root):
 
     assert "Sizing" in r["toolbars"]
     assert r["toolbar_items"] == r["commands"]  # every listed command, in order
+    if r["commands"]:  # FreeCAD creates no menu for an empty command list
+        assert r["menu_name"] in r["menus"]
