@@ -203,17 +203,21 @@ def run_freecad(tmp_path):
             cmd = ["xvfb-run", "-a", "freecad", str(script)]
         else:
             cmd = ["freecadcmd", str(script)]
-        proc = subprocess.Popen(
-            cmd, cwd=work, env=env, stdin=subprocess.DEVNULL,
-            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True,
-        )
-        try:
-            out, _ = proc.communicate(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            out, _ = proc.communicate()
-            pytest.fail(f"{' '.join(cmd)} timed out after {timeout} s\n{out.decode(errors='replace')}")
-        output = out.decode(errors="replace")
+        for attempt in range(3):
+            proc = subprocess.Popen(
+                cmd, cwd=work, env=env, stdin=subprocess.DEVNULL,
+                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True,
+            )
+            try:
+                out, _ = proc.communicate(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                out, _ = proc.communicate()
+                pytest.fail(f"{' '.join(cmd)} timed out after {timeout} s\n{out.decode(errors='replace')}")
+            output = out.decode(errors="replace")
+            # `xvfb-run -a` can lose the race for a display number to another run.
+            if not (gui and "Xvfb failed to start" in output):
+                break
         result = {}
         if result_path.exists():
             result = json.loads(result_path.read_text(encoding="utf-8"))
