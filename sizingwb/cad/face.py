@@ -9,8 +9,11 @@ without FreeCAD types:
 * seams (an edge occurring twice in one loop, with two pcurves) and poles
   (degenerated edges: a uv segment that maps to one world point);
 * vectorised surface evaluation: `xyz(uv)`, `normal(uv)`, `metric(uv)` on
-  (m, 2) uv arrays, closed form in numpy for planes, cylinders, cones, spheres
-  and tori, OCC per point otherwise; plus scalar `*_at(u, v)` versions;
+  (m, 2) uv arrays, closed form in numpy for planes, cylinders, cones, spheres,
+  tori and non-periodic (rational) BSplines, OCC per point otherwise; plus
+  scalar `*_at(u, v)` versions (pure-Python closed forms, else OCC).  Every
+  closed form is checked against OCC at a few points when the domain is built
+  and replaced by OCC evaluation if it disagrees;
 * `inside(uv)` and `sample_interior(n, rng)`.
 
 Orientation convention.  OCC parameterises a face by its surface S(u, v); its
@@ -276,12 +279,97 @@ class _TorusEvaluator:
         return p, su, sv_
 
 
+def _basis_d1(knots, p, n_poles, t):
+    """Nonzero B-spline basis functions of degree p and their derivatives at
+    t (m,): returns (first index (m,), N (m, p+1), dN (m, p+1))."""
+    m = len(t)
+    span = np.clip(np.searchsorted(knots, t, side="right") - 1, p, n_poles - 1)
+    left = np.empty((p + 1, m))
+    right = np.empty((p + 1, m))
+    N = np.zeros((p + 1, m))
+    N[0] = 1.0
+    lower = N[:1].copy()
+    for j in range(1, p + 1):
+        left[j] = t - knots[span + 1 - j]
+        right[j] = knots[span + j] - t
+        saved = np.zeros(m)
+        for r in range(j):
+            den = right[r + 1] + left[j - r]
+            temp = np.divide(N[r], den, out=np.zeros(m), where=den != 0)
+            N[r] = saved + right[r + 1] * temp
+            saved = left[j - r] * temp
+        N[j] = saved
+        if j == p - 1:
+            lower = N[:p].copy()
+    dN = np.zeros((p + 1, m))
+    if p > 0:
+        if p == 1:
+            lower = np.ones((1, m))
+        for r in range(p + 1):
+            if r >= 1:
+                den = knots[span + r] - knots[span - p + r]
+                dN[r] += p * np.divide(lower[r - 1], den, out=np.zeros(m), where=den != 0)
+            if r <= p - 1:
+                den = knots[span + r + 1] - knots[span - p + r + 1]
+                dN[r] -= p * np.divide(lower[r], den, out=np.zeros(m), where=den != 0)
+    return span - p, N.T, dN.T
+
+
+class _BSplineEvaluator:
+    """Closed-form (numpy) evaluation of a non-periodic, possibly rational,
+    BSpline surface; the scalar path stays with OCC."""
+
+    kind = "bspline"
+
+    def __init__(self, surface):
+        if surface.isUPeriodic() or surface.isVPeriodic():
+            raise ValueError("periodic BSpline: use OCC")
+        self._occ = _OccEvaluator(surface)
+        self.p, self.q = int(surface.UDegree), int(surface.VDegree)
+        self.ku = np.repeat(np.array(surface.getUKnots(), float),
+                            np.array(surface.getUMultiplicities(), int))
+        self.kv = np.repeat(np.array(surface.getVKnots(), float),
+                            np.array(surface.getVMultiplicities(), int))
+        poles = np.array([[tuple(P) for P in row] for row in surface.getPoles()], float)
+        w = np.array(surface.getWeights(), float).reshape(poles.shape[:2])
+        self.nu, self.nv = poles.shape[:2]
+        if len(self.ku) != self.nu + self.p + 1 or len(self.kv) != self.nv + self.q + 1:
+            raise ValueError("unexpected knot vector length")
+        self.pw = np.concatenate([poles * w[..., None], w[..., None]], axis=2)
+
+    def d1(self, u, v):
+        out = [np.empty((len(u), 3)) for _ in range(3)]
+        step = 8192
+        for s in range(0, len(u), step):
+            iu, nu_, du_ = _basis_d1(self.ku, self.p, self.nu, u[s:s + step])
+            iv, nv_, dv_ = _basis_d1(self.kv, self.q, self.nv, v[s:s + step])
+            a = iu[:, None] + np.arange(self.p + 1)
+            b = iv[:, None] + np.arange(self.q + 1)
+            g = self.pw[a[:, :, None], b[:, None, :]]  # (m, p+1, q+1, 4)
+            # contract over the v index, then the u index (batched matmul)
+            tv = np.matmul(nv_[:, None, None, :], g)[:, :, 0, :]   # (m, p+1, 4)
+            tdv = np.matmul(dv_[:, None, None, :], g)[:, :, 0, :]
+            A = np.matmul(nu_[:, None, :], tv)[:, 0, :]
+            Au = np.matmul(du_[:, None, :], tv)[:, 0, :]
+            Av = np.matmul(nu_[:, None, :], tdv)[:, 0, :]
+            w = A[:, 3:4]
+            P = A[:, :3] / w
+            out[0][s:s + step] = P
+            out[1][s:s + step] = (Au[:, :3] - P * Au[:, 3:4]) / w
+            out[2][s:s + step] = (Av[:, :3] - P * Av[:, 3:4]) / w
+        return out[0], out[1], out[2]
+
+    def d1_at(self, u, v):
+        return self._occ.d1_at(u, v)
+
+
 _ANALYTIC = {
     "Plane": _PlaneEvaluator,
     "Cylinder": _CylinderEvaluator,
     "Cone": _ConeEvaluator,
     "Sphere": _SphereEvaluator,
     "Toroid": _TorusEvaluator,
+    "BSplineSurface": _BSplineEvaluator,
 }
 
 
@@ -434,7 +522,8 @@ class FaceDomain:
     poles : list[(LoopEdge, xyz)]   degenerated edges and their world point
     bounds : (umin, umax, vmin, vmax) uv box containing every loop
     periods : (pu or None, pv or None)
-    evaluator_kind : str            "plane", "cylinder", ..., "occ" or "face"
+    evaluator_kind : str            "plane", "cylinder", "cone", "sphere",
+                                    "torus", "bspline", "occ" or "face"
     scale : float                   bounding-box diagonal of the face (world)
     """
 

@@ -266,3 +266,30 @@ def test_signed_area_orientation():
     sq = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
     assert signed_area(sq) == pytest.approx(1.0)
     assert signed_area(sq[::-1]) == pytest.approx(-1.0)
+
+
+def test_bspline_closed_form_agrees_with_occ(fc):
+    from sizingwb.cad import shapes
+    rational = Part.makeCylinder(2, 5).toNurbs().Faces[0].Surface.copy()
+    rational.setUNotPeriodic()  # weights 1, 0.5, ...: a rational, clamped NURBS
+    faces = {"patch": shapes.bspline_patch(), "rational": rational.toShape()}
+    rng = np.random.default_rng(9)
+    for name, f in faces.items():
+        d = FaceDomain(f, name)
+        assert d.evaluator_kind == "bspline", name
+        u0, u1, v0, v1 = f.ParameterRange
+        uv = np.column_stack([u0 + (u1 - u0) * rng.random(50), v0 + (v1 - v0) * rng.random(50)])
+        uv[:4] = [[u0, v0], [u1, v1], [u0, v1], [u1, v0]]  # the knot-vector ends
+        p, a, b = d.d1(uv)
+        q, qa, qb = occ_d1(f, uv)
+        assert np.allclose(p, q, atol=1e-10 * d.scale), name
+        assert np.allclose(a, qa, atol=1e-9 * d.scale), name
+        assert np.allclose(b, qb, atol=1e-9 * d.scale), name
+
+
+def test_periodic_bspline_falls_back_to_occ(fc):
+    f = Part.makeTorus(5, 1).toNurbs().Faces[0]
+    d = FaceDomain(f)
+    assert d.evaluator_kind == "occ"
+    uv = d.sample_interior(5, np.random.default_rng(10))
+    assert np.allclose(d.xyz(uv), occ_d1(f, uv)[0], atol=1e-10 * d.scale)
