@@ -179,7 +179,8 @@ class Delaunay:
         What to do with an initial point that coincides exactly with an
         earlier one.  ``"error"`` raises :class:`DuplicatePointError`;
         ``"merge"`` leaves the duplicate out of the triangulation and records
-        ``vertex_map[i] = j`` (j the vertex it coincides with).
+        ``vertex_map[i] = j``, j the lowest index of the points it coincides
+        with.
     seed : int
         Seed of the randomized insertion order (results are deterministic).
     """
@@ -200,17 +201,26 @@ class Delaunay:
         self._grid = None
         self._version = 0
         self._cache = None
-        self._vmap = list(range(len(arr)))
+        self._vmap = []
         self._rand = random.Random(seed)
         self._build(arr, on_duplicate, seed)
 
     # ------------------------------------------------------------ building
     def _build(self, arr, on_duplicate, seed):
         n = len(arr)
+        # exact duplicates are found up front so that the lowest index wins
+        _, first, inverse = np.unique(arr, axis=0, return_index=True, return_inverse=True)
+        keep = first[inverse.ravel()]
+        dup = np.nonzero(keep != np.arange(n))[0]
+        if len(dup) and on_duplicate == "error":
+            i = int(dup[0])
+            raise DuplicatePointError(arr[i, 0], arr[i, 1], int(keep[i]))
+        self._vmap = keep.tolist()
+        skip = set(dup.tolist())
         self._x = arr[:, 0].tolist()
         self._y = arr[:, 1].tolist()
         self._vt = [-1] * n
-        order = spatial_order(arr, seed).tolist()
+        order = [i for i in spatial_order(arr, seed).tolist() if i not in skip]
         # first three points that are not collinear start the triangulation
         x, y = self._x, self._y
         i0 = order[0]
@@ -229,14 +239,8 @@ class Delaunay:
         self._start_triangle(i0, i1, i2)
         used = {i0, i1, i2}
         for i in order:
-            if i in used:
-                continue
-            try:
+            if i not in used:
                 self._insert_vertex(i)
-            except DuplicatePointError as exc:
-                if on_duplicate == "error":
-                    raise DuplicatePointError(x[i], y[i], exc.vertex) from None
-                self._vmap[i] = exc.vertex
 
     def _start_triangle(self, a, b, c):
         # triangle 0 = (a, b, c); ghosts 1..3 across its edges

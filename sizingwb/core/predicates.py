@@ -121,7 +121,8 @@ def orient2d_batch(ax, ay, bx, by, cx, cy):
     detleft = (ax - cx) * (by - cy)
     detright = (ay - cy) * (bx - cx)
     det = detleft - detright
-    unsure = np.abs(det) <= _CCW_BOUND * (np.abs(detleft) + np.abs(detright))
+    # written as a negation so that NaN counts as unsure and is reported
+    unsure = ~(np.abs(det) > _CCW_BOUND * (np.abs(detleft) + np.abs(detright)))
     if np.any(unsure):
         _check_finite(ax, ay, bx, by, cx, cy)
         det = det.copy()
@@ -148,7 +149,7 @@ def incircle_batch(ax, ay, bx, by, cx, cy, dx, dy):
     permanent = ((np.abs(bdx * cdy) + np.abs(cdx * bdy)) * alift
                  + (np.abs(cdx * ady) + np.abs(adx * cdy)) * blift
                  + (np.abs(adx * bdy) + np.abs(bdx * ady)) * clift)
-    unsure = np.abs(det) <= _ICC_BOUND * permanent
+    unsure = ~(np.abs(det) > _ICC_BOUND * permanent)
     if np.any(unsure):
         _check_finite(ax, ay, bx, by, cx, cy, dx, dy)
         det = det.copy()

@@ -1,0 +1,128 @@
+"""Background mesh: corner sizes, the epsilon test, bounds and bad input."""
+
+import math
+
+import numpy as np
+import pytest
+
+from sizingwb.core.background import BackgroundMesh
+
+
+def ring_mesh(method="natural"):
+    bm = BackgroundMesh((0.0, 10.0, 0.0, 4.0), interpolation=method)
+    for k in range(40):
+        t = 2 * math.pi * k / 40
+        bm.add_vertex(5 + math.cos(t), 2 + math.sin(t), 0.1)
+    for u in np.linspace(0, 10, 11):
+        bm.add_vertex(u, 0.0, 1.0)
+        bm.add_vertex(u, 4.0, 1.0)
+    return bm
+
+
+def test_corner_sizes_are_nearest_vertex_sizes():
+    bm = BackgroundMesh((0.0, 1.0, 0.0, 1.0))
+    bm.add_vertex(0.2, 0.2, 0.5)
+    bm.add_vertex(0.9, 0.9, 2.0)
+    bm.add_vertex(0.8, 0.1, 1.0)
+    pts, sizes, src = bm.points, bm.sizes, bm.sources
+    assert list(src[:4]) == ["corner"] * 4
+    real = pts[4:]
+    for k in range(4):
+        nearest = np.argmin(np.linalg.norm(real - pts[k], axis=1))
+        assert sizes[k] == sizes[4 + nearest]
+
+
+def test_corners_never_dominate_the_interior():
+    bm = ring_mesh()
+    rng = np.random.default_rng(0)
+    uv = rng.random((5000, 2)) * [10, 4]
+    d = bm.sizes_at(uv)
+    real = bm.sizes[4:]
+    assert d.min() >= real.min() - 1e-12
+    assert d.max() <= real.max() + 1e-12
+
+
+@pytest.mark.parametrize("method", ["natural", "linear"])
+def test_scalar_and_batched_sizes_agree(method):
+    bm = ring_mesh(method)
+    uv = np.random.default_rng(1).random((500, 2)) * [10, 4]
+    batch = bm.sizes_at(uv)
+    scalar = np.array([bm.size_at(u, v) for u, v in uv])
+    np.testing.assert_allclose(batch, scalar, rtol=1e-12)
+    other = "linear" if method == "natural" else "natural"
+    assert not np.allclose(bm.sizes_at(uv, method=other), batch)
+
+
+def test_sizes_at_vertices_are_exact():
+    bm = ring_mesh()
+    pts, sizes = bm.points[4:], bm.sizes[4:]
+    np.testing.assert_allclose(bm.sizes_at(pts), sizes, rtol=1e-13)
+    np.testing.assert_allclose(bm.sizes_at(pts, method="linear"), sizes, rtol=1e-13)
+
+
+def test_would_change_is_the_epsilon_test():
+    bm = ring_mesh()
+    u, v = 5.0, 3.5
+    d = bm.size_at(u, v)
+    assert not bm.would_change(u, v, d * 1.04, epsilon=0.05)
+    assert bm.would_change(u, v, d * 1.2, epsilon=0.05)
+    assert bm.would_change(u, v, d * 0.8, epsilon=0.05)
+    n = len(bm)
+    assert not bm.insert_if_changes(u, v, d * 1.01, epsilon=0.05, source="test")
+    assert len(bm) == n
+    assert bm.insert_if_changes(u, v, d * 0.5, epsilon=0.05, source="test")
+    assert len(bm) == n + 1
+    assert bm.size_at(u, v) == pytest.approx(d * 0.5)
+    assert bm.sources[-1] == "test"
+
+
+def test_insert_with_reused_cavity_equals_plain_insertion():
+    rng = np.random.default_rng(2)
+    a, b = ring_mesh(), ring_mesh()
+    for u, v in rng.random((60, 2)) * [10, 4]:
+        size = 0.05 + rng.random()
+        inserted = a.insert_if_changes(u, v, size, epsilon=0.0, source="x")
+        assert inserted
+        b.add_vertex(u, v, size, source="x")
+    uv = rng.random((300, 2)) * [10, 4]
+    np.testing.assert_allclose(a.sizes_at(uv), b.sizes_at(uv), rtol=1e-12)
+    ta = {tuple(sorted(t)) for t in a.triangles.tolist()}
+    tb = {tuple(sorted(t)) for t in b.triangles.tolist()}
+    assert ta == tb
+
+
+def test_duplicate_vertex_keeps_smaller_size():
+    bm = BackgroundMesh((0, 1, 0, 1))
+    i = bm.add_vertex(0.5, 0.5, 2.0)
+    assert bm.add_vertex(0.5, 0.5, 1.0) == i
+    assert bm.size_at(0.5, 0.5) == 1.0
+    assert len(bm) == 1
+
+
+def test_out_of_bounds_and_bad_input():
+    bm = ring_mesh()
+    with pytest.raises(ValueError, match="outside"):
+        bm.size_at(10.5, 1.0)
+    with pytest.raises(ValueError, match="outside"):
+        bm.sizes_at(np.array([[1.0, 1.0], [1.0, -0.2]]))
+    with pytest.raises(ValueError, match="outside"):
+        bm.add_vertex(-1.0, 0.0, 1.0)
+    with pytest.raises(ValueError, match="not finite"):
+        bm.size_at(float("nan"), 1.0)
+    with pytest.raises(ValueError, match="NaN"):
+        bm.sizes_at(np.array([[np.inf, 1.0]]))
+    for bad in (0.0, -1.0, float("nan"), float("inf")):
+        with pytest.raises(ValueError, match="positive"):
+            bm.add_vertex(1.0, 1.0, bad)
+    with pytest.raises(TypeError):
+        bm.add_vertex(1.0, 1.0, "big")
+    with pytest.raises(ValueError, match="interpolation"):
+        bm.size_at(1.0, 1.0, method="cubic")
+    with pytest.raises(ValueError, match="epsilon"):
+        bm.would_change(1.0, 1.0, 1.0, epsilon=-0.1)
+    with pytest.raises(ValueError, match="umax > umin"):
+        BackgroundMesh((1.0, 0.0, 0.0, 1.0))
+    with pytest.raises(ValueError, match="finite"):
+        BackgroundMesh((0.0, np.nan, 0.0, 1.0))
+    with pytest.raises(ValueError, match="no sizing vertex"):
+        BackgroundMesh((0, 1, 0, 1)).size_at(0.5, 0.5)
