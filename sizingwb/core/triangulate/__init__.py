@@ -62,7 +62,8 @@ class TriangulationResult:
 
 
 def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
-                max_points=None, metric_grid=65, growth=None):
+                max_points=None, metric_grid=65, growth=2.0,
+                boundary_factor=1.2):
     """Mesh ``domain`` (a :class:`Domain`); returns a TriangulationResult.
 
     ``limit``: a triangle whose metric circumradius is below ``limit`` times
@@ -71,6 +72,8 @@ def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
     the estimated count, never unbounded). ``metric_grid``: samples per side
     of the metric grid. ``growth``: optional cap on the target size relative
     to the front edge length (a gradation limit), None for none.
+    ``boundary_factor``: the size used at a boundary node is capped at this
+    multiple of the mean metric length of its segments (None: no cap).
     Raises ValueError/TypeError for bad input (see ``Domain.check``) and
     ``BoundaryRecoveryError`` (a ValueError) for crossing boundary loops.
     """
@@ -120,6 +123,28 @@ def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
         if not (h > 0.0 and math.isfinite(h)):
             raise ValueError(f"size at boundary node {i} is {h!r}; the sizing "
                              "function must be finite and > 0")
+    if boundary_factor is not None:
+        # A boundary node cannot carry elements much larger than its fixed
+        # segments: cap its size by boundary_factor x the mean metric length
+        # of its (non-pole) segments, so a finely divided boundary grades.
+        seglen = [0.0] * nb
+        segcnt = [0] * nb
+        for a, b in segments:
+            if (min(a, b), max(a, b)) in poles:
+                continue
+            ua, va, ea, fa, ga = nodes[a]
+            ub, vb, eb, fb, gb = nodes[b]
+            du, dv = ub - ua, vb - va
+            e, f, g = 0.5 * (ea + eb), 0.5 * (fa + fb), 0.5 * (ga + gb)
+            ln = math.sqrt(max(e * du * du + 2 * f * du * dv + g * dv * dv, 0.0))
+            for w in (a, b):
+                seglen[w] += ln
+                segcnt[w] += 1
+        for w in range(nb):
+            if segcnt[w]:
+                cap = boundary_factor * seglen[w] / segcnt[w]
+                if 0.0 < cap < H[w]:
+                    H[w] = cap
     H += [1.0] * 4  # box corners (outside the domain, never used)
     if max_points is None:
         # estimate the element count from boundary sizes; the cap is generous

@@ -246,6 +246,18 @@ class FrontalMesher:
         yc = (e * cu + f * cv) * nu + (f * cu + g * cv) * nv
         xc = (cu * al + cv * be) / math.sqrt(l2)
         rho = h / _SQRT3
+        if p > h:
+            # A front edge much longer than the target (a coarse fixed
+            # boundary): step in by the target height so that the interior
+            # still gets refined; the element on the long edge is the best
+            # the fixed boundary allows.
+            d = 0.5 * _SQRT3 * h
+            if yc > 0.0:
+                q = (xc * xc + yc * yc - p * p) / (2.0 * yc)
+                top = q + math.sqrt(p * p + q * q)  # far side of t's circumcircle
+                if d > 0.9 * top:
+                    d = 0.9 * top
+            return mu + d * nu, mv + d * nv
         if rho < p:
             rho = p
         if yc > 0.0:
@@ -267,6 +279,8 @@ class FrontalMesher:
         a, b = T[k + _NEXT[i]], T[k + _PREV[i]]
         ha, hb = H[a], H[b]
         h0 = 2.0 / (1.0 / ha + 1.0 / hb)
+        capped = False
+        hcap = math.inf
         if self.growth is not None:
             e = 0.5 * (m.ME[a] + m.ME[b])
             f = 0.5 * (m.MF[a] + m.MF[b])
@@ -274,7 +288,9 @@ class FrontalMesher:
             du, dv = U[b] - U[a], V[b] - V[a]
             la = math.sqrt(max(e * du * du + 2 * f * du * dv + g * dv * dv, 0.0))
             if (min(a, b), max(a, b)) not in self.poles:
-                h0 = min(h0, self.growth * la)
+                hcap = self.growth * la
+                if hcap < h0:
+                    h0 = hcap
         x = self._place(t, i, h0)
         if x is None:
             return None
@@ -282,8 +298,9 @@ class FrontalMesher:
         hc = self._size((U[a] + U[b] + x[0]) / 3.0, (V[a] + V[b] + x[1]) / 3.0)
         # weighted harmonic mean: edge ends 1 each, new point 1, centroid 2
         h = 5.0 / (1.0 / ha + 1.0 / hb + 1.0 / hx + 2.0 / hc)
-        if self.growth is not None and h > h0 and h0 < 2.0 / (1.0 / ha + 1.0 / hb):
-            h = h0
+        if h > hcap:
+            h = hcap
+            capped = True
         if abs(h - h0) > 0.1 * h0:
             x = self._place(t, i, h)
             if x is None:
@@ -308,7 +325,9 @@ class FrontalMesher:
                 self.stats["rejected_edge"] += 1
                 return None
         p = m.add_vertex(xu, xv, E, F, G)
-        H.append(hx)
+        # under the gradation cap the new vertex carries the capped size, so
+        # the next layer grows from it by at most ``growth``
+        H.append(min(hx, hcap))
         if code == 0:
             tris = m.split(s, p)
         else:

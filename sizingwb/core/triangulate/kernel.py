@@ -42,6 +42,33 @@ def clearly_ccw(ax, ay, bx, by, cx, cy):
     return l1 - l2 > _ORIENT_REL * (abs(l1) + abs(l2)) + 1e-300
 
 
+def _morton(ix, iy):
+    """Interleave the bits of two 16-bit integers."""
+    key = 0
+    for b in range(16):
+        key |= ((ix >> b) & 1) << (2 * b) | ((iy >> b) & 1) << (2 * b + 1)
+    return key
+
+
+def _brio_order(us, vs, umin, umax, vmin, vmax):
+    """Biased randomized insertion order of the points (us[i], vs[i])."""
+    n = len(us)
+    idx = list(range(n))
+    random.Random(n).shuffle(idx)
+    su = 65535.0 / max(umax - umin, 1e-300)
+    sv = 65535.0 / max(vmax - vmin, 1e-300)
+    keys = [_morton(int((us[i] - umin) * su), int((vs[i] - vmin) * sv)) for i in range(n)]
+    order = []
+    lo, size = 0, 1
+    while lo < n:
+        chunk = idx[lo:lo + size]
+        chunk.sort(key=keys.__getitem__)
+        order.extend(chunk)
+        lo += size
+        size *= 2
+    return order
+
+
 class TriMesh:
     """A triangulation of uv points with neighbor links and constraints."""
 
@@ -290,13 +317,22 @@ class TriMesh:
         """Lawson flips around the new vertex p.
 
         ``stack`` holds (t, i) with T[3t+i] == p: the edge opposite p in t is
-        checked against the (metric) empty-circle test and flipped when it
-        fails and the flip is valid. Triangles touched are added to
-        ``changed`` (a set) when given. Returns the number of flips.
+        checked with the empty-circle test and flipped when it fails and the
+        flip is valid. With ``metric`` the test is done in the metric stored
+        at p (one constant metric for the whole insertion, which keeps the
+        flip sequence finite as in the uv case); otherwise in uv. Triangles
+        touched are added to ``changed`` (a set) when given. Returns the
+        number of flips.
         """
-        T, N, C = self.T, self.N, self.C
-        test = self.incircle_metric if metric else self.incircle_uv
+        T, N, C, U, V = self.T, self.N, self.C, self.U, self.V
+        if metric:
+            e, f, g = self.ME[p], self.MF[p], self.MG[p]
+            f2 = 2.0 * f
+        else:
+            e, f2, g = 1.0, 0.0, 1.0
+        px, py = U[p], V[p]
         flips = 0
+        rel = _ORIENT_REL
         while stack:
             t, i = stack.pop()
             k = 3 * t
@@ -309,17 +345,40 @@ class TriMesh:
             j = 0 if N[ku] == t else (1 if N[ku + 1] == t else 2)
             q0 = T[ku + j]
             p1, p2 = T[k + _NEXT[i]], T[k + _PREV[i]]
-            if test(p, p1, p2, q0) > 0.0 and self.flip_is_valid(t, i):
-                self.flip(t, i)
-                flips += 1
-                # t = (p, p1, q0): edge opposite p is local 0;
-                # u = (q0, p2, p): edge opposite p is local 2.
-                stack.append((t, 0))
-                stack.append((u, 2))
-                if changed is not None:
-                    changed.add(u)
-                if flips >= max_flips:
-                    break
+            # incircle(p, p1, p2; q0) in the metric, relative to q0
+            dx, dy = U[q0], V[q0]
+            ax, ay = px - dx, py - dy
+            bx, by = U[p1] - dx, V[p1] - dy
+            cx, cy = U[p2] - dx, V[p2] - dy
+            al = e * ax * ax + f2 * ax * ay + g * ay * ay
+            bl = e * bx * bx + f2 * bx * by + g * by * by
+            cl = e * cx * cx + f2 * cx * cy + g * cy * cy
+            bc = bx * cy - cx * by
+            ca = cx * ay - ax * cy
+            ab = ax * by - bx * ay
+            det = al * bc + bl * ca + cl * ab
+            if det <= 1e-9 * (al * abs(bc) + bl * abs(ca) + cl * abs(ab)):
+                continue
+            # validity: (p, p1, q0) and (q0, p2, p) clearly counter-clockwise
+            # (relative to q0: p -> a, p1 -> b, p2 -> c)
+            l1 = ax * by
+            l2 = ay * bx
+            if not (l1 - l2 > rel * (abs(l1) + abs(l2)) + 1e-300):
+                continue
+            l1 = cx * ay
+            l2 = cy * ax
+            if not (l1 - l2 > rel * (abs(l1) + abs(l2)) + 1e-300):
+                continue
+            self.flip(t, i)
+            flips += 1
+            # t = (p, p1, q0): edge opposite p is local 0;
+            # u = (q0, p2, p): edge opposite p is local 2.
+            stack.append((t, 0))
+            stack.append((u, 2))
+            if changed is not None:
+                changed.add(u)
+            if flips >= max_flips:
+                break
         return flips
 
     # ------------------------------------------------------ point location
@@ -444,7 +503,11 @@ class TriMesh:
         self.VT[c2] = t0
         self.VT[c3] = t1
         t = t0
-        for p in range(n):
+        # BRIO order (random rounds of doubling size, each sorted along a
+        # Morton curve): loop order along straight sides makes Lawson
+        # insertion quadratic, a plain random order makes the walks long.
+        order = _brio_order(us, vs, umin, umax, vmin, vmax)
+        for p in order:
             x, y = self.U[p], self.V[p]
             t, code = self._locate_exact(x, y, t)
             if code == 0:
