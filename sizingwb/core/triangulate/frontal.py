@@ -27,7 +27,7 @@ never a leftover polygon to close.
 import heapq
 import math
 
-from .kernel import clearly_ccw, orient
+from .kernel import clearly_ccw
 
 __all__ = ["FrontalMesher"]
 
@@ -175,7 +175,6 @@ class FrontalMesher:
     def run(self):
         """Insert points until no triangle is active. Returns stats dict."""
         self.start()
-        m = self.m
         heap = self.heap
         ST, VER = self.ST, self.VER
         stats = self.stats
@@ -279,7 +278,6 @@ class FrontalMesher:
         a, b = T[k + _NEXT[i]], T[k + _PREV[i]]
         ha, hb = H[a], H[b]
         h0 = 2.0 / (1.0 / ha + 1.0 / hb)
-        capped = False
         hcap = math.inf
         if self.growth is not None:
             e = 0.5 * (m.ME[a] + m.ME[b])
@@ -300,7 +298,6 @@ class FrontalMesher:
         h = 5.0 / (1.0 / ha + 1.0 / hb + 1.0 / hx + 2.0 / hc)
         if h > hcap:
             h = hcap
-            capped = True
         if abs(h - h0) > 0.1 * h0:
             x = self._place(t, i, h)
             if x is None:

@@ -13,7 +13,6 @@ inverted triangle can appear whatever the metric. The constrained Delaunay
 triangulation of the boundary nodes uses the exact ``core.predicates``.
 """
 
-import math
 import random
 
 from sizingwb.core.predicates import orient2d as _orient_exact
@@ -487,7 +486,6 @@ class TriMesh:
         m = 2.0 * w
         for p in nodes:
             self.add_vertex(*p)
-        n = len(nodes)
         c0 = self.add_vertex(umin - m, vmin - m)
         c1 = self.add_vertex(umax + m, vmin - m)
         c2 = self.add_vertex(umax + m, vmax + m)

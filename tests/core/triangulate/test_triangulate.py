@@ -1,0 +1,324 @@
+"""Validity, quality and termination of the frontal-Delaunay triangulator.
+
+Quality is measured on world triangles (analytic xyz maps inside the tests),
+validity with independent uv computations (shoelace areas, edge counts,
+Euler characteristic of the uv disc and of the closed surfaces after gluing
+the seams in world space).
+"""
+
+import math
+import os
+import sys
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, os.path.dirname(__file__))
+import cases  # noqa: E402
+
+from sizingwb.core import quality as Q  # noqa: E402
+from sizingwb.core.triangulate import (  # noqa: E402
+    BoundaryRecoveryError, Domain, triangulate)
+
+
+# ------------------------------------------------------------------ helpers
+def uv_areas(uv, tri):
+    a, b, c = uv[tri[:, 0]], uv[tri[:, 1]], uv[tri[:, 2]]
+    return 0.5 * ((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) -
+                  (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]))
+
+
+def shoelace(loop):
+    x, y = loop[:, 0], loop[:, 1]
+    return 0.5 * np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y)
+
+
+def assert_valid(res, loops):
+    """No inverted/overlapping triangle, boundary kept, edges used right."""
+    uv, tri = res.uv, res.triangles
+    nodes = np.concatenate(loops)
+    nb = len(nodes)
+    assert res.n_boundary == nb
+    assert np.array_equal(uv[:nb], nodes), "boundary nodes changed"
+    assert tri.min() >= 0 and tri.max() < len(uv)
+    assert np.all(np.isin(np.arange(len(uv)), tri)), "unused vertex"
+    ar = uv_areas(uv, tri)
+    assert ar.min() > 0.0, f"inverted/degenerate uv triangle: {ar.min()}"
+    polygon_area = sum(shoelace(lp) for lp in loops)
+    assert ar.sum() == pytest.approx(polygon_area, rel=1e-9, abs=1e-12)
+    # boundary segments exactly once, all other edges exactly twice
+    seg = []
+    off = 0
+    for lp in loops:
+        k = len(lp)
+        seg += [tuple(sorted((off + j, off + (j + 1) % k))) for j in range(k)]
+        off += k
+    edges, counts = Q.edge_use_counts(tri)
+    use = {tuple(e): c for e, c in zip(edges.tolist(), counts.tolist())}
+    for s in seg:
+        assert use.get(s) == 1, f"boundary segment {s} used {use.get(s)} times"
+    segset = set(seg)
+    assert all(c == 2 for e, c in use.items() if e not in segset)
+    assert Q.is_consistently_oriented(tri)
+    # a disc with h holes has Euler characteristic 1 - h
+    assert Q.euler_characteristic(tri, len(uv)) == 1 - (len(loops) - 1)
+
+
+def world_quality(surface, domain, res, exclude=None):
+    xyz = surface.xyz(res.uv)
+    target = lambda mid: np.array([domain.size(float(u), float(v)) for u, v in mid])
+    return Q.report(xyz, res.triangles, target=target, uv=res.uv, exclude=exclude)
+
+
+def pole_triangles(domain, tri, n):
+    polev = np.zeros(n, dtype=bool)
+    off = 0
+    for lp, m in zip(domain.loops, domain.pole_segments):
+        k = len(lp)
+        for j in np.nonzero(m)[0]:
+            polev[off + j] = polev[off + (j + 1) % k] = True
+        off += k
+    return polev[tri].sum(axis=1) >= 2
+
+
+def glue(xyz, tri, tol):
+    """Merge world-coincident vertices (seams, poles); returns the triangles
+    with degenerate ones (repeated vertex) removed, and the vertex count."""
+    key = np.round(xyz / tol).astype(np.int64)
+    _, inv = np.unique(key, axis=0, return_inverse=True)
+    inv = inv.reshape(-1)
+    t = inv[tri]
+    ok = (t[:, 0] != t[:, 1]) & (t[:, 1] != t[:, 2]) & (t[:, 0] != t[:, 2])
+    return t[ok], int(inv.max()) + 1, ok
+
+
+def assert_targets(rep, name):
+    msg = (f"{name}: min angle >= 20 on {rep['frac_min_angle_ok']:.4f}, mean "
+           f"gamma {rep['gamma']['mean']:.3f}, size ok {rep['frac_size_ok']:.3f}, "
+           f"worst min angle {rep['min_angle']['min']:.1f} deg at "
+           f"{rep['min_angle']['worst'][:3]}")
+    print(msg)
+    assert rep["frac_min_angle_ok"] >= 0.995, msg
+    assert rep["gamma"]["mean"] >= 0.90, msg
+    assert rep["frac_size_ok"] >= 0.90, msg
+
+
+# ------------------------------------------------------------ analytic cases
+def test_plate_with_holes():
+    s, d, _ = cases.plate_with_holes()
+    res = triangulate(d)
+    assert_valid(res, d.loops)
+    assert_targets(world_quality(s, d, res), "plate")
+
+
+def test_cylinder_closes_across_seam():
+    s, d, _ = cases.cylinder_domain()
+    res = triangulate(d)
+    assert_valid(res, d.loops)
+    assert_targets(world_quality(s, d, res), "cylinder")
+    t, nv, _ = glue(s.xyz(res.uv), res.triangles, 1e-9)
+    assert len(t) == len(res.triangles)
+    # glued along the seam: an annulus (two boundary circles), chi = 0
+    assert Q.euler_characteristic(t, nv) == 0
+    edges, counts = Q.edge_use_counts(t)
+    assert np.all(counts <= 2) and Q.is_consistently_oriented(t)
+
+
+def test_torus_is_closed_after_gluing():
+    s, d, _ = cases.torus_domain()
+    res = triangulate(d)
+    assert_valid(res, d.loops)
+    assert_targets(world_quality(s, d, res), "torus")
+    t, nv, _ = glue(s.xyz(res.uv), res.triangles, 1e-9)
+    assert Q.is_watertight(t) and Q.is_consistently_oriented(t)
+    assert Q.euler_characteristic(t, nv) == 0
+
+
+def test_sphere_with_poles():
+    s, d, _ = cases.sphere_domain()
+    res = triangulate(d)
+    assert_valid(res, d.loops)
+    xyz = s.xyz(res.uv)
+    pole = pole_triangles(d, res.triangles, len(res.uv))
+    # exactly one zero-area world triangle per pole segment, no more
+    n_pole_segments = int(sum(m.sum() for m in d.pole_segments))
+    assert pole.sum() == n_pole_segments
+    world_area = 0.5 * np.linalg.norm(np.cross(
+        xyz[res.triangles[:, 1]] - xyz[res.triangles[:, 0]],
+        xyz[res.triangles[:, 2]] - xyz[res.triangles[:, 0]]), axis=1)
+    assert np.sum(world_area < 1e-12) == n_pole_segments
+    assert_targets(world_quality(s, d, res, exclude=pole), "sphere")
+    t, nv, ok = glue(xyz, res.triangles, 1e-9)
+    assert len(t) == len(res.triangles) - n_pole_segments
+    assert Q.is_watertight(t) and Q.is_consistently_oriented(t)
+    assert Q.euler_characteristic(t, nv) == 2
+    # the closed world mesh encloses nearly the ball's volume
+    p = xyz[res.triangles[ok]]
+    vol = np.einsum("ij,ij->i", p[:, 0], np.cross(p[:, 1], p[:, 2])).sum() / 6.0
+    assert vol == pytest.approx(4.0 / 3.0 * math.pi, rel=0.02)
+
+
+def test_warped_metric():
+    s, d, _ = cases.warped_domain()
+    res = triangulate(d)
+    assert_valid(res, d.loops)
+    rep = world_quality(s, d, res)
+    assert_targets(rep, "warped")
+
+
+def test_metric_matters_on_the_cylinder():
+    """Oracle for the metric: meshing the same cylinder with the identity
+    metric (wrong) gives world triangles stretched by r = 2."""
+    s, d, _ = cases.cylinder_domain()
+    wrong = Domain(d.loops, d.size, metric=None)
+    res = triangulate(wrong, optimise=False)
+    rep = world_quality(s, d, res)
+    assert rep["gamma"]["mean"] < 0.8
+
+
+def test_strongly_graded_boundary_layer():
+    alpha = 0.001
+    s, d, _, h = cases.graded_domain(alpha=alpha, hmax=200 * alpha)
+    res = triangulate(d)
+    assert_valid(res, d.loops)
+    uv, tri = res.uv, res.triangles
+    e = Q.unique_edges(tri)
+    mid = 0.5 * (uv[e[:, 0]] + uv[e[:, 1]])
+    length = np.linalg.norm(uv[e[:, 0]] - uv[e[:, 1]], axis=1)
+    near = mid[:, 1] < 2 * alpha
+    assert near.sum() > 1000
+    med = float(np.median(length[near]))
+    print(f"graded: median edge near the fine boundary {med / alpha:.3f} alpha")
+    assert abs(med / alpha - 1.0) <= 0.25
+    # and the coarse side is reached: sizes grow to the large size
+    far = mid[:, 1] > 0.6
+    assert np.median(length[far]) > 0.5 * 200 * alpha
+
+
+def test_interior_point_source_is_not_missed():
+    """A small size around an interior point, far from the coarse boundary,
+    is found and resolved (sizes are queried at the new point and the
+    element centroid, and fronts are processed smallest size first)."""
+    c = (0.43, 0.57)
+
+    def spot(u, v):
+        return min(0.2, 0.01 + 0.5 * math.hypot(u - c[0], v - c[1]))
+
+    sq = cases.polygon_loop([(0, 0), (1, 0), (1, 1), (0, 1)], lambda u, v: 0.2,
+                            cases.plane().xyz)
+    d = Domain([sq], spot)
+    res = triangulate(d)
+    assert_valid(res, [sq])
+    uv, tri = res.uv, res.triangles
+    e = Q.unique_edges(tri)
+    mid = 0.5 * (uv[e[:, 0]] + uv[e[:, 1]])
+    length = np.linalg.norm(uv[e[:, 0]] - uv[e[:, 1]], axis=1)
+    r = np.hypot(mid[:, 0] - c[0], mid[:, 1] - c[1])
+    near = r < 0.02
+    assert near.sum() >= 6
+    assert np.median(length[near]) < 0.025
+    rep = world_quality(cases.plane(), d, res)
+    assert_targets(rep, "point source")
+
+
+# ----------------------------------------------------------------- nasty input
+SQ = np.array([(0, 0), (1, 0), (1, 1), (0, 1)], float)
+
+
+@pytest.mark.parametrize("name", ["coarse_boundary", "fine_boundary", "sliver_rect",
+                                  "sliver_triangle", "hole_near_outer",
+                                  "concave_comb"])
+def test_nasty_inputs_terminate_valid(name):
+    pl = cases.plane().xyz
+    if name == "coarse_boundary":
+        loops, size = [SQ], (lambda u, v: 0.02)
+    elif name == "fine_boundary":
+        loops = [cases.polygon_loop([(0, 0), (1, 0), (1, 1), (0, 1)],
+                                    lambda u, v: 0.004, pl)]
+        size = lambda u, v: 0.3
+    elif name == "sliver_rect":
+        loops = [cases.polygon_loop([(0, 0), (1, 0), (1, 0.01), (0, 0.01)],
+                                    lambda u, v: 0.05, pl)]
+        size = lambda u, v: 0.05
+    elif name == "sliver_triangle":
+        loops, size = [np.array([(0, 0), (1, 0), (1, 0.002)])], (lambda u, v: 0.01)
+    elif name == "hole_near_outer":
+        outer = cases.polygon_loop([(0, 0), (1, 0), (1, 1), (0, 1)],
+                                   lambda u, v: 0.05, pl)
+        hole = cases.circle_loop(0.5, 0.2 + 1e-4, 0.2, lambda u, v: 0.05,
+                                 clockwise=True)
+        loops, size = [outer, hole], (lambda u, v: 0.05)
+    else:
+        # comb: many thin teeth, coarse interior size
+        pts = [(0.0, 0.0), (1.0, 0.0)]
+        x = 1.0
+        for i in range(10):
+            pts += [(x, 1.0), (x - 0.05, 1.0), (x - 0.05, 0.1), (x - 0.1, 0.1)]
+            x -= 0.1
+        loops, size = [np.array(pts)], (lambda u, v: 0.07)
+    d = Domain(loops, size)
+    res = triangulate(d)
+    assert_valid(res, d.loops)
+    if name == "coarse_boundary":
+        # the interior is refined even though the boundary is not
+        assert len(res.triangles) > 1000
+    if name == "fine_boundary":
+        # graded from the boundary: the interior is not a fan of slivers
+        mn, _ = Q.min_max_angles(res.uv, res.triangles)
+        assert np.mean(mn >= 20.0) > 0.9
+
+
+def test_max_points_caps_the_work():
+    res = triangulate(Domain([SQ], lambda u, v: 0.01), max_points=50)
+    assert_valid(res, [SQ])
+    assert res.stats["inserted"] <= 50
+
+
+# ------------------------------------------------------------------ bad input
+def test_bad_input_raises():
+    size = lambda u, v: 0.1
+    with pytest.raises(ValueError):
+        triangulate(Domain([SQ[::-1]], size))           # outer clockwise
+    hole = np.array([(0.2, 0.2), (0.4, 0.2), (0.4, 0.4), (0.2, 0.4)])
+    with pytest.raises(ValueError):
+        triangulate(Domain([SQ, hole], size))           # hole counter-clockwise
+    with pytest.raises(ValueError):
+        triangulate(Domain([np.array([(0, 0), (1, 0), (1, 0), (0, 1)], float)], size))
+    with pytest.raises(TypeError):
+        triangulate(Domain([SQ], 0.1))
+    with pytest.raises(ValueError):
+        triangulate(Domain([SQ], lambda u, v: 0.0))
+    with pytest.raises(ValueError):
+        triangulate(Domain([SQ], lambda u, v: float("nan")))
+    with pytest.raises(ValueError):
+        triangulate(Domain([np.zeros((2, 2))], size))
+    with pytest.raises(ValueError):
+        triangulate(Domain([SQ], size, pole_segments=[[True]]))
+    with pytest.raises(TypeError):
+        triangulate("not a domain")
+
+
+def test_crossing_loops_raise():
+    size = lambda u, v: 0.2
+    # hole sticking out through the outer loop
+    hole = np.array([(0.5, 0.5), (0.5, 1.5), (0.7, 1.5), (0.7, 0.5)])
+    with pytest.raises(BoundaryRecoveryError):
+        triangulate(Domain([SQ, hole], size))
+    # a hole node lying exactly on an outer segment
+    hole = np.array([(0.5, 0.0), (0.4, 0.3), (0.6, 0.3)])
+    with pytest.raises(ValueError):
+        triangulate(Domain([SQ, hole], size))
+
+
+def test_collinear_boundary_nodes_on_grid_lines():
+    """Square hole aligned with the outer square and nodes on one grid:
+    many exactly collinear and cocircular nodes (exact predicates)."""
+    g = np.linspace(0, 1, 11)
+    outer = np.concatenate([np.column_stack([g[:-1], 0 * g[:-1]]),
+                            np.column_stack([0 * g[:-1] + 1, g[:-1]]),
+                            np.column_stack([g[:0:-1], 0 * g[:-1] + 1]),
+                            np.column_stack([0 * g[:-1], g[:0:-1]])])
+    hole = np.array([(0.3, 0.3), (0.3, 0.7), (0.7, 0.7), (0.7, 0.3)])
+    d = Domain([outer, hole], lambda u, v: 0.1)
+    res = triangulate(d)
+    assert_valid(res, d.loops)
