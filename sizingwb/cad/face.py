@@ -27,12 +27,15 @@ counter-clockwise in uv therefore face along Su x Sv: for a face with
 Units: uv is OCC's parameter space; xyz and every length are world units.
 """
 
+import importlib
 import math
 
 import numpy as np
 
-import FreeCAD  # noqa: F401  (must load before Part, or importing Part crashes)
-import Part  # noqa: F401
+# FreeCAD must be loaded before Part (the other order crashes 0.20); nothing
+# here names them, faces arrive already built.
+importlib.import_module("FreeCAD")
+importlib.import_module("Part")
 
 
 class FaceDomainError(ValueError):

@@ -5,6 +5,7 @@ again if needed and skips the whole folder with a clear reason when FreeCAD
 still cannot be imported.
 """
 
+import importlib
 import importlib.util
 import os
 import sys
@@ -24,15 +25,15 @@ else:
     # Importing FreeCAD prepends every user Mod folder to sys.path; a
     # Mod/sizingwb link to another checkout would then shadow this one.
     # Load FreeCAD now, then put this checkout first and import it.
-    import FreeCAD  # noqa: F401
+    importlib.import_module("FreeCAD")
     _REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     if "sizingwb" in sys.modules and not os.path.abspath(
             sys.modules["sizingwb"].__file__).startswith(_REPO + os.sep):
         raise RuntimeError("sizingwb was imported from %s, not from this checkout %s"
                            % (sys.modules["sizingwb"].__file__, _REPO))
     sys.path.insert(0, _REPO)
-    import sizingwb  # noqa: E402,F401
-    assert os.path.abspath(sizingwb.__file__).startswith(_REPO + os.sep), sizingwb.__file__
+    _pkg = importlib.import_module("sizingwb")
+    assert os.path.abspath(_pkg.__file__).startswith(_REPO + os.sep), _pkg.__file__
 
 
 def pytest_report_header(config):
