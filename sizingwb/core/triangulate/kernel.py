@@ -356,7 +356,7 @@ class TriMesh:
             ca = cx * ay - ax * cy
             ab = ax * by - bx * ay
             det = al * bc + bl * ca + cl * ab
-            if det <= 1e-9 * (al * abs(bc) + bl * abs(ca) + cl * abs(ab)):
+            if det <= 0.0 or det <= 1e-9 * (al * abs(bc) + bl * abs(ca) + cl * abs(ab)):
                 continue
             # validity: (p, p1, q0) and (q0, p2, p) clearly counter-clockwise
             # (relative to q0: p -> a, p1 -> b, p2 -> c)
