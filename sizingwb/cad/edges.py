@@ -12,12 +12,16 @@ the curve:
   (eq. 8), r = 1 / curvature of the edge;
 * on boundary-layer edges the first-layer size alpha;
 * clipped below by min_size;
-* graded: the size may grow at most by `growth_ratio` from one segment to the
+* graded: the size may grow at most by about `growth_ratio` (within EPS_LENGTH) from one segment to the
   next, along edges and across vertices (small sizes spread from where they
   are set).
 
-The number of segments is n = ceil(integral ds / h(s)) and nodes sit at equal
-increments of that integral, so no segment is longer than the local size.
+The number of segments is n = ceil(integral ds / h(s) / (1 + EPS_LENGTH)) and
+nodes sit at equal increments of that integral, so no segment is longer than
+the local size by more than EPS_LENGTH (5 %, the paper's epsilon).  A plain
+ceil would put up to one segment too many on short edges: a half circle asked
+for 12.03 segments of d_phi would get 13, 8 % below d_phi, and the boundary
+sizes would then undercut the curvature size over the whole face.
 
 `face_boundary(domain, edge_mesh)` returns the face's boundary in uv, ready for
 the background mesh: loops of node uv, world points, node and edge ids, and
@@ -31,6 +35,9 @@ import heapq
 import math
 
 import numpy as np
+
+#: Segments may exceed the local size by this fraction (see module docstring).
+EPS_LENGTH = 0.05
 
 
 def _is_shape(obj, kind=None):
@@ -352,7 +359,7 @@ class EdgeMesh:
         return np.clip(s0 + step, s0, s[j + 1])
 
     def _segment_count(self, e, s, h):
-        n = int(math.ceil(self._integral(s, h)[-1] - 1e-6))
+        n = int(math.ceil(self._integral(s, h)[-1] / (1.0 + EPS_LENGTH) - 1e-6))
         closed = e.isClosed()
         return max(3 if closed else 1, n)
 

@@ -12,7 +12,7 @@ import pytest
 FreeCAD = pytest.importorskip("FreeCAD", reason="FreeCAD is not importable")
 Part = pytest.importorskip("Part", reason="FreeCAD's Part module is not importable")
 
-from sizingwb.cad.edges import EdgeMesh, face_boundary  # noqa: E402
+from sizingwb.cad.edges import EPS_LENGTH, EdgeMesh, face_boundary  # noqa: E402
 from sizingwb.cad.face import FaceDomain  # noqa: E402
 
 
@@ -118,7 +118,7 @@ def test_global_size_bounds_segments_on_straight_edges(sample_shapes):
     em = EdgeMesh(shape, h)
     for i, e in enumerate(em.edges):
         seg = segments(em.points[i])
-        assert seg.max() <= h * (1 + 1e-9)
+        assert seg.max() <= h * (1 + EPS_LENGTH)
         assert len(seg) == math.ceil(e.Length / h - 1e-6)
         assert np.allclose(seg, seg.mean(), rtol=1e-9)  # uniform size: equal spacing
 
@@ -136,10 +136,11 @@ def test_spanning_angle_on_circles(sample_shapes):
         r = em.points[i] - c
         r /= np.linalg.norm(r, axis=1)[:, None]
         ang = np.degrees(np.arccos(np.clip((r[:-1] * r[1:]).sum(1), -1, 1)))
-        assert ang.max() <= phi * (1 + 1e-6)
+        # chord angle grows with chord length: (1 + EPS_LENGTH) bounds it
+        assert ang.max() <= phi * (1 + EPS_LENGTH) * (1 + 1e-6)
         assert ang.min() >= 0.8 * phi  # not needlessly fine either
         # d_phi = 2 r sin(phi/2) (eq. 8) is the chord of a phi arc.
-        assert segments(em.points[i]).max() <= 2 * e.Curve.Radius * math.sin(math.radians(phi) / 2) * (1 + 1e-6)
+        assert segments(em.points[i]).max() <= 2 * e.Curve.Radius * math.sin(math.radians(phi) / 2) * (1 + EPS_LENGTH)
     assert circles == 2
 
 
@@ -160,12 +161,12 @@ def test_boundary_layer_edge_and_grading(sample_shapes):
     em = EdgeMesh(shape, 2.0, layer_edges={layer: alpha}, growth_ratio=g)
     k = em.edge_id(layer)
     seg = segments(em.points[k])
-    assert seg.max() <= alpha * (1 + 1e-9) and seg.min() >= alpha * 0.99
+    assert seg.max() <= alpha * (1 + EPS_LENGTH) and seg.min() >= alpha * 0.99
     graded = 0
     for i in range(len(em.edges)):
         s = segments(em.points[i])
         ratio = np.maximum(s[1:] / s[:-1], s[:-1] / s[1:])
-        assert ratio.max() <= g * (1 + 1e-3), i
+        assert ratio.max() <= g * (1 + EPS_LENGTH), i
         if i != k and s.min() < 0.5:
             graded += 1
     assert graded == 4  # the four edges meeting the layer edge's two vertices
@@ -186,7 +187,7 @@ def test_layer_edges_by_name_and_id(sample_shapes):
     b = EdgeMesh(shape, 2.0, layer_edges={a.edge_id(shape.Edges[2]): 0.2})
     k = a.edge_id(shape.Edges[2])
     assert np.array_equal(a.points[k], b.points[k])
-    assert segments(a.points[k]).max() <= 0.2 * (1 + 1e-9)
+    assert segments(a.points[k]).max() <= 0.2 * (1 + EPS_LENGTH)
 
 
 def test_boundary_sizes_are_mean_adjacent_segment_lengths(sample_shapes):

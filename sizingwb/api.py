@@ -1,0 +1,340 @@
+"""The macro API: sizing fields on CAD faces, reachable with ``import sizingwb``.
+
+::
+
+    import sizingwb
+    field = sizingwb.SizingField(shape_or_faces, global_size=5.0, min_size=None,
+                                 max_spanning_angle=None,   # degrees, None = off
+                                 epsilon=0.05, interpolation="natural")
+    field.add_boundary_layer(edges, first_size=0.05, layers=5, growth=2.0)
+    field.build()
+    fs = field.face(0)                  # one entry per face, in the order given
+    fs.size_at(u, v); fs.sizes_at(uv_array)
+    fs.background_points, fs.background_triangles, fs.background_sizes
+    fs.sources                          # rule that placed each sizing vertex
+
+Faces and edges may be Part objects or ``(document_object, "Face3")`` pairs
+(the form FreeCAD selections give).  Every size is a world length in model
+units (mm in FreeCAD); positions handed to ``size_at`` are the face's (u, v).
+
+Pipeline per face (paper, "Background Mesh"; design.md "Data flow"): the
+shared :class:`~sizingwb.cad.edges.EdgeMesh` discretises every edge once; the
+face's boundary nodes in uv go into a :class:`BackgroundMesh` with the mean
+length of their adjacent segments; boundary-layer and curvature sources then
+add vertices through the epsilon filter.
+"""
+
+import math
+import time
+
+import numpy as np
+
+from .core.background import METHODS, BackgroundMesh
+from .core.sources.boundary_layer import BoundaryLayer, LayerEdge, add_boundary_layers
+from .core.sources.curvature import add_curvature_vertices
+
+__all__ = ["SizingField", "FaceSizing", "SizingError", "BuildCancelled",
+           "estimate_edge_nodes"]
+
+#: Refuse to discretise more edge nodes than this (an absurd size, not a mesh).
+MAX_EDGE_NODES = 2_000_000
+
+
+class SizingError(ValueError):
+    """The sizing field cannot be built from the given input."""
+
+
+class BuildCancelled(RuntimeError):
+    """The build was cancelled through the ``cancel`` callback."""
+
+
+def _length(value, what, allow_none=False):
+    if value is None and allow_none:
+        return None
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise TypeError("%s must be a number (a world length), got %r" % (what, value))
+    if not (math.isfinite(v) and v > 0):
+        raise ValueError("%s must be a positive finite length, got %r" % (what, value))
+    return v
+
+
+def estimate_edge_nodes(faces, size):
+    """Rough count of edge nodes at a uniform ``size``: sum of edge lengths / size."""
+    seen = []
+    total = 0.0
+    for f in faces:
+        for e in f.Edges:
+            if any(e.isSame(s) for s in seen[-64:]):
+                continue
+            seen.append(e)
+            total += e.Length
+    return total / size
+
+
+class FaceSizing:
+    """The sizing function of one face: ``d = f(u, v)`` in world lengths.
+
+    Attributes: ``name``, ``face`` (Part.Face), ``domain``
+    (:class:`~sizingwb.cad.face.FaceDomain`), ``boundary``
+    (:class:`~sizingwb.cad.edges.FaceBoundary`), ``background``
+    (:class:`BackgroundMesh`), ``layer_report`` and ``curvature_report``
+    (None when that source is off), ``error`` (a message when the face was
+    skipped because its loops could not be built; the rest is then None),
+    ``build_time`` (s).
+    """
+
+    def __init__(self, name, face):
+        self.name = name
+        self.face = face
+        self.domain = None
+        self.boundary = None
+        self.background = None
+        self.layer_report = None
+        self.curvature_report = None
+        self.error = None
+        self.build_time = 0.0
+
+    @property
+    def ok(self):
+        """True when the face has a sizing function."""
+        return self.background is not None
+
+    def _bg(self):
+        if self.background is None:
+            raise SizingError("face %s has no sizing function: %s"
+                              % (self.name, self.error or "field not built"))
+        return self.background
+
+    def size_at(self, u, v, method=None):
+        """Target size (world length) at the face's uv point (u, v)."""
+        return self._bg().size_at(u, v, method)
+
+    def sizes_at(self, uv, method=None):
+        """Target sizes (world lengths) at (m, 2) uv points (batched)."""
+        return self._bg().sizes_at(uv, method)
+
+    @property
+    def background_points(self):
+        """(n, 2) uv positions of the background mesh's vertices."""
+        return self._bg().points
+
+    @property
+    def background_triangles(self):
+        """(m, 3) Delaunay triangles of the background mesh (uv)."""
+        return self._bg().triangles
+
+    @property
+    def background_sizes(self):
+        """(n,) sizes (world) at the background vertices."""
+        return self._bg().sizes
+
+    @property
+    def sources(self):
+        """(n,) rule per background vertex: corner, boundary, layer,
+        transition or curvature."""
+        return self._bg().sources
+
+    def __repr__(self):
+        if self.ok:
+            return "<FaceSizing %s: %d sizing vertices>" % (self.name, len(self.background))
+        return "<FaceSizing %s: %s>" % (self.name, self.error or "not built")
+
+
+class SizingField:
+    """Neighborhood-based sizing functions on CAD faces (Owen & Saigal).
+
+    Parameters
+    ----------
+    shape_or_faces : Part.Shape, Part.Face, document object, selection pairs
+        The faces to size, in order (a solid means all its faces).
+    global_size : float
+        d_global, the largest element size (world length).
+    min_size : float or None
+        Lower bound for curvature sizes (world length); default global/1000.
+    max_spanning_angle : float or None
+        phi in degrees, 0 < phi < 180; None switches curvature sizing off.
+    epsilon : float
+        The insertion filter: a vertex is added only if it changes the
+        interpolated size by more than this fraction (paper: 5 %).
+    interpolation : {"natural", "linear"}
+    quadtree_grid : (N, M) or None
+        Root grid of the curvature quadtree (N, M <= 10); None chooses it
+        from each face's aspect.
+    """
+
+    def __init__(self, shape_or_faces, global_size=5.0, min_size=None,
+                 max_spanning_angle=None, epsilon=0.05, interpolation="natural",
+                 quadtree_grid=None):
+        from .cad.selection import faces_from_selection
+        self.global_size = _length(global_size, "global_size")
+        self.min_size = _length(min_size, "min_size", allow_none=True)
+        if self.min_size is not None and self.min_size > self.global_size:
+            raise ValueError("min_size (%g) must not exceed global_size (%g)"
+                             % (self.min_size, self.global_size))
+        if max_spanning_angle is not None:
+            try:
+                phi = float(max_spanning_angle)
+            except (TypeError, ValueError):
+                raise TypeError("max_spanning_angle must be a number of degrees")
+            if not (0.0 < phi < 180.0):
+                raise ValueError("max_spanning_angle must be in (0, 180) degrees, got %r"
+                                 % (max_spanning_angle,))
+            max_spanning_angle = phi
+        self.max_spanning_angle = max_spanning_angle
+        try:
+            self.epsilon = float(epsilon)
+        except (TypeError, ValueError):
+            raise TypeError("epsilon must be a number, got %r" % (epsilon,))
+        if not (0.0 <= self.epsilon < 1.0):
+            raise ValueError("epsilon must be in [0, 1), got %r" % (epsilon,))
+        if interpolation not in METHODS:
+            raise ValueError("interpolation must be one of %s, got %r" % (METHODS, interpolation))
+        self.interpolation = interpolation
+        if quadtree_grid is not None:
+            n, m = (int(k) for k in quadtree_grid)
+            if not (1 <= n <= 10 and 1 <= m <= 10):
+                raise ValueError("quadtree_grid must be (N, M) with 1 <= N, M <= 10")
+            quadtree_grid = (n, m)
+        self.quadtree_grid = quadtree_grid
+        named = faces_from_selection(shape_or_faces)
+        self.face_names = [n for n, _ in named]
+        self.input_faces = [f for _, f in named]
+        self.layers = []          # [(edge name, Part.Edge, BoundaryLayer)]
+        self.faces = []
+        self.edge_mesh = None
+        self.build_time = 0.0
+
+    # ------------------------------------------------------------ input
+    def add_boundary_layer(self, edges, first_size, layers=None, growth=None,
+                           thickness=None, transition=None):
+        """Put a boundary layer on ``edges`` (on the field's faces).
+
+        ``first_size`` is alpha; give ``layers`` or ``thickness`` (beta) and
+        ``growth`` (> 1) or ``transition`` (chi), world lengths.  Returns the
+        :class:`BoundaryLayer` specification.
+        """
+        from .cad.selection import edges_from_selection
+        alpha = _length(first_size, "first_size")
+        if self.min_size is not None and alpha < self.min_size:
+            raise ValueError("first_size (%g) is below min_size (%g)" % (alpha, self.min_size))
+        if alpha >= self.global_size:
+            raise ValueError("first_size (%g) must be smaller than global_size (%g)"
+                             % (alpha, self.global_size))
+        spec = BoundaryLayer(first_size=alpha, thickness=thickness, transition=transition,
+                             layers=layers, growth=growth)
+        named = edges_from_selection(edges, self.input_faces)
+        for name, edge in named:
+            self.layers.append((name, edge, spec))
+        self.faces = []
+        return spec
+
+    # ------------------------------------------------------------ build
+    def build(self, progress=None, cancel=None):
+        """Build every face's sizing function; returns self.
+
+        ``progress(done, total, face_name)`` is called after each face;
+        ``cancel()`` returning True stops with :class:`BuildCancelled` and
+        leaves the field unbuilt.  A face whose loops cannot be built is
+        reported in ``face(i).error`` and skipped (see :attr:`failed`).
+        """
+        from .cad.edges import EdgeMesh, face_boundary
+        from .cad.face import FaceDomain, FaceDomainError
+        t0 = time.perf_counter()
+        smallest = min([self.global_size] + [spec.first_size for _, _, spec in self.layers]
+                       + ([self.min_size] if self.min_size else []))
+        est = estimate_edge_nodes(self.input_faces, smallest)
+        if est > MAX_EDGE_NODES:
+            raise SizingError("sizes down to %g would put about %.3g nodes on the edges "
+                              "(limit %d): the size is absurd for this model"
+                              % (smallest, est, MAX_EDGE_NODES))
+        layer_alpha = {}
+        for _, edge, spec in self.layers:
+            layer_alpha[edge] = spec.first_size
+        self.edge_mesh = EdgeMesh(self.input_faces, self.global_size, min_size=self.min_size,
+                                  max_spanning_angle=self.max_spanning_angle,
+                                  layer_edges=layer_alpha or None)
+        layer_ids = {}
+        for _, edge, spec in self.layers:
+            layer_ids[self.edge_mesh.edge_id(edge)] = spec
+        faces = []
+        total = len(self.input_faces)
+        for i, (name, face) in enumerate(zip(self.face_names, self.input_faces)):
+            if cancel is not None and cancel():
+                raise BuildCancelled("sizing field build cancelled at face %d of %d"
+                                     % (i, total))
+            fs = FaceSizing(name, face)
+            tf = time.perf_counter()
+            try:
+                fs.domain = FaceDomain(face, name)
+                fs.boundary = face_boundary(fs.domain, self.edge_mesh)
+            except FaceDomainError as exc:
+                fs.error = str(exc)
+                fs.domain = fs.boundary = None
+            else:
+                self._build_face(fs, layer_ids)
+            fs.build_time = time.perf_counter() - tf
+            faces.append(fs)
+            if progress is not None:
+                progress(i + 1, total, name)
+        self.faces = faces
+        self.build_time = time.perf_counter() - t0
+        return self
+
+    def _build_face(self, fs, layer_ids):
+        domain, boundary = fs.domain, fs.boundary
+        bm = BackgroundMesh(domain.bounds, interpolation=self.interpolation)
+        for (u, v), d in zip(boundary.uv, boundary.sizes):
+            bm.add_vertex(u, v, d, source="boundary")
+        loops = [lp.uv for lp in boundary.loops]
+        layer_edges = []
+        for k, lp in enumerate(boundary.loops):
+            for eid, spec in layer_ids.items():
+                segs = np.nonzero((lp.edge_ids == eid) & ~lp.pole)[0]
+                if len(segs):
+                    layer_edges.append(LayerEdge(loop=k, segments=tuple(segs), layer=spec))
+        if layer_edges:
+            fs.layer_report = add_boundary_layers(
+                bm, domain, loops, layer_edges, d_global=self.global_size,
+                epsilon=self.epsilon, inside=domain.inside)
+        if self.max_spanning_angle is not None:
+            min_size = self.min_size if self.min_size is not None else self.global_size / 1000.0
+            fs.curvature_report = add_curvature_vertices(
+                bm, domain, self.max_spanning_angle, inside=domain.inside,
+                min_size=min_size, grid=self.quadtree_grid, epsilon=self.epsilon)
+        fs.background = bm
+
+    # ------------------------------------------------------------ results
+    def face(self, i):
+        """The :class:`FaceSizing` of the i-th input face."""
+        if not self.faces:
+            raise SizingError("call build() first")
+        return self.faces[i]
+
+    def __len__(self):
+        return len(self.input_faces)
+
+    def __iter__(self):
+        return iter(self.faces)
+
+    @property
+    def failed(self):
+        """[(face name, reason)] of the faces that were skipped."""
+        return [(fs.name, fs.error) for fs in self.faces if not fs.ok]
+
+    def summary(self):
+        """A dict of counts and timings, for reports."""
+        ok = [fs for fs in self.faces if fs.ok]
+        sources = {}
+        for fs in ok:
+            for s in fs.sources[4:]:
+                sources[s] = sources.get(s, 0) + 1
+        return {
+            "faces": len(self.faces), "faces_ok": len(ok),
+            "failed": self.failed,
+            "background_vertices": int(sum(len(fs.background) for fs in ok)),
+            "sources": sources,
+            "edge_nodes": int(len(self.edge_mesh.nodes)) if self.edge_mesh is not None else 0,
+            "build_time_s": self.build_time,
+        }
