@@ -35,8 +35,18 @@ import statistics
 import sys
 import time
 
+# Every measured path is single-threaded; idle BLAS threads spinning after a
+# linalg call (scipy's triangulation transform) would steal the second core
+# and inflate CPU time, so BLAS gets one thread. Set before numpy is imported.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import _venv  # noqa: E402
+
+# Which clock ratios and targets use: process CPU time by default (robust
+# on a shared machine; every measured path is single-threaded), or wall time.
+CLOCK = {"cpu": True}
 
 AGREE_TOL = 1e-9  # max |ours - anchor| accepted; values are O(1)
 DEFAULT_MD = os.path.join(_venv.BENCH_DIR, "results", "interpolation.md")
@@ -77,6 +87,9 @@ def parse_args(argv):
                         "the largest N and print the hotspots")
     p.add_argument("--no-venv", action="store_true",
                    help="run in this interpreter; missing anchors are skipped")
+    p.add_argument("--clock", choices=("cpu", "wall"), default="cpu",
+                   help="clock that ratios and targets use (default cpu: "
+                        "process CPU time, immune to other processes)")
     p.add_argument("--strict", action="store_true",
                    help="exit 1 when a target fails")
     a = p.parse_args(argv)
@@ -170,11 +183,26 @@ def cgal_build(mods, sites):
 
 
 # ------------------------------------------------------------------ timing
+class Sample(float):
+    """Wall seconds of one call; ``.cpu`` holds this process's CPU seconds.
+
+    On a shared machine the CPU time is the robust figure (other processes
+    stealing a core inflate wall time but not CPU time).
+    """
+
+    def __new__(cls, wall, cpu):
+        obj = super().__new__(cls, wall)
+        obj.cpu = cpu
+        return obj
+
+
 def timed(fn, *args):
     gc.collect()
+    c0 = time.process_time()
     t0 = time.perf_counter()
     out = fn(*args)
-    return time.perf_counter() - t0, out
+    t1 = time.perf_counter()
+    return Sample(t1 - t0, time.process_time() - c0), out
 
 
 def scalar_loop(f, q):
@@ -187,23 +215,27 @@ class Series:
     def __init__(self, label, count, unit):
         self.label, self.count, self.unit = label, count, unit
         self.seconds = []
+        self.cpu_seconds = []
 
-    def add(self, sec):
-        self.seconds.append(sec)
+    def add(self, sample):
+        self.seconds.append(float(sample))
+        self.cpu_seconds.append(getattr(sample, "cpu", float(sample)))
 
-    def per_item(self):
+    def per_item(self, cpu=False):
         """Per-item values (µs per query, or points per second)."""
+        secs = self.cpu_seconds if cpu else self.seconds
         if self.unit == "pts/s":
-            return [self.count / s for s in self.seconds]
-        return [s / self.count * 1e6 for s in self.seconds]
+            return [self.count / max(s, 1e-12) for s in secs]
+        return [s / self.count * 1e6 for s in secs]
 
-    def median(self):
-        return statistics.median(self.per_item()) if self.seconds else None
+    def median(self, cpu=False):
+        return statistics.median(self.per_item(cpu)) if self.seconds else None
 
     def as_dict(self):
         return {"label": self.label, "count": self.count, "unit": self.unit,
-                "seconds": self.seconds, "per_item": self.per_item(),
-                "median": self.median()}
+                "seconds": self.seconds, "cpu_seconds": self.cpu_seconds,
+                "per_item": self.per_item(), "median": self.median(),
+                "median_cpu": self.median(cpu=True)}
 
 
 def cap(requested, est_per_item, budget):
@@ -233,9 +265,17 @@ def bench_one_n(np, core, anchors, n, args, log):
     m_scalar = cap(args.scalar, t / k, args.budget)
     m_metpy = m_cgal = 0
     if metpy_nn is not None:
-        k = min(20, args.metpy)
-        t, _ = timed(metpy_nn, sites, values, queries[:k])
-        m_metpy = cap(args.metpy, t / k, args.budget)
+        # One MetPy call triangulates first: fit fixed + slope from two sizes.
+        k1, k2 = min(10, args.metpy), min(60, args.metpy)
+        t1, _ = timed(metpy_nn, sites, values, queries[:k1])
+        t2, _ = timed(metpy_nn, sites, values, queries[:k2])
+        slope = (t2 - t1) / (k2 - k1) if k2 > k1 else t2 / k2
+        fixed = max(0.0, t1 - k1 * slope)
+        m_metpy = cap(args.metpy, max(slope, 1e-9), max(args.budget - fixed, 1e-3))
+    if scipy is not None:
+        # warm-up only: the first linalg call of a process starts BLAS threads
+        stri = scipy.spatial.Delaunay(sites)
+        scipy.interpolate.LinearNDInterpolator(stri, values)(queries[:1000])
     if cgal is not None:
         cg = CgalNN(cgal, sites, values)
         k = min(200, args.cgal)
@@ -367,7 +407,7 @@ def speed_phrase(ours, ref, name, unit):
 
 
 def ratio_cell(key, S):
-    med = {k: v.median() for k, v in S.items()}
+    med = {k: v.median(CLOCK["cpu"]) for k, v in S.items()}
     m = med.get(key)
     unit = S[key].unit
     refs = {
@@ -384,8 +424,10 @@ def table(S):
     order = ["nn_batch_ours", "nn_scalar_ours", "lin_batch_ours",
              "nn_cgal", "nn_metpy", "lin_scipy",
              "build_ours", "nn_setup_ours", "build_scipy", "build_cgal"]
-    rows = ["| measurement | items | median | unit | min – max | ratio |",
-            "|---|---:|---:|---|---|---|"]
+    clock = "CPU" if CLOCK["cpu"] else "wall"
+    rows = [f"| measurement | items | unit | median, CPU time | median, wall time "
+            f"| wall min – max | ratio ({clock} medians) |",
+            "|---|---:|---|---:|---:|---|---|"]
     for key in order:
         if key not in S:
             continue
@@ -393,8 +435,9 @@ def table(S):
         vals = s.per_item()
         unit = "µs/query" if s.unit == "us/q" else "points/s"
         rows.append(
-            f"| {s.label} | {s.count:,} | {fmt_num(s.median())} | {unit} | "
-            f"{fmt_num(min(vals))} – {fmt_num(max(vals))} | {ratio_cell(key, S)} |")
+            f"| {s.label} | {s.count:,} | {unit} | {fmt_num(s.median(cpu=True))} | "
+            f"{fmt_num(s.median())} | {fmt_num(min(vals))} – {fmt_num(max(vals))} | "
+            f"{ratio_cell(key, S)} |")
     return "\n".join(rows)
 
 
@@ -408,31 +451,43 @@ def agreement_table(agree):
 
 
 def targets(S, n):
-    """[(text, passed or None when unmeasured, detail)] at site count n."""
-    med = {k: v.median() for k, v in S.items()}
+    """[(text, passed or None when unmeasured, detail)] at site count n.
+
+    Judged on the medians of the chosen clock (``--clock``); the other
+    clock's figure is quoted alongside.
+    """
     out = []
-    nb, sc = med.get("nn_batch_ours"), med.get("nn_scalar_ours")
-    mp, cg = med.get("nn_metpy"), med.get("nn_cgal")
-    if mp:
-        s = mp / nb
+    main_cpu = CLOCK["cpu"]
+    main_name, other_name = ("CPU", "wall") if main_cpu else ("wall", "CPU")
+
+    def med(key, cpu):
+        return S[key].median(cpu) if key in S else None
+
+    if "nn_metpy" in S:
+        s, so = (med("nn_metpy", c) / med("nn_batch_ours", c) for c in (main_cpu, not main_cpu))
         out.append((f"batched NN >= {TARGET_METPY_SPEEDUP:.0f}x faster than MetPy (N={n})",
-                    s >= TARGET_METPY_SPEEDUP, f"{s:.1f}x"))
+                    s >= TARGET_METPY_SPEEDUP,
+                    f"{s:.1f}x ({other_name} time: {so:.1f}x)"))
     else:
         out.append(("batched NN vs MetPy", None, "MetPy unavailable"))
-    if cg:
-        r = nb / cg
-        out.append((f"batched NN no slower per query than CGAL (N={n})",
-                    r <= TARGET_CGAL_RATIO,
-                    f"{nb:.2f} vs {cg:.2f} µs/query ({r:.2f}x CGAL's time)"))
-        r = sc / cg
-        out.append((f"scalar path within {TARGET_SCALAR_CGAL:.0f}x of CGAL per query (N={n})",
-                    r <= TARGET_SCALAR_CGAL,
-                    f"{sc:.2f} vs {cg:.2f} µs/query ({r:.2f}x CGAL's time)"))
+    if "nn_cgal" in S:
+        for key, limit, text in (
+                ("nn_batch_ours", TARGET_CGAL_RATIO,
+                 f"batched NN no slower per query than CGAL (N={n})"),
+                ("nn_scalar_ours", TARGET_SCALAR_CGAL,
+                 f"scalar path within {TARGET_SCALAR_CGAL:.0f}x of CGAL per query (N={n})")):
+            r, ro = (med(key, c) / med("nn_cgal", c) for c in (main_cpu, not main_cpu))
+            out.append((text, r <= limit,
+                        f"{med(key, main_cpu):.2f} vs {med('nn_cgal', main_cpu):.2f} "
+                        f"µs/query = {r:.2f}x CGAL's time, limit {limit:g}x "
+                        f"({other_name} time: {ro:.2f}x)"))
     else:
         out.append(("batched NN / scalar path vs CGAL", None, "CGAL unavailable"))
-    b = med["build_ours"]
+    b, bo = med("build_ours", main_cpu), med("build_ours", not main_cpu)
+    gap = "" if b >= TARGET_BUILD_RATE else f", {TARGET_BUILD_RATE / b:.2f}x short"
     out.append((f"Delaunay build >= {TARGET_BUILD_RATE:,.0f} points/s (N={n})",
-                b >= TARGET_BUILD_RATE, f"{b:,.0f} points/s"))
+                b >= TARGET_BUILD_RATE,
+                f"{b:,.0f} points/s{gap} ({other_name} time: {bo:,.0f} points/s)"))
     return out
 
 
@@ -497,6 +552,7 @@ def profile_ours(core, sites, values, queries, m_batch, m_scalar):
 def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
     args = parse_args(argv)
+    CLOCK["cpu"] = args.clock == "cpu"
     _venv.reexec_in_venv(__file__, argv, no_venv=args.no_venv)
     _venv.add_repo_to_path()
 
@@ -538,12 +594,16 @@ def main(argv=None):
             f"Sites uniform in the unit square (corners included), values "
             f"1 + 0.5 sin(2πx) cos(πy) + 0.25xy; queries uniform in "
             f"[0.05, 0.95]², the slow paths on leading subsets of them. "
-            f"µs/query = one sample's wall time / its query count.")
+            f"µs/query = one sample's time / its query count. CPU time is "
+            f"this process's (BLAS pinned to one thread; every measured path is "
+            f"single-threaded), so it is what survives other load on the "
+            f"machine; ratios and targets use {args.clock} time.")
     sections.append(head)
     for n, (S, agree) in per_n.items():
         sections.append(f"## N = {n:,} sites\n\n{table(S)}\n\n"
                         f"Agreement (tolerance {AGREE_TOL:g}):\n\n{agreement_table(agree)}")
-    sections.append(f"## Targets (issue 2)\n\n{target_lines(tg, args.quick)}")
+    sections.append(f"## Targets (issue 2), judged on {args.clock} time\n\n"
+                    f"{target_lines(tg, args.quick)}")
     if not all_ok:
         sections.append("## !!! AGREEMENT FAILURE !!!\n\nOur interpolated values "
                         "differ from an anchor beyond tolerance: see the agreement "
