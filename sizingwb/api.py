@@ -34,7 +34,7 @@ from .core.sources.boundary_layer import BoundaryLayer, LayerEdge, add_boundary_
 from .core.sources.curvature import add_curvature_vertices
 
 __all__ = ["SizingField", "FaceSizing", "SizingError", "BuildCancelled",
-           "estimate_edge_nodes"]
+           "estimate_edge_nodes", "mesh", "MeshResult"]
 
 #: Refuse to discretise more edge nodes than this (an absurd size, not a mesh).
 MAX_EDGE_NODES = 2_000_000
@@ -338,3 +338,19 @@ class SizingField:
             "edge_nodes": int(len(self.edge_mesh.nodes)) if self.edge_mesh is not None else 0,
             "build_time_s": self.build_time,
         }
+
+
+def mesh(field, progress=None, cancel=None, **options):
+    """Mesh a :class:`SizingField` (built on demand); returns a MeshResult.
+
+    See :func:`sizingwb.mesher.mesh`.
+    """
+    from .mesher import mesh as _mesh
+    return _mesh(field, progress=progress, cancel=cancel, **options)
+
+
+def __getattr__(name):
+    if name == "MeshResult":
+        from .mesher import MeshResult
+        return MeshResult
+    raise AttributeError(name)

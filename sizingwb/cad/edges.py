@@ -39,6 +39,9 @@ import numpy as np
 #: Segments may exceed the local size by this fraction (see module docstring).
 EPS_LENGTH = 0.05
 
+#: Pole segments per full turn of the face's parameter range (see face_boundary).
+POLE_FAN = 6
+
 
 def _is_shape(obj, kind=None):
     st = getattr(obj, "ShapeType", None)
@@ -481,28 +484,24 @@ def face_boundary(face_domain, edge_mesh):
     Each loop of the domain becomes a BoundaryLoop whose nodes are the edge
     nodes (world points and ids identical for every face of an edge) with uv
     from this face's pcurves.  A pole (degenerated edge) is subdivided in uv
-    so its spacing matches the uv length of the segments next to it; all its
+    into about POLE_FAN segments per full turn of the face's parameter range
+    (so the 3D fan around the pole has angles near 60 degrees); all its
     nodes carry the pole's vertex id and world point.  Raises ValueError when
     a loop edge is not in `edge_mesh`."""
     loops = []
     for lp in face_domain.loops:
         parts = [edge_mesh.occurrence_nodes(le) for le in lp.edges]
-        # Pole spacing from the uv segments adjacent to it in this loop.
+        # A pole becomes a fan of triangles around one world point: about
+        # POLE_FAN segments per full turn of the parameter give fan angles
+        # near 60 degrees (finer pole spacing only makes slivers in 3D).
+        umin, umax, vmin, vmax = face_domain.bounds
         for k, le in enumerate(lp.edges):
             if not le.degenerated:
                 continue
             i, t, uv, xyz, ids = parts[k]
-            near = []
-            for j in (k - 1, (k + 1) % len(parts)):
-                if lp.edges[j].degenerated:
-                    continue
-                uvj = parts[j][2]
-                if len(uvj) >= 2:
-                    a, b = (uvj[-2], uvj[-1]) if j == k - 1 else (uvj[0], uvj[1])
-                    near.append(float(np.hypot(*(b - a))))
-            span = float(np.hypot(*(uv[-1] - uv[0])))
-            du = np.mean(near) if near else span / 4.0
-            n = int(min(512, max(1, round(span / du)))) if du > 0 else 1
+            du, dv = np.abs(uv[-1] - uv[0])
+            turn = du / max(umax - umin, 1e-300) + dv / max(vmax - vmin, 1e-300)
+            n = int(min(64, max(2, round(POLE_FAN * turn))))
             tt = np.linspace(t[0], t[-1], n + 1)
             tp = np.linspace(le.t_start, le.t_end, n + 1)
             parts[k] = (i, tt, le.uv(tp), np.repeat(xyz[:1], n + 1, axis=0),

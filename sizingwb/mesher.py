@@ -1,0 +1,286 @@
+"""Whole-shape surface meshing driven by a :class:`~sizingwb.api.SizingField`.
+
+Each face is triangulated in its own (u, v) by the workbench's triangulator
+(:mod:`sizingwb.core.triangulate`), measuring lengths with the face's metric
+and asking the face's sizing function for target sizes.  The boundary nodes
+are exactly the shared :class:`~sizingwb.cad.edges.EdgeMesh` nodes, with the
+same global node ids on every face of an edge (and on both sides of a seam),
+so the assembled mesh is conforming across faces without any merging by
+distance.  Pole segments collapse to the pole's vertex, and the zero-area
+triangles the triangulator puts on them are dropped.
+"""
+
+import math
+import time
+
+import numpy as np
+
+from .core import quality as q
+from .core.triangulate import Domain, triangulate
+
+__all__ = ["MeshResult", "mesh", "estimate_triangles", "MAX_TRIANGLES"]
+
+#: Refuse to mesh when the sizing function asks for more triangles than this.
+MAX_TRIANGLES = 5_000_000
+
+_SQRT3_4 = math.sqrt(3.0) / 4.0
+
+
+def estimate_triangles(field, samples=400, seed=0):
+    """Expected triangle count: the integral of 1 / (equilateral area of d)
+    over every face, by sampling each face's sizing function (world)."""
+    rng = np.random.default_rng(seed)
+    total = 0.0
+    for fs in field.faces:
+        if not fs.ok:
+            continue
+        uv = fs.domain.sample_interior(samples, rng)
+        if not len(uv):
+            continue
+        d = fs.sizes_at(uv)
+        total += fs.face.Area * float(np.mean(1.0 / (_SQRT3_4 * d * d)))
+    return total
+
+
+class MeshResult:
+    """A conforming triangle mesh of the field's faces (world coordinates).
+
+    ``points`` (n, 3), ``triangles`` (m, 3) oriented along the faces'
+    outward normals, ``face_ids`` (m,) index of the face in the field,
+    ``face_nodes[i]`` / ``face_uv[i]``: the global node ids used by face i
+    and their (u, v) on that face (a seam node has one uv per side, a pole
+    node several), ``stats`` per-face counts and timings.
+    """
+
+    def __init__(self, field, points, triangles, face_ids, face_nodes, face_uv, stats):
+        self.field = field
+        self.points = points
+        self.triangles = triangles
+        self.face_ids = face_ids
+        self.face_nodes = face_nodes
+        self.face_uv = face_uv
+        self.stats = stats
+
+    def __repr__(self):
+        return "<MeshResult %d nodes, %d triangles, %d faces>" % (
+            len(self.points), len(self.triangles), len(self.face_nodes))
+
+    # ------------------------------------------------------------ export
+    def to_mesh(self):
+        """A FreeCAD ``Mesh.Mesh`` with the same nodes and triangles."""
+        import Mesh
+        m = Mesh.Mesh()
+        m.addFacets([tuple(map(tuple, self.points[t])) for t in self.triangles])
+        return m
+
+    def write(self, path):
+        """Write STL (binary), OBJ or PLY (ASCII) by the file's extension."""
+        ext = path.rsplit(".", 1)[-1].lower()
+        if ext == "stl":
+            _write_stl(path, self.points, self.triangles)
+        elif ext == "obj":
+            _write_obj(path, self.points, self.triangles)
+        elif ext == "ply":
+            _write_ply(path, self.points, self.triangles)
+        else:
+            raise ValueError("unsupported mesh format %r (use .stl, .obj or .ply)" % ext)
+        return path
+
+    # ------------------------------------------------------------ quality
+    def target_sizes(self, edges=None):
+        """Target size (world) at the midpoint of each unique edge, from the
+        sizing function of a face the edge lies on, at the midpoint of the
+        edge's own uv on that face (so seam edges use their own side)."""
+        e = q.unique_edges(self.triangles) if edges is None else edges
+        n = len(self.points)
+        key = e[:, 0] * n + e[:, 1]
+        out = np.full(len(e), np.nan)
+        for fi, uv in enumerate(self.face_uv):
+            loc = self.stats["faces"][fi]["local_triangles"]
+            if not len(loc):
+                continue
+            glob = self.triangles[self.face_ids == fi]
+            le = np.concatenate([loc[:, [0, 1]], loc[:, [1, 2]], loc[:, [2, 0]]])
+            ge = np.sort(np.concatenate([glob[:, [0, 1]], glob[:, [1, 2]], glob[:, [2, 0]]]),
+                         axis=1)
+            pos = np.minimum(np.searchsorted(key, ge[:, 0] * n + ge[:, 1]), len(key) - 1)
+            todo = (key[pos] == ge[:, 0] * n + ge[:, 1]) & np.isnan(out[pos])
+            if not todo.any():
+                continue
+            pos, le = pos[todo], le[todo]
+            pos, first = np.unique(pos, return_index=True)
+            mid = 0.5 * (uv[le[first, 0]] + uv[le[first, 1]])
+            bm = self.field.faces[fi].background
+            lo = (bm.bounds[0], bm.bounds[2])
+            hi = (bm.bounds[1], bm.bounds[3])
+            out[pos] = bm.sizes_at(np.clip(mid, lo, hi))
+        return out
+
+    def quality(self):
+        """Quality measures (a dict): angles, gamma = 2 r_in / R_circ, size
+        conformance (3D edge length / target at the midpoint) and chordal
+        deviation of triangle centroids from the surface, with histograms."""
+        cen_surface = np.empty((len(self.triangles), 3))
+        for fi, fs in enumerate(self.field.faces):
+            sel = np.nonzero(self.face_ids == fi)[0]
+            if not len(sel):
+                continue
+            loc = self.stats["faces"][fi]["local_triangles"]
+            uv = self.face_uv[fi]
+            cen_surface[sel] = fs.domain.xyz(uv[loc].mean(axis=1))
+        rep = q.report(self.points, self.triangles, target=self.target_sizes(),
+                       surface=cen_surface)
+        rep["n_nodes"] = int(len(self.points))
+        rep["n_faces"] = int(len(self.face_nodes))
+        rep["watertight"] = bool(q.is_watertight(self.triangles))
+        rep["consistently_oriented"] = bool(q.is_consistently_oriented(self.triangles))
+        rep["euler_characteristic"] = int(q.euler_characteristic(self.triangles))
+        return rep
+
+
+def mesh(field, progress=None, cancel=None, max_triangles=MAX_TRIANGLES, **options):
+    """Mesh every face of a built :class:`~sizingwb.api.SizingField`.
+
+    ``progress(done, total, face_name)`` after each face; ``cancel()``
+    returning True stops with :class:`~sizingwb.api.BuildCancelled`.
+    Refuses (``SizingError``, with the estimated count) a sizing function
+    that would need more than ``max_triangles`` triangles.  ``options`` go
+    to :func:`sizingwb.core.triangulate.triangulate`.  Faces the field
+    skipped are reported in ``stats["skipped"]``.
+    """
+    from .api import BuildCancelled, SizingError
+    if not field.faces:
+        field.build()
+    est = estimate_triangles(field)
+    if est > max_triangles:
+        raise SizingError("the sizing function asks for about %.3g triangles (limit %d): "
+                          "refusing; raise the sizes or max_triangles" % (est, max_triangles))
+    em = field.edge_mesh
+    n_edge = len(em.nodes)
+    points = [np.asarray(em.nodes, dtype=float)]
+    next_id = n_edge
+    tris, fids, face_nodes, face_uv, per_face, skipped = [], [], [], [], [], []
+    total = len(field.faces)
+    t0 = time.perf_counter()
+    for fi, fs in enumerate(field.faces):
+        if cancel is not None and cancel():
+            raise BuildCancelled("meshing cancelled at face %d of %d" % (fi, total))
+        if not fs.ok:
+            skipped.append((fs.name, fs.error))
+            face_nodes.append(np.zeros(0, dtype=np.int64))
+            face_uv.append(np.zeros((0, 2)))
+            per_face.append({"name": fs.name, "skipped": fs.error,
+                             "local_triangles": np.zeros((0, 3), dtype=np.int64)})
+            continue
+        tf = time.perf_counter()
+        res = _mesh_face(fs, **options)
+        nb = res.n_boundary
+        ids = np.concatenate([fs.boundary.node_ids,
+                              np.arange(next_id, next_id + len(res.uv) - nb)])
+        next_id += len(res.uv) - nb
+        points.append(fs.domain.xyz(res.uv[nb:]))
+        local = res.triangles
+        glob = ids[local]
+        # pole segments collapse to one node: drop the zero-area triangles
+        keep = ((glob[:, 0] != glob[:, 1]) & (glob[:, 1] != glob[:, 2])
+                & (glob[:, 2] != glob[:, 0]))
+        local, glob = local[keep], glob[keep]
+        if fs.boundary.loops and any(lp.pole.any() for lp in fs.boundary.loops):
+            keep = _unfolded(glob)
+            local, glob = local[keep], glob[keep]
+        if fs.domain.reversed:
+            local, glob = local[:, ::-1], glob[:, ::-1]
+        tris.append(glob)
+        fids.append(np.full(len(glob), fi, dtype=np.int64))
+        face_nodes.append(ids)
+        face_uv.append(res.uv)
+        per_face.append({"name": fs.name, "triangles": int(len(glob)),
+                         "nodes": int(len(res.uv)), "time_s": time.perf_counter() - tf,
+                         "local_triangles": local})
+        if progress is not None:
+            progress(fi + 1, total, fs.name)
+    pts = np.vstack(points)
+    tri = np.vstack(tris) if tris else np.zeros((0, 3), dtype=np.int64)
+    fid = np.concatenate(fids) if fids else np.zeros(0, dtype=np.int64)
+    used = np.zeros(len(pts), dtype=bool)
+    used[tri.ravel()] = True
+    if not used.all():
+        # edge nodes of edges no meshed face uses (e.g. of skipped faces)
+        remap = np.cumsum(used) - 1
+        pts = pts[used]
+        tri = remap[tri]
+        face_nodes = [remap[n] if len(n) else n for n in face_nodes]
+    stats = {"faces": per_face, "skipped": skipped, "time_s": time.perf_counter() - t0,
+             "estimated_triangles": est}
+    return MeshResult(field, pts, tri, fid, face_nodes, face_uv, stats)
+
+
+def _unfolded(glob):
+    """Mask that drops folds left by collapsing a pole.
+
+    When one interior node is the apex of two pole segments that are not
+    neighbors, the node between them ends up in two triangles over the same
+    three world nodes with opposite orientation: a zero-volume fold.  Both
+    go; the node they alone used is dropped later as unused.
+    """
+    key = np.sort(glob, axis=1)
+    _, inv, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    return counts[inv.ravel()] == 1
+
+
+def _mesh_face(fs, **options):
+    """Triangulate one face in its uv with its metric and sizing function."""
+    bm = fs.background
+    umin, umax, vmin, vmax = bm.bounds
+
+    def size(u, v):
+        # the triangulator may probe a hair outside the uv box (on a loop)
+        u = umin if u < umin else (umax if u > umax else u)
+        v = vmin if v < vmin else (vmax if v > vmax else v)
+        return bm.size_at(u, v)
+
+    def sizes(uv):
+        return bm.sizes_at(np.clip(uv, [umin, vmin], [umax, vmax]))
+
+    loops = [lp.uv for lp in fs.boundary.loops]
+    poles = [lp.pole for lp in fs.boundary.loops]
+    domain = Domain(loops, size=size, metric=fs.domain.metric, sizes=sizes,
+                    xyz=fs.domain.xyz, pole_segments=poles)
+    return triangulate(domain, **options)
+
+
+# ---------------------------------------------------------------- writers
+def _normals(points, triangles):
+    p = points[triangles]
+    n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    ln = np.linalg.norm(n, axis=1)
+    ln[ln == 0] = 1.0
+    return n / ln[:, None]
+
+
+def _write_stl(path, points, triangles):
+    n = len(triangles)
+    rec = np.zeros(n, dtype=[("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")])
+    rec["n"] = _normals(points, triangles)
+    rec["v"] = points[triangles]
+    with open(path, "wb") as f:
+        f.write(b"sizingwb binary STL".ljust(80, b" "))
+        f.write(np.uint32(n).tobytes())
+        f.write(rec.tobytes())
+
+
+def _write_obj(path, points, triangles):
+    with open(path, "w") as f:
+        f.write("# sizingwb surface mesh\n")
+        np.savetxt(f, points, fmt="v %.17g %.17g %.17g")
+        np.savetxt(f, triangles + 1, fmt="f %d %d %d")
+
+
+def _write_ply(path, points, triangles):
+    with open(path, "w") as f:
+        f.write("ply\nformat ascii 1.0\nelement vertex %d\n" % len(points))
+        f.write("property double x\nproperty double y\nproperty double z\n")
+        f.write("element face %d\nproperty list uchar int vertex_indices\nend_header\n"
+                % len(triangles))
+        np.savetxt(f, points, fmt="%.17g %.17g %.17g")
+        np.savetxt(f, np.column_stack([np.full(len(triangles), 3), triangles]), fmt="%d %d %d %d")
