@@ -32,6 +32,8 @@ import numpy as np
 from .core.background import METHODS, BackgroundMesh
 from .core.sources.boundary_layer import BoundaryLayer, LayerEdge, add_boundary_layers
 from .core.sources.curvature import add_curvature_vertices
+from . import mesher as _mesher
+from .mesher import MeshResult
 
 __all__ = ["SizingField", "FaceSizing", "SizingError", "BuildCancelled",
            "estimate_edge_nodes", "mesh", "MeshResult"]
@@ -345,12 +347,4 @@ def mesh(field, progress=None, cancel=None, **options):
 
     See :func:`sizingwb.mesher.mesh`.
     """
-    from .mesher import mesh as _mesh
-    return _mesh(field, progress=progress, cancel=cancel, **options)
-
-
-def __getattr__(name):
-    if name == "MeshResult":
-        from .mesher import MeshResult
-        return MeshResult
-    raise AttributeError(name)
+    return _mesher.mesh(field, progress=progress, cancel=cancel, **options)
