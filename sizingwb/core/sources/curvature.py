@@ -1,0 +1,306 @@
+"""Curvature sizing vertices (paper, section "Surface Curvature", eq. 8-10).
+
+The maximum element size for a maximum spanning angle phi is
+
+    d_phi = 2 r_c sin(phi / 2)                                   (eq. 8)
+
+with the radius of curvature estimated from two surface points A, B a chord
+h apart and their unit normals (exact on spheres and cylinders):
+
+    r_c = (h / 2) / sqrt((1 - N_A . N_B) / 2)                    (eq. 9)
+
+Where to put the vertices: a quadtree over the uv rectangle, rooted on an
+N x M grid of points (N, M <= 10; the longer world extent gets 10 points, the
+shorter one proportionally fewer, at least 2).  A cell spans the angle
+arccos(min N_i . N_j) over its four corners.  A cell is split while that
+angle *exceeds* phi (the paper's text says "less than"; splitting flat cells
+and keeping curved ones whole would be backwards), limited by ``min_size``
+(a cell is not split when its longest side is shorter than 2 min_size, world)
+and ``max_depth``.  Every leaf proposes a vertex at its uv centroid with size
+``min(d_phi, d_before)``, d_before being the background mesh's size there
+before any curvature vertex was added (one batched ``sizes_at`` call), and
+the vertex goes in only if it changes the size by more than epsilon
+(``BackgroundMesh.insert_if_changes``).
+
+r_c of a leaf: the paper takes the corner pair with the minimum dot product.
+That pair is ambiguous on a cylinder (an edge and a diagonal tie) and on a
+saddle the diagonal mixes both principal curvatures, so we take the smallest
+eq. 9 radius over the six corner pairs, which is the pair along the direction
+of largest curvature.  Pairs with equal normals give r_c = inf; a plane gets
+d_phi = inf everywhere, its proposals equal the current size, and nothing is
+inserted.
+
+Sizes are world lengths: eq. 10 rescales d_phi into uv for a mesher working
+in isotropic parametric space.  Our background mesh stores world sizes and
+the triangulator measures with the surface metric, so d_phi itself is stored.
+
+Proposals are inserted in increasing size: a small curvature size then
+spreads into flatter surroundings only until the flatter proposals, judged
+after it, restore the size they had before.
+"""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._geometry import as_surface
+
+__all__ = ["CurvaturePlan", "CurvatureReport", "spanning_angle_size",
+           "radius_from_normals", "grid_shape", "plan_curvature",
+           "add_curvature_vertices", "CURVATURE", "MAX_GRID"]
+
+CURVATURE = "curvature"
+MAX_GRID = 10
+_PAIRS = ((0, 1), (1, 2), (2, 3), (3, 0), (0, 2), (1, 3))
+
+
+def _check_phi(phi):
+    try:
+        p = float(phi)
+    except (TypeError, ValueError):
+        raise TypeError("phi (maximum spanning angle, degrees) must be a number, got %r"
+                        % (phi,))
+    if not (0.0 < p < 180.0):
+        raise ValueError("phi (maximum spanning angle) must be in (0, 180) degrees, got %r"
+                         % (phi,))
+    return math.radians(p)
+
+
+def spanning_angle_size(r_c, phi):
+    """d_phi = 2 r_c sin(phi / 2) (eq. 8); r_c world, phi degrees in (0, 180)."""
+    return 2.0 * np.asarray(r_c, dtype=float) * math.sin(0.5 * _check_phi(phi))
+
+
+def radius_from_normals(h, dot):
+    """r_c = (h/2) / sqrt((1 - N_A.N_B)/2) (eq. 9); inf where the normals agree.
+
+    ``h`` the world chords between A and B, ``dot`` N_A . N_B (unit normals).
+    """
+    h = np.asarray(h, dtype=float)
+    s = np.sqrt(np.maximum(0.0, 0.5 * (1.0 - np.asarray(dot, dtype=float))))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = np.where(s > 1e-12, 0.5 * h / np.where(s > 1e-12, s, 1.0), np.inf)
+    return r
+
+
+def _check_bounds(bounds):
+    try:
+        umin, umax, vmin, vmax = (float(b) for b in bounds)
+    except (TypeError, ValueError):
+        raise TypeError("bounds must be (umin, umax, vmin, vmax)")
+    if not all(math.isfinite(b) for b in (umin, umax, vmin, vmax)) or not (
+            umax > umin and vmax > vmin):
+        raise ValueError("bounds must be finite with umax > umin and vmax > vmin, got %r"
+                         % (bounds,))
+    return umin, umax, vmin, vmax
+
+
+def grid_shape(surface, bounds, max_points=MAX_GRID):
+    """(N, M) grid points along u and v, from the world extents (metric).
+
+    World extents: mean sqrt(E) times the u range, mean sqrt(G) times the v
+    range, sampled on a 5 x 5 grid.  The longer extent gets ``max_points``.
+    """
+    umin, umax, vmin, vmax = _check_bounds(bounds)
+    s = (np.arange(5) + 0.5) / 5
+    uu, vv = np.meshgrid(umin + s * (umax - umin), vmin + s * (vmax - vmin), indexing="ij")
+    efg = as_surface(surface).metric(np.column_stack([uu.ravel(), vv.ravel()]))
+    lu = np.sqrt(np.maximum(efg[:, 0], 0)).mean() * (umax - umin)
+    lv = np.sqrt(np.maximum(efg[:, 2], 0)).mean() * (vmax - vmin)
+    if not (lu > 0 or lv > 0):
+        return max_points, max_points
+    big = max(lu, lv)
+
+    def count(length):
+        return int(min(max_points, max(2, round(max_points * length / big))))
+    return count(lu), count(lv)
+
+
+@dataclass
+class CurvaturePlan:
+    """Quadtree leaves (nothing inserted).
+
+    centroid (n, 2) uv, d_phi (n,) world (inf on flat leaves), r_c (n,)
+    world, angle (n,) spanned angle in radians, depth (n,) quadtree level,
+    inside (n,) the trimming mask; grid the root grid points (N, M);
+    normal_calls the number of batched normal evaluations (one per level).
+    """
+    centroid: np.ndarray
+    d_phi: np.ndarray
+    r_c: np.ndarray
+    angle: np.ndarray
+    depth: np.ndarray
+    inside: np.ndarray
+    grid: tuple
+    normal_calls: int
+    phi: float
+
+
+@dataclass
+class CurvatureReport:
+    """Counts: leaves, proposals inside the trimming, inserted vertices."""
+    plan: CurvaturePlan
+    epsilon: float
+    proposed: int
+    inserted: int
+    size: np.ndarray
+    inserted_mask: np.ndarray
+
+    def summary(self):
+        p = self.plan
+        return ("curvature (phi %.4g deg): grid %dx%d, %d leaves (max depth %d), "
+                "%d inside, %d inserted (epsilon %.3g), %d normal calls"
+                % (p.phi, p.grid[0], p.grid[1], len(p.depth),
+                   int(p.depth.max()) if len(p.depth) else 0, self.proposed,
+                   self.inserted, self.epsilon, p.normal_calls))
+
+
+class _Corners:
+    """Normals and points at quadtree corners on an integer lattice, cached."""
+
+    def __init__(self, surface, origin, step, width):
+        self.surface, self.origin, self.step, self.width = surface, origin, step, width
+        self.keys = np.zeros(0, dtype=np.int64)
+        self.normal = np.zeros((0, 3))
+        self.xyz = np.zeros((0, 3))
+        self.calls = 0
+
+    def get(self, iu, iv):
+        key = iu * self.width + iv
+        need = np.setdiff1d(np.unique(key), self.keys, assume_unique=True)
+        if len(need):
+            uv = self.origin + np.column_stack([need // self.width, need % self.width]) * self.step
+            n = np.asarray(self.surface.normal(uv), dtype=float)
+            p = np.asarray(self.surface.xyz(uv), dtype=float)
+            self.calls += 1
+            n = n / np.linalg.norm(n, axis=1)[:, None]
+            keys = np.concatenate([self.keys, need])
+            rank = np.argsort(keys)
+            self.keys = keys[rank]
+            self.normal = np.concatenate([self.normal, n])[rank]
+            self.xyz = np.concatenate([self.xyz, p])[rank]
+        pos = np.searchsorted(self.keys, key)
+        return self.normal[pos], self.xyz[pos]
+
+
+def plan_curvature(surface, bounds, phi, inside=None, min_size=0.0, max_depth=6,
+                   grid=None):
+    """Build the quadtree and size its leaves (eq. 8, 9); insert nothing.
+
+    ``bounds`` the uv rectangle (umin, umax, vmin, vmax); ``phi`` the
+    maximum spanning angle in degrees, in (0, 180); ``inside(uv) -> bool``
+    the trimming (default: everything inside); ``min_size`` world;
+    ``max_depth`` quadtree levels below the root grid; ``grid`` (N, M)
+    overrides :func:`grid_shape`.
+    """
+    surface = as_surface(surface)
+    phi_rad = _check_phi(phi)
+    umin, umax, vmin, vmax = _check_bounds(bounds)
+    try:
+        min_size = float(min_size)
+    except (TypeError, ValueError):
+        raise TypeError("min_size must be a number, got %r" % (min_size,))
+    if not (min_size >= 0.0 and math.isfinite(min_size)):
+        raise ValueError("min_size must be a finite length >= 0, got %r" % (min_size,))
+    if isinstance(max_depth, bool) or int(max_depth) != max_depth or not 0 <= max_depth <= 20:
+        raise ValueError("max_depth must be a whole number in [0, 20], got %r" % (max_depth,))
+    max_depth = int(max_depth)
+    if grid is None:
+        nu, nv = grid_shape(surface, bounds)
+    else:
+        nu, nv = (int(g) for g in grid)
+        if not (2 <= nu <= MAX_GRID and 2 <= nv <= MAX_GRID):
+            raise ValueError("grid must be (N, M) with 2 <= N, M <= %d, got %r"
+                             % (MAX_GRID, grid))
+    scale = 1 << max_depth
+    step = np.array([(umax - umin) / ((nu - 1) * scale), (vmax - vmin) / ((nv - 1) * scale)])
+    width = (nv - 1) * scale + 1
+    corners = _Corners(surface, np.array([umin, vmin]), step, width)
+
+    iu, iv = np.meshgrid(np.arange(nu - 1) * scale, np.arange(nv - 1) * scale, indexing="ij")
+    cu, cv = iu.ravel(), iv.ravel()
+    leaves = []
+    min_dot_floor = math.cos(phi_rad)
+    for depth in range(max_depth + 1):
+        if not len(cu):
+            break
+        h = scale >> depth
+        qu = np.stack([cu, cu + h, cu + h, cu], axis=1)
+        qv = np.stack([cv, cv, cv + h, cv + h], axis=1)
+        n, p = corners.get(qu.ravel(), qv.ravel())
+        n = n.reshape(-1, 4, 3)
+        p = p.reshape(-1, 4, 3)
+        dots = np.stack([np.einsum("ij,ij->i", n[:, a], n[:, b]) for a, b in _PAIRS], axis=1)
+        chords = np.stack([np.linalg.norm(p[:, a] - p[:, b], axis=1) for a, b in _PAIRS], axis=1)
+        dots = np.clip(dots, -1.0, 1.0)
+        r_c = radius_from_normals(chords, dots).min(axis=1)
+        min_dot = dots.min(axis=1)
+        side = chords[:, :4].max(axis=1)
+        split = (min_dot < min_dot_floor) & (side >= 2.0 * min_size)
+        if depth == max_depth:
+            split[:] = False
+        stay = ~split
+        leaves.append((cu[stay], cv[stay], np.full(stay.sum(), depth), r_c[stay],
+                       np.arccos(min_dot[stay]), h))
+        hh = h // 2
+        su, sv = cu[split], cv[split]
+        cu = np.concatenate([su, su + hh, su, su + hh])
+        cv = np.concatenate([sv, sv, sv + hh, sv + hh])
+
+    cen, dep, rad, ang = [], [], [], []
+    for lu, lv, d, r, a, h in leaves:
+        cen.append(np.column_stack([lu + 0.5 * h, lv + 0.5 * h]) * step + [umin, vmin])
+        dep.append(d)
+        rad.append(r)
+        ang.append(a)
+    centroid = np.concatenate(cen)
+    r_c = np.concatenate(rad)
+    d_phi = 2.0 * r_c * math.sin(0.5 * phi_rad)
+    if inside is None:
+        mask = np.ones(len(centroid), dtype=bool)
+    else:
+        mask = np.asarray(inside(centroid), dtype=bool).reshape(-1)
+        if mask.shape != (len(centroid),):
+            raise ValueError("inside(uv) must return one bool per point")
+    return CurvaturePlan(centroid=centroid, d_phi=d_phi, r_c=r_c,
+                         angle=np.concatenate(ang), depth=np.concatenate(dep),
+                         inside=mask, grid=(nu, nv), normal_calls=corners.calls,
+                         phi=float(phi))
+
+
+def add_curvature_vertices(background, surface, phi, bounds=None, inside=None,
+                           min_size=0.0, max_depth=6, grid=None, epsilon=0.05):
+    """Insert curvature sizing vertices (source ``"curvature"``) into ``background``.
+
+    ``bounds`` defaults to the background mesh's uv bounds.  Each leaf inside
+    the trimming proposes ``min(d_phi, size before)`` (world); proposals go
+    through ``background.insert_if_changes(..., epsilon)`` in increasing
+    size.  The background mesh must already hold the boundary vertices.
+    Returns a :class:`CurvatureReport`.
+    """
+    if len(background) == 0:
+        raise ValueError("insert the boundary vertices into the background mesh first")
+    try:
+        epsilon = float(epsilon)
+    except (TypeError, ValueError):
+        raise TypeError("epsilon must be a number, got %r" % (epsilon,))
+    if not 0.0 <= epsilon < 1.0:
+        raise ValueError("epsilon must be in [0, 1), got %r" % (epsilon,))
+    plan = plan_curvature(surface, background.bounds if bounds is None else bounds, phi,
+                          inside=inside, min_size=min_size, max_depth=max_depth, grid=grid)
+    idx = np.nonzero(plan.inside)[0]
+    uv = plan.centroid[idx]
+    before = background.sizes_at(uv) if len(idx) else np.zeros(0)
+    size = np.minimum(plan.d_phi[idx], before)
+    good = np.isfinite(size) & (size > 0)
+    idx, uv, size = idx[good], uv[good], size[good]
+    rank = np.argsort(size, kind="stable")
+    mask = np.zeros(len(plan.centroid), dtype=bool)
+    for i in rank:
+        mask[idx[i]] = background.insert_if_changes(uv[i, 0], uv[i, 1], size[i],
+                                                    epsilon, CURVATURE)
+    full = np.full(len(plan.centroid), np.nan)
+    full[idx] = size
+    return CurvatureReport(plan=plan, epsilon=epsilon, proposed=len(idx),
+                           inserted=int(mask.sum()), size=full, inserted_mask=mask)
