@@ -205,6 +205,18 @@ def timed(fn, *args):
     return Sample(t1 - t0, time.process_time() - c0), out
 
 
+def snake_order(np, q):
+    """The queries reordered along a boustrophedon sweep of sqrt(m) rows.
+
+    Consecutive queries are then close, as the triangulator's are; the
+    scalar path walks from its last answer, so this shows the walk's share.
+    """
+    rows = max(1, int(math.sqrt(len(q))))
+    r = np.minimum((q[:, 1] * rows).astype(int), rows - 1)
+    x = np.where(r % 2 == 0, q[:, 0], -q[:, 0])
+    return q[np.lexsort((x, r))]
+
+
 def scalar_loop(f, q):
     return [f(x, y) for x, y in q.tolist()]
 
@@ -288,8 +300,11 @@ def bench_one_n(np, core, anchors, n, args, log):
         "nn_setup_ours": Series("NN interpolator setup (ours)", n, "pts/s"),
         "nn_batch_ours": Series("NN batched (ours)", m_batch, "us/q"),
         "nn_scalar_ours": Series("NN scalar .value loop (ours)", m_scalar, "us/q"),
+        "nn_scalar_sweep": Series("NN scalar loop, snake-sorted queries (ours, info)",
+                                  m_scalar, "us/q"),
         "lin_batch_ours": Series("linear batched (ours)", m_batch, "us/q"),
     }
+    sweep = snake_order(np, queries[:m_scalar])
     if scipy is not None:
         S["build_scipy"] = Series("Delaunay build (scipy/qhull)", n, "pts/s")
         S["lin_scipy"] = Series("LinearNDInterpolator (scipy)", m_batch, "us/q")
@@ -310,6 +325,8 @@ def bench_one_n(np, core, anchors, n, args, log):
         S["nn_batch_ours"].add(t)
         t, res["nn_scalar"] = timed(scalar_loop, nn.value, queries[:m_scalar])
         S["nn_scalar_ours"].add(t)
+        t, res["nn_sweep"] = timed(scalar_loop, nn.value, sweep)
+        S["nn_scalar_sweep"].add(t)
         lin = LinI(sites, values, triangulation=tri)
         t, res["lin_batch"] = timed(lin, queries[:m_batch])
         S["lin_batch_ours"].add(t)
@@ -413,6 +430,7 @@ def ratio_cell(key, S):
     refs = {
         "nn_batch_ours": [("nn_cgal", "CGAL"), ("nn_metpy", "MetPy")],
         "nn_scalar_ours": [("nn_cgal", "CGAL"), ("nn_metpy", "MetPy")],
+        "nn_scalar_sweep": [("nn_scalar_ours", "random order")],
         "lin_batch_ours": [("lin_scipy", "scipy")],
         "build_ours": [("build_scipy", "scipy"), ("build_cgal", "CGAL")],
     }.get(key, [])
@@ -421,7 +439,7 @@ def ratio_cell(key, S):
 
 
 def table(S):
-    order = ["nn_batch_ours", "nn_scalar_ours", "lin_batch_ours",
+    order = ["nn_batch_ours", "nn_scalar_ours", "nn_scalar_sweep", "lin_batch_ours",
              "nn_cgal", "nn_metpy", "lin_scipy",
              "build_ours", "nn_setup_ours", "build_scipy", "build_cgal"]
     clock = "CPU" if CLOCK["cpu"] else "wall"
