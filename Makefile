@@ -16,8 +16,12 @@ setup:
 setup-test:
 	bash scripts/setup.sh --venv
 
+# The main job: mesh the bundled sample part with the batch command line
+# (mesh, JSON quality report, PNG coloured by target size), then draw the
+# paper's figures into the same folder.
 demo: setup
-	PYTHONPATH="$(CURDIR):$(FREECAD_LIB)" $(SYS_PY) -m sizingwb.demo
+	PYTHONPATH="$(CURDIR):$(FREECAD_LIB)" $(SYS_PY) -m sizingwb mesh --angle 15 -o out/demo/sample_part.stl
+	PYTHONPATH="$(CURDIR):$(FREECAD_LIB)" $(SYS_PY) -m sizingwb.demo out/demo
 
 test: setup-test
 	bash scripts/run_tests.sh
