@@ -464,15 +464,13 @@ class Delaunay:
                         alift = adx * adx + ady * ady
                         blift = bdx * bdx + bdy * bdy
                         clift = cdx * cdx + cdy * cdy
-                        t1 = bdx * cdy
-                        t2 = cdx * bdy
-                        t3 = cdx * ady
-                        t4 = adx * cdy
-                        t5 = adx * bdy
-                        t6 = bdx * ady
-                        det = alift * (t1 - t2) + blift * (t3 - t4) + clift * (t5 - t6)
-                        perm = ((abs(t1) + abs(t2)) * alift + (abs(t3) + abs(t4)) * blift
-                                + (abs(t5) + abs(t6)) * clift)
+                        det = (alift * (bdx * cdy - cdx * bdy) + blift * (cdx * ady - adx * cdy)
+                               + clift * (adx * bdy - bdx * ady))
+                        # Shewchuk's permanent is at most (ab + bc + ca) of the
+                        # lifts (Cauchy-Schwarz: |bdx cdy| + |cdx bdy| <=
+                        # (blift + clift) / 2), so this bound is still rigorous
+                        # and needs no abs() calls
+                        perm = alift * blift + blift * clift + clift * alift
                         if abs(det) > _ICC_BOUND * perm:
                             hit = det > 0
                         else:

@@ -397,7 +397,7 @@ class _Interpolator:
         uv = _check_queries(uv)
         qidx, vidx, w = type(self)._batch(self.tri, uv, **self._batch_kw)
         out = np.full(len(uv), np.nan)
-        hit = np.unique(qidx)
+        hit = np.bincount(qidx, minlength=len(uv)) > 0
         out[hit] = np.bincount(qidx, weights=w * self.values[vidx], minlength=len(uv))[hit]
         return out
 
