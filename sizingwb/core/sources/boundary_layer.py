@@ -32,7 +32,10 @@ Why: the Delaunay circumcircle through two neighboring P_c (L_c apart) and a
 P_t (chi further in) dips ``L_c^2 / (4 chi)`` below the P_c row, and inside
 it the large d_t leaks into the layer; with this L_c the leak stays within
 the outer sixteenth of the layer (the paper: "for very large transitions ...
-it may be necessary to insert P_c at closer intervals").  ``every_node=True``
+it may be necessary to insert P_c at closer intervals").  The background mesh
+is Delaunay in uv, so where the parametrisation squeezes the boundary's
+direction relative to the normal one (ratio q < 1 of world per uv length),
+the leak grows by 1/q^2: both spacings shrink by q.  ``every_node=True``
 proposes both vertices at every boundary node instead (the paper's "inserting
 all vertices").
 
@@ -408,8 +411,13 @@ def _node_normals(surface, loop, nodes):
     n = metric_left_normal(efg, t)
     bad = ~np.all(np.isfinite(n), axis=1)
     if bad.any():   # a cusp (the loop turns back): use the next segment alone
+        t[bad] = nxt[bad]
         n[bad] = metric_left_normal(efg[bad], nxt[bad])
-    return n
+    # (world length per uv length along the boundary) / (the same across it)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        stretch = (metric_norm(efg, t) / np.linalg.norm(t, axis=1)
+                   * np.linalg.norm(n, axis=1))
+    return n, stretch
 
 
 # ---------------------------------------------------------------- planning
@@ -484,14 +492,21 @@ def plan_boundary_layers(surface, loops, layer_edges, d_global=None, bounds=None
         loop = loops[e.loop]
         k = len(loop)
         segs = range(k) if e.segments is None else e.segments
-        l_c = min(d_t, max(alpha, 0.5 * math.sqrt(beta * max(chi, beta))))
+        l_c = 0.5 * math.sqrt(beta * max(chi, beta))
         for ci, (nodes, closed) in enumerate(_chains(segs, k)):
             nodes = np.asarray(nodes)
             layer_nodes.update((e.loop, int(n)) for n in nodes)
             lens = seg_len[e.loop][nodes[:-1]] if not closed else seg_len[e.loop][nodes]
             arc = np.concatenate([[0.0], np.cumsum(lens)])[:len(nodes)]
             total = float(lens.sum())
-            for kind, spacing in ((TRANSITION, d_t), (LAYER, l_c)):
+            normal, stretch = _node_normals(surface, loop, nodes)
+            # the background mesh is Delaunay in uv: where uv squeezes the
+            # tangent direction more than the normal one, rows look farther
+            # apart along the boundary than across it, so both come closer
+            ratio = float(np.clip(np.nanmin(stretch), 0.05, 1.0))
+            spacing_c = min(d_t, max(alpha, ratio * l_c))
+            spacing_t = max(alpha, ratio * d_t)
+            for kind, spacing in ((TRANSITION, spacing_t), (LAYER, spacing_c)):
                 if kind == TRANSITION and chi <= 0.0:
                     continue
                 if every_node:
@@ -501,12 +516,11 @@ def plan_boundary_layers(surface, loops, layer_edges, d_global=None, bounds=None
                 sel = nodes[pick]
                 n = len(sel)
                 groups[kind].append(dict(
-                    origin=loop[sel], normal=_node_normals(surface, loop, sel),
+                    origin=loop[sel], normal=normal[pick],
                     alpha=np.full(n, alpha), beta=np.full(n, beta),
                     chi=np.full(n, chi), d_t=np.full(n, d_t),
-                    order=np.column_stack([_coarse_to_fine(len(sel)),
-                                           np.full(len(sel), ei), np.full(len(sel), ci),
-                                           np.arange(len(sel))])))
+                    order=np.column_stack([_coarse_to_fine(n), np.full(n, ei),
+                                           np.full(n, ci), np.arange(n)])))
 
     layer, dropped_c = _place(surface, walls, groups[LAYER], LAYER, bounds, inside,
                               march_steps, fixed_radius)
@@ -550,17 +564,19 @@ def _place(surface, walls, groups, kind, bounds, inside, steps, fixed_radius):
             break
         uv[idx], reached = march(surface.metric, origin[idx], normal[idx], dist[idx],
                                  bounds, steps)
-        ok[idx[~reached]] = False
-        idx = idx[reached]
-        wall = walls.facing_distance(surface.xyz(uv[idx]), ray[idx])
+        excess = np.empty(len(idx))
+        # a ray leaving the uv bounds crossed the face's boundary: step back
+        excess[~reached] = 0.5 * dist[idx[~reached]]
+        r = idx[reached]
+        wall = walls.facing_distance(surface.xyz(uv[r]), ray[r])
         if kind == TRANSITION and fixed_radius:
             # P_t never within the user's full beta + chi of a facing edge
-            excess = full[idx] - wall
+            excess[reached] = full[r] - wall
         else:
             # never within beta + chi' (the cut-back distance) of a facing
             # edge: no closer to it than to its own edge.  For parallel walls
             # half the excess lands on the middle of the gap in one step.
-            excess = 0.5 * (dist[idx] - wall)
+            excess[reached] = 0.5 * (dist[r] - wall)
         floor = beta[idx] if kind == TRANSITION else np.zeros(len(idx))
         bad = excess > 1e-9 * full[idx]
         active[:] = False

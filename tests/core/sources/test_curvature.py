@@ -1,0 +1,197 @@
+"""Curvature sizing vertices (paper eq. 8-9, quadtree) on analytic surfaces.
+
+The oracle is the surface's true smallest radius of curvature, known in
+closed form for each test surface, and eq. 8: d = 2 r sin(phi / 2).
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from sizingwb.core.background import BackgroundMesh
+from sizingwb.core.sources import (Surface, add_curvature_vertices, plan_curvature,
+                                   radius_from_normals, spanning_angle_size)
+from sizingwb.core.sources.curvature import grid_shape
+
+import sources_surfaces as ss
+
+
+def background_with_boundary(bounds, size, n=12):
+    """Boundary vertices on the uv rectangle, all with the (large) ``size``."""
+    u0, u1, v0, v1 = bounds
+    loop, _ = ss.rectangle_loop(u0, u1, v0, v1, n, n)
+    bg = BackgroundMesh(bounds)
+    for u, v in loop:
+        bg.add_vertex(u, v, size)
+    return bg
+
+
+def interior_probes(bounds, margin=0.25, n=3000, seed=3):
+    u0, u1, v0, v1 = bounds
+    rng = np.random.default_rng(seed)
+    du, dv = margin * (u1 - u0), margin * (v1 - v0)
+    return np.column_stack([rng.uniform(u0 + du, u1 - du, n), rng.uniform(v0 + dv, v1 - dv, n)])
+
+
+@pytest.mark.parametrize("name, surface, bounds, phi, radius", [
+    ("sphere r=2", ss.sphere(2.0), (0.0, 2.5, -1.0, 1.0), 10.0, 2.0),
+    ("cylinder r=1.5", ss.cylinder(1.5), (0.0, 3.0, 0.0, 4.0), 10.0, 1.5),
+    # torus R=3, r=1: the tube radius is the smaller principal radius everywhere
+    ("torus 3,1", ss.torus(3.0, 1.0), (0.0, 2.0, 0.0, 2 * math.pi), 15.0, 1.0),
+    ("torus 3,1 inner half", ss.torus(3.0, 1.0), (0.0, 2.0, 0.5 * math.pi, 1.5 * math.pi),
+     20.0, 1.0),
+])
+def test_size_follows_the_spanning_angle(name, surface, bounds, phi, radius):
+    target = 2.0 * radius * math.sin(math.radians(phi) / 2.0)
+    bg = background_with_boundary(bounds, 4.0 * target)
+    rep = add_curvature_vertices(bg, surface, phi)
+    s = bg.sizes_at(interior_probes(bounds))
+    rel = s / target - 1.0
+    print("%s: %s; target %.4f, error %.2e..%.2e" % (name, rep.summary(), target,
+                                                      rel.min(), rel.max()))
+    assert np.all(np.abs(rel) <= 0.03)
+    assert rep.inserted > 0
+    assert np.all(bg.sizes[bg.sources == "curvature"] <= 4.0 * target)
+
+
+def test_fat_torus_inner_equator_uses_the_parallel_radius():
+    """R = 1.6, r = 1: at the inner equator the circle around the axis
+    (radius R - r = 0.6) is tighter than the tube.  The smallest principal
+    radius there is |R + r cos v| / |cos v| (Meusnier), varying with v."""
+    big_r, r, phi = 1.6, 1.0, 15.0
+    bounds = (0.0, 1.5, math.pi - 0.6, math.pi + 0.6)
+    bg = background_with_boundary(bounds, 1.0)
+    add_curvature_vertices(bg, ss.torus(big_r, r), phi)
+    q = interior_probes(bounds, margin=0.25)
+    v = q[:, 1]
+    rho = np.minimum(r, np.abs(big_r + r * np.cos(v)) / np.abs(np.cos(v)))
+    target = 2.0 * rho * math.sin(math.radians(phi) / 2.0)
+    rel = bg.sizes_at(q) / target - 1.0
+    print("fat torus: error %.3f..%.3f" % (rel.min(), rel.max()))
+    # leaves take the tighter of their corner rows, so sizes err small
+    assert rel.max() <= 0.03 and rel.min() >= -0.08
+
+
+@pytest.mark.parametrize("surface", [ss.plane(), ss.plane(3.0, 0.5)])
+def test_plane_gets_no_curvature_vertices(surface):
+    bounds = (0.0, 2.0, 0.0, 3.0)
+    bg = background_with_boundary(bounds, 0.3)
+    before = len(bg)
+    rep = add_curvature_vertices(bg, surface, 10.0)
+    assert rep.inserted == 0 and len(bg) == before
+    assert not np.any(bg.sources == "curvature")
+    assert np.all(np.isinf(rep.plan.d_phi))
+    assert rep.plan.depth.max() == 0     # nothing split
+    assert np.all(np.isfinite(rep.size[rep.plan.inside]))
+
+
+@pytest.mark.parametrize("phi", [0.0, 180.0, -5.0, 200.0, math.nan, math.inf])
+def test_phi_outside_0_180_raises(phi):
+    bg = background_with_boundary((0, 1, 0, 1), 0.3)
+    with pytest.raises(ValueError):
+        add_curvature_vertices(bg, ss.sphere(1.0), phi)
+    with pytest.raises(ValueError):
+        spanning_angle_size(1.0, phi)
+
+
+def test_bad_arguments_raise():
+    bg = BackgroundMesh((0, 1, 0, 1))
+    with pytest.raises(ValueError):      # no boundary vertices yet
+        add_curvature_vertices(bg, ss.sphere(1.0), 10.0)
+    with pytest.raises(TypeError):
+        plan_curvature(ss.sphere(1.0), (0, 1, 0, 1), "ten")
+    with pytest.raises(TypeError):
+        plan_curvature(object(), (0, 1, 0, 1), 10.0)
+    with pytest.raises(ValueError):
+        plan_curvature(ss.sphere(1.0), (0, 1, 0, 1), 10.0, min_size=-1.0)
+    with pytest.raises(ValueError):
+        plan_curvature(ss.sphere(1.0), (0, 1, 0, 1), 10.0, grid=(11, 3))
+    with pytest.raises(ValueError):
+        plan_curvature(ss.sphere(1.0), (1, 0, 0, 1), 10.0)
+
+
+def test_eq9_is_exact_on_a_circle():
+    """Points on a circle of radius rho, angle t apart: chord 2 rho sin(t/2),
+    normals t apart; eq. 9 gives rho back, eq. 8 the chord for phi = t."""
+    rho = 1.7
+    t = np.radians([1.0, 10.0, 45.0, 90.0, 170.0])
+    r = radius_from_normals(2 * rho * np.sin(t / 2), np.cos(t))
+    assert np.allclose(r, rho)
+    assert np.isinf(radius_from_normals(1.0, 1.0))
+    assert spanning_angle_size(rho, 30.0) == pytest.approx(2 * rho * math.sin(math.radians(15)))
+
+
+def test_split_rule_and_batched_normals():
+    calls = []
+    sph = ss.sphere(1.0)
+
+    def normal(uv):
+        calls.append(len(uv))
+        return sph.normal(uv)
+    surface = Surface(sph.xyz, normal, sph.metric)
+    phi = 8.0
+    plan = plan_curvature(surface, (0.0, 2.0, -1.0, 1.0), phi, max_depth=5)
+    # one batched normal evaluation per quadtree level
+    assert len(calls) == plan.normal_calls == plan.depth.max() + 1
+    # every leaf spans at most phi, since none hit the depth limit
+    assert plan.depth.max() < 5
+    assert np.all(plan.angle <= math.radians(phi) + 1e-12)
+    assert plan.depth.max() >= 1    # the root cells spanned more than phi
+
+
+def test_min_size_and_max_depth_limit_the_quadtree():
+    bounds = (0.0, 2.0, -1.0, 1.0)
+    deep = plan_curvature(ss.sphere(1.0), bounds, 2.0, max_depth=3)
+    assert deep.depth.max() == 3
+    assert np.any(deep.angle > math.radians(2.0))     # stopped by the depth limit
+    min_size = 0.1
+    sph = ss.sphere(1.0)
+    limited = plan_curvature(sph, bounds, 2.0, max_depth=6, min_size=min_size)
+    assert limited.depth.max() < 6
+    assert np.any(limited.angle > math.radians(2.0))  # stopped by min_size
+    # a cell is split only when its longest side is >= 2 min_size, so every
+    # child's longest side (a chord, at least half its parent's) >= min_size
+    nu, nv = limited.grid
+    half = 0.5 * np.column_stack([2.0 / (nu - 1), 2.0 / (nv - 1)]) / 2.0 ** limited.depth[:, None]
+    c = limited.centroid
+    corners = [c + half * sgn for sgn in ([-1, -1], [1, -1], [1, 1], [-1, 1])]
+    p = [sph.xyz(k) for k in corners]
+    side = np.max([np.linalg.norm(p[i] - p[(i + 1) % 4], axis=1) for i in range(4)], axis=0)
+    assert np.all(side[limited.depth >= 1] >= min_size * (1 - 1e-9))
+    assert len(limited.depth) < len(plan_curvature(sph, bounds, 2.0, max_depth=6).depth)
+
+
+def test_grid_follows_the_world_aspect():
+    # cylinder r = 2, u range 1 (world 2), v range 10: 1:5
+    assert grid_shape(ss.cylinder(2.0), (0.0, 1.0, 0.0, 10.0)) == (2, 10)
+    assert grid_shape(ss.cylinder(2.0), (0.0, 5.0, 0.0, 10.0)) == (10, 10)
+    # stretched plane: u range 1 at scale 3 vs v range 1 at scale 1
+    n, m = grid_shape(ss.plane(3.0, 1.0), (0.0, 1.0, 0.0, 1.0))
+    assert (n, m) == (10, 3)
+
+
+def test_inside_mask_trims_the_candidates():
+    bounds = (0.0, 2.0, -1.0, 1.0)
+    bg = background_with_boundary(bounds, 1.0)
+
+    def inside(uv):
+        return np.hypot(uv[:, 0] - 1.0, uv[:, 1]) < 0.6
+    rep = add_curvature_vertices(bg, ss.sphere(1.0), 10.0, inside=inside)
+    pts = bg.points[bg.sources == "curvature"]
+    assert len(pts) > 0 and np.all(inside(pts))
+    assert rep.proposed == int(rep.plan.inside.sum()) < len(rep.plan.inside)
+
+
+def test_candidate_size_is_min_of_d_phi_and_the_size_before():
+    """A boundary smaller than d_phi: candidates keep the size from before
+    (no vertex needed), nothing larger is ever inserted."""
+    bounds = (0.0, 2.5, -1.0, 1.0)
+    target = 2.0 * 2.0 * math.sin(math.radians(5.0))
+    small = 0.5 * target
+    bg = background_with_boundary(bounds, small)
+    rep = add_curvature_vertices(bg, ss.sphere(2.0), 10.0)
+    ok = rep.plan.inside
+    assert np.all(rep.size[ok] <= rep.plan.d_phi[ok] + 1e-12)
+    assert np.allclose(rep.size[ok], small)
+    assert rep.inserted == 0
