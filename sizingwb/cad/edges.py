@@ -9,16 +9,18 @@ the curve:
 
 * the global size d_global;
 * curvature under the maximum spanning angle phi: d_phi = 2 r sin(phi / 2)
-  (eq. 8), r = 1 / curvature of the edge;
+  (eq. 8), r = 1 / curvature of the edge, and r = the smallest principal
+  radius of every face the edge bounds (its nodes are those faces' boundary);
 * on boundary-layer edges the first-layer size alpha;
 * clipped below by min_size;
 * graded: the size may grow at most by about `growth_ratio` (within EPS_LENGTH) from one segment to the
   next, along edges and across vertices (small sizes spread from where they
   are set).
 
-The number of segments is n = ceil(integral ds / h(s) / (1 + EPS_LENGTH)) and
-nodes sit at equal increments of that integral, so no segment is longer than
-the local size by more than EPS_LENGTH (5 %, the paper's epsilon).  A plain
+The number of segments is the nearest whole number to a = integral ds / h(s),
+but at least ceil(a / (1 + EPS_LENGTH)), and nodes sit at equal increments of
+that integral, so no segment is longer than the local size by more than
+EPS_LENGTH (5 %, the paper's epsilon).  A plain
 ceil would put up to one segment too many on short edges: a half circle asked
 for 12.03 segments of d_phi would get 13, 8 % below d_phi, and the boundary
 sizes would then undercut the curvature size over the whole face.
@@ -156,9 +158,10 @@ class EdgeMesh:
         self.faces = collect_faces(shape_or_faces)
         self._edges = _Registry()
         self._vertices = _Registry()
+        self._edge_faces = {}
         for f in self.faces:
             for e in f.Edges:
-                self._edges.add(e)
+                self._edge_faces.setdefault(self._edges.add(e), []).append(f)
         self.edges = self._edges.items
         self.degenerated = [bool(e.Degenerated) for e in self.edges]
         self._ends = []
@@ -248,7 +251,43 @@ class EdgeMesh:
                     kappa = 0.0
                 if kappa > 0:
                     h[j] = min(h[j], fac / kappa)  # eq. 8 with r = 1/kappa
+        if self.max_spanning_angle is not None:
+            fac = 2.0 * math.sin(math.radians(self.max_spanning_angle) / 2.0)
+            for f in self._edge_faces.get(self._edges.find(e), ()):
+                h = np.minimum(h, fac * self._surface_radius(f, e, t))
         return t, s, h, curve_type
+
+    @staticmethod
+    def _surface_radius(face, edge, t, samples=33):
+        """Smallest principal radius of curvature of ``face`` along ``edge``
+        (world), at the edge parameters ``t``: the edge's nodes are also the
+        boundary of that surface, so they must honor its curvature (a torus
+        seam circle of radius R + r would otherwise get sizes of the curve's
+        own radius, several times the surface's tube radius r)."""
+        if type(face.Surface).__name__ == "Plane":
+            return np.full(len(t), np.inf)
+        try:
+            c2d, a, b = face.curveOnSurface(edge)
+        except Exception:
+            return np.full(len(t), np.inf)
+        t0, t1 = float(t[0]), float(t[-1])
+        ts = np.linspace(t0, t1, min(samples, len(t)))
+        radius = np.full(len(ts), np.inf)
+        for j, x in enumerate(ts):
+            xp = a + (x - t0) * (b - a) / (t1 - t0) if t1 != t0 else a
+            try:
+                uv = c2d.value(float(xp))
+                k = max(abs(c) for c in face.curvatureAt(uv.x, uv.y))
+            except Exception:
+                continue
+            if k > 0:
+                radius[j] = 1.0 / k
+        # conservative between samples: the smaller of the two neighbors
+        lo = np.minimum(radius, np.r_[radius[1:], radius[-1]])
+        if not np.isfinite(lo).all():
+            # flat spots (or failed evaluations): use the tightest radius seen
+            return np.full(len(t), lo.min())
+        return np.interp(t, ts, lo)
 
     def _mesh(self):
         n_edges = len(self.edges)
@@ -362,7 +401,9 @@ class EdgeMesh:
         return np.clip(s0 + step, s0, s[j + 1])
 
     def _segment_count(self, e, s, h):
-        n = int(math.ceil(self._integral(s, h)[-1] / (1.0 + EPS_LENGTH) - 1e-6))
+        a = self._integral(s, h)[-1]
+        # the nearest count, but never segments more than EPS_LENGTH too long
+        n = max(int(math.ceil(a / (1.0 + EPS_LENGTH) - 1e-6)), int(round(a)))
         closed = e.isClosed()
         return max(3 if closed else 1, n)
 
