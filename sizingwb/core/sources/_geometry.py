@@ -121,7 +121,8 @@ def march(metric, origin, direction, distance, bounds=None, steps=8, iterations=
         return np.zeros((0, 2)), np.zeros(0, dtype=bool)
     tau_max = np.full(m, np.inf) if bounds is None else _ray_exit(origin, direction, bounds)
     speed0 = metric_norm(metric(origin), direction)
-    tau = np.minimum(distance / speed0, tau_max)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tau = np.minimum(np.nan_to_num(distance / speed0, nan=0.0, posinf=0.0), tau_max)
     frac = (np.arange(steps) + 0.5) / steps
     for _ in range(iterations):
         pts = origin[:, None, :] + (tau[:, None] * frac)[:, :, None] * direction[:, None, :]
@@ -129,8 +130,14 @@ def march(metric, origin, direction, distance, bounds=None, steps=8, iterations=
         both = np.concatenate([pts.reshape(-1, 2), ends])
         dirs = np.concatenate([np.repeat(direction, steps, axis=0), direction])
         speed = metric_norm(metric(both), dirs)
-        length = tau * speed[:m * steps].reshape(m, steps).mean(axis=1)
-        tau = np.clip(tau - (length - distance) / speed[m * steps:], 0.0, tau_max)
+        mean = speed[:m * steps].reshape(m, steps).mean(axis=1)
+        length = tau * mean
+        end = speed[m * steps:]
+        # at a pole the end speed can vanish: fall back on the mean speed
+        end = np.where(end > 1e-3 * mean, end, mean)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            tau = np.clip(np.nan_to_num(tau - (length - distance) / end, nan=0.0),
+                          0.0, tau_max)
     uv = origin + tau[:, None] * direction
     # reached: the last Newton step moved the point by a negligible length
     pts = origin[:, None, :] + (tau[:, None] * frac)[:, :, None] * direction[:, None, :]

@@ -384,14 +384,30 @@ class _Walls:
         if good.any():
             self.inward[good] = _world_directions(surface, mid[good], inward[good], step[good])
 
-    def facing_distance(self, p, ray):
-        """Distance (m,) from world points p to the segments facing the rays."""
+    def facing_distance(self, p, ray, limit):
+        """Distance (m,) from world points p to the segments facing the rays.
+
+        Only distances below ``limit`` (m,) matter: larger ones may come
+        back as inf.  Points are taken in spatially sorted chunks and each
+        chunk only meets the segments whose bounding box is within reach.
+        """
         out = np.full(len(p), np.inf)
-        chunk = max(1, 400000 // max(1, len(self.a)))
-        for s in range(0, len(p), chunk):
-            e = slice(s, s + chunk)
-            facing = ray[e] @ self.inward.T < FACING_COS
-            d = point_segment_distance(p[e], self.a, self.b)
+        if not len(p):
+            return out
+        lo, hi = np.minimum(self.a, self.b), np.maximum(self.a, self.b)
+        span = np.ptp(p, axis=0).max()
+        cell = max(span / 64.0, 1e-300)
+        key = np.floor((p - p.min(axis=0)) / cell).astype(np.int64)
+        order = np.lexsort((key[:, 2], key[:, 1], key[:, 0]))
+        for s in range(0, len(p), 64):
+            e = order[s:s + 64]
+            reach = float(limit[e].max())
+            plo, phi = p[e].min(axis=0) - reach, p[e].max(axis=0) + reach
+            near = np.nonzero(np.all((hi >= plo) & (lo <= phi), axis=1))[0]
+            if not len(near):
+                continue
+            facing = ray[e] @ self.inward[near].T < FACING_COS
+            d = point_segment_distance(p[e], self.a[near], self.b[near])
             d[~facing] = np.inf
             out[e] = d.min(axis=1)
         return out
@@ -437,7 +453,9 @@ def plan_boundary_layers(surface, loops, layer_edges, d_global=None, bounds=None
         Interior size d_t (world).  Default: mean world length of the
         boundary segments that are not boundary layers.
     bounds : (umin, umax, vmin, vmax), optional
-        Rays leaving this uv box are dropped (the background mesh's bounds).
+        The background mesh's uv box.  A ray leaving it has crossed the
+        face's boundary: its distance is halved until it stays inside, then
+        the opposing-edge rule applies.
     every_node : bool
         Propose at every boundary node instead of the spacing rule.
     inside : callable uv (m, 2) -> (m,) bool, optional
@@ -568,7 +586,7 @@ def _place(surface, walls, groups, kind, bounds, inside, steps, fixed_radius):
         # a ray leaving the uv bounds crossed the face's boundary: step back
         excess[~reached] = 0.5 * dist[idx[~reached]]
         r = idx[reached]
-        wall = walls.facing_distance(surface.xyz(uv[r]), ray[r])
+        wall = walls.facing_distance(surface.xyz(uv[r]), ray[r], full[r])
         if kind == TRANSITION and fixed_radius:
             # P_t never within the user's full beta + chi of a facing edge
             excess[reached] = full[r] - wall
