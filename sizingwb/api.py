@@ -30,6 +30,7 @@ import time
 import numpy as np
 
 from .core.background import METHODS, BackgroundMesh
+from .core.delaunay import spatial_order
 from .core.sources.boundary_layer import BoundaryLayer, LayerEdge, add_boundary_layers
 from .core.sources.curvature import add_curvature_vertices
 from . import mesher as _mesher
@@ -154,7 +155,9 @@ class SizingField:
     global_size : float
         d_global, the largest element size (world length).
     min_size : float or None
-        Lower bound for curvature sizes (world length); default global/1000.
+        Lower bound of the sizing function (world length): curvature sizes
+        and boundary sizes are kept above it; curvature uses global/1000
+        when it is None.  The sizing function never exceeds global_size.
     max_spanning_angle : float or None
         phi in degrees, 0 < phi < 180; None switches curvature sizing off.
     epsilon : float
@@ -287,8 +290,16 @@ class SizingField:
     def _build_face(self, fs, layer_ids):
         domain, boundary = fs.domain, fs.boundary
         bm = BackgroundMesh(domain.bounds, interpolation=self.interpolation)
-        for (u, v), d in zip(boundary.uv, boundary.sizes):
-            bm.add_vertex(u, v, d, source="boundary")
+        # boundary sizes are the mean adjacent segment lengths (paper,
+        # "Background Mesh"), kept within the user's [min_size, global_size]:
+        # segments may run 5 % long, and a CAD model's tiny edges are no
+        # reason to ask for elements below min_size across the face
+        lo = self.min_size or 0.0
+        sizes = np.clip(boundary.sizes, lo, self.global_size)
+        # randomized spatial order: in loop order a long straight wall makes
+        # every insertion's cavity span the whole wall (quadratic time)
+        for k in spatial_order(boundary.uv).tolist():
+            bm.add_vertex(boundary.uv[k, 0], boundary.uv[k, 1], sizes[k], source="boundary")
         loops = [lp.uv for lp in boundary.loops]
         layer_edges = []
         for k, lp in enumerate(boundary.loops):

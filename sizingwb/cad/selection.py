@@ -79,7 +79,13 @@ def _resolve(selection, kind):
             raise TypeError("cannot select %ss from a %s" % (kind.lower(), type(it).__name__))
     if not out:
         raise ValueError("empty selection")
-    return out
+    # loose shapes have no document name: number repeated names by position
+    # so that a report ("Face#2 skipped: ...") points at one input
+    counts = {}
+    for name, _ in out:
+        counts[name] = counts.get(name, 0) + 1
+    return [("%s#%d" % (name, k + 1) if counts[name] > 1 else name, shape)
+            for k, (name, shape) in enumerate(out)]
 
 
 def _from_shape(shape, kind, prefix):

@@ -294,8 +294,13 @@ def add_curvature_vertices(background, surface, phi, bounds=None, inside=None,
     before = background.sizes_at(uv) if len(idx) else np.zeros(0)
     size = np.minimum(plan.d_phi[idx], before)
     good = np.isfinite(size) & (size > 0)
-    idx, uv, size = idx[good], uv[good], size[good]
+    idx, uv, size, before = idx[good], uv[good], size[good], before[good]
     rank = np.argsort(size, kind="stable")
+    # a leaf where curvature does not bind (d_phi >= the size before) would
+    # only restate the pre-curvature size: it is not tried.  Deciding this
+    # batched spares the scalar epsilon test, whose cavities are huge in a
+    # boundary-only background mesh.
+    rank = rank[plan.d_phi[idx[rank]] < before[rank]]
     mask = np.zeros(len(plan.centroid), dtype=bool)
     for i in rank:
         mask[idx[i]] = background.insert_if_changes(uv[i, 0], uv[i, 1], size[i],

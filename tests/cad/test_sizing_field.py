@@ -1,0 +1,236 @@
+"""The macro API's sizing fields on real Part faces (issue 3 acceptance).
+
+Independent references: the true radius of curvature of analytic surfaces
+(equation 8 with r known from the construction), world distances measured on
+the faces, and the field's own documented bounds.
+"""
+
+import math
+import os
+import time
+
+import numpy as np
+import pytest
+
+Part = pytest.importorskip("Part")
+import FreeCAD  # noqa: E402
+
+import sizingwb  # noqa: E402
+from sizingwb.cad import shapes  # noqa: E402
+
+V = FreeCAD.Vector
+
+
+def d_phi(r, phi):
+    return 2.0 * r * math.sin(math.radians(phi) / 2.0)
+
+
+def interior_sizes(fs, n, far, rng):
+    """Sizes at uv points whose world distance to every boundary node > far."""
+    uv = fs.domain.sample_interior(n, rng)
+    xyz = fs.domain.xyz(uv)
+    b = fs.boundary.xyz
+    dist = np.min(np.linalg.norm(xyz[:, None, :] - b[None, :, :], axis=2), axis=1)
+    keep = dist > far
+    return fs.sizes_at(uv[keep]), keep.sum()
+
+
+@pytest.mark.parametrize("name, shape, radius, phi", [
+    ("sphere", lambda: Part.makeSphere(10), 10.0, 15.0),
+    ("cylinder", lambda: Part.makeCylinder(3, 30), 3.0, 15.0),
+    ("torus", lambda: Part.makeTorus(6, 2), 2.0, 15.0),    # larger curvature: tube
+    ("torus30", lambda: Part.makeTorus(6, 2), 2.0, 30.0),
+])
+def test_curved_faces_follow_spanning_angle(name, shape, radius, phi):
+    field = sizingwb.SizingField(shape(), global_size=5.0, max_spanning_angle=phi).build()
+    want = d_phi(radius, phi)
+    rng = np.random.default_rng(1)
+    checked = 0
+    for fs in field:
+        if type(fs.face.Surface).__name__ == "Plane":
+            continue
+        d, n = interior_sizes(fs, 2000, far=2 * want, rng=rng)
+        assert n > 100
+        err = np.abs(d / want - 1.0)
+        print("%s: %d probes, max rel err %.4f" % (name, n, err.max()))
+        assert err.max() < 0.03
+        checked += 1
+    assert checked >= 1
+
+
+def test_plane_gets_no_curvature_vertices():
+    field = sizingwb.SizingField(shapes.plate_with_holes(), global_size=2.0,
+                                 max_spanning_angle=10).build()
+    for fs in field:
+        if type(fs.face.Surface).__name__ == "Plane":
+            assert "curvature" not in set(fs.sources)
+            assert fs.curvature_report is not None
+
+
+def test_sources_recorded_and_sizes_between_bounds():
+    # the bump of the BSpline patch is more curved than its boundary, so
+    # curvature vertices are needed inside; the fillets of the box are not
+    # (their edges already carry d_phi)
+    field = sizingwb.SizingField([shapes.bspline_patch()] + shapes.filleted_box().Faces,
+                                 global_size=2.0, max_spanning_angle=10).build()
+    rng = np.random.default_rng(2)
+    kinds = set()
+    for fs in field:
+        kinds |= set(fs.sources)
+        assert len(fs.sources) == len(fs.background_points) == len(fs.background_sizes)
+        assert fs.background_triangles.max() < len(fs.background_points)
+        uv = fs.domain.sample_interior(300, rng)
+        d = fs.sizes_at(uv)
+        scalar = np.array([fs.size_at(u, v) for u, v in uv[:20]])
+        np.testing.assert_allclose(scalar, d[:20], rtol=1e-12)
+        assert np.all(d <= 2.0 * (1 + 1e-9)) and np.all(d > 0)
+    assert {"corner", "boundary", "curvature"} <= kinds
+
+
+def test_linear_interpolation_on_request():
+    shape = Part.makeCylinder(3, 30)
+    nat = sizingwb.SizingField(shape, global_size=5.0, max_spanning_angle=15).build()
+    lin = sizingwb.SizingField(shape, global_size=5.0, max_spanning_angle=15,
+                               interpolation="linear").build()
+    fs_n, fs_l = nat.face(0), lin.face(0)
+    uv = fs_n.domain.sample_interior(500, np.random.default_rng(3))
+    dn, dl = fs_n.sizes_at(uv), fs_l.sizes_at(uv)
+    # same sizing vertices, different interpolant
+    np.testing.assert_allclose(np.sort(fs_n.background_sizes), np.sort(fs_l.background_sizes),
+                               rtol=0.2)
+    assert not np.allclose(dn, dl)
+    np.testing.assert_allclose(fs_n.sizes_at(uv, method="linear"),
+                               fs_n.background.sizes_at(uv, method="linear"))
+
+
+def plate_with_layer(width=40.0, height=20.0):
+    face = Part.makePlane(width, height)
+    bottom = [e for e in face.Edges
+              if abs(e.Vertexes[0].Point.y) < 1e-9 and abs(e.Vertexes[1].Point.y) < 1e-9][0]
+    return face, bottom
+
+
+def test_boundary_layer_on_a_part_face():
+    face, bottom = plate_with_layer()
+    alpha, gsize = 0.05, 2.0
+    field = sizingwb.SizingField(face, global_size=gsize)
+    spec = field.add_boundary_layer([bottom], first_size=alpha, layers=5, growth=1.3)
+    field.build()
+    fs = field.face(0)
+    a, beta, chi = spec.resolve(gsize)
+    assert beta == pytest.approx(5 * alpha)
+    assert {"layer", "transition"} <= set(fs.sources)
+    # sizes along a line normal to the layer edge, well inside the plate
+    xs = np.linspace(10.0, 30.0, 9)
+    for x in xs:
+        def size_at_world(y):
+            u, v = fs.face.Surface.parameter(V(x, y, 0))
+            return fs.size_at(u, v)
+        assert size_at_world(0.5 * beta) < 1.6 * alpha
+        assert size_at_world(beta + chi + 1.0) > 0.8 * gsize
+        ys = np.linspace(0.0, beta + chi, 30)
+        prof = np.array([size_at_world(y) for y in ys])
+        assert np.all(np.diff(prof) > -0.05 * prof[1:])   # grows away from the wall
+    report = fs.layer_report
+    print(report.summary())
+    assert report.inserted < report.proposed
+
+
+@pytest.fixture(scope="module")
+def models(shared_models_dir):
+    out = {}
+    for name in sorted(os.listdir(shared_models_dir)):
+        if name.lower().endswith((".stp", ".step")):
+            out[name] = Part.read(os.path.join(shared_models_dir, name))
+    if not out:
+        pytest.skip("no STEP model in %s" % shared_models_dir)
+    return out
+
+
+def test_real_models_build_and_sizes_stay_in_bounds(models):
+    rng = np.random.default_rng(4)
+    for name, shape in models.items():
+        diag = shape.BoundBox.DiagonalLength
+        gsize, min_size = diag / 30.0, diag / 3000.0
+        t0 = time.perf_counter()
+        field = sizingwb.SizingField(shape, global_size=gsize, min_size=min_size,
+                                     max_spanning_angle=20).build()
+        dt = time.perf_counter() - t0
+        summary = field.summary()
+        print("%s: %d faces, %.2f s, %d background vertices, failed %s"
+              % (name, summary["faces"], dt, summary["background_vertices"], field.failed))
+        assert summary["faces_ok"] == summary["faces"] == len(shape.Faces)
+        for fs in field:
+            uv = fs.domain.sample_interior(1000, rng)
+            d = fs.sizes_at(uv)
+            assert np.all(np.isfinite(d))
+            assert d.min() >= min_size * (1 - 1e-9) and d.max() <= gsize * (1 + 1e-9), fs.name
+
+
+# ---------------------------------------------------------------- bad input
+def test_bad_selections_and_parameters():
+    box = Part.makeBox(10, 10, 10)
+    with pytest.raises(ValueError, match="empty"):
+        sizingwb.SizingField([], global_size=1.0)
+    with pytest.raises(TypeError, match="not a face"):
+        sizingwb.SizingField(box.Edges[0], global_size=1.0)
+    with pytest.raises(TypeError):
+        sizingwb.SizingField(box.Vertexes[0], global_size=1.0)
+    with pytest.raises(ValueError, match="max_spanning_angle"):
+        sizingwb.SizingField(box, global_size=1.0, max_spanning_angle=0)
+    with pytest.raises(ValueError, match="max_spanning_angle"):
+        sizingwb.SizingField(box, global_size=1.0, max_spanning_angle=180)
+    with pytest.raises(ValueError, match="global_size"):
+        sizingwb.SizingField(box, global_size=-1.0)
+    with pytest.raises(ValueError, match="min_size"):
+        sizingwb.SizingField(box, global_size=1.0, min_size=2.0)
+    with pytest.raises(ValueError, match="epsilon"):
+        sizingwb.SizingField(box, global_size=1.0, epsilon=1.5)
+    with pytest.raises(ValueError, match="interpolation"):
+        sizingwb.SizingField(box, global_size=1.0, interpolation="cubic")
+    field = sizingwb.SizingField(box.Faces[0], global_size=1.0)
+    other = [e for e in box.Edges if not any(e.isSame(f) for f in box.Faces[0].Edges)][0]
+    with pytest.raises(ValueError, match="not on the selected faces"):
+        field.add_boundary_layer([other], first_size=0.1, layers=3, growth=1.5)
+    for bad in (0.0, -0.1):
+        with pytest.raises(ValueError, match="first_size"):
+            field.add_boundary_layer([box.Faces[0].Edges[0]], first_size=bad, layers=3, growth=1.5)
+    for bad in (1.0, 0.5):
+        with pytest.raises(ValueError, match="growth"):
+            field.add_boundary_layer([box.Faces[0].Edges[0]], first_size=0.1, layers=3, growth=bad)
+    with pytest.raises(ValueError):
+        field.face(0)   # not built yet
+
+
+def test_selection_pairs_from_a_document():
+    doc = FreeCAD.newDocument("sizing_pairs")
+    try:
+        obj = doc.addObject("Part::Box", "Box")
+        doc.recompute()
+        field = sizingwb.SizingField([(obj, "Face1"), (obj, "Face3")], global_size=2.0)
+        field.add_boundary_layer([(obj, "Edge1")], first_size=0.2, thickness=0.6, transition=2.0)
+        field.build()
+        assert [fs.name for fs in field] == ["Box.Face1", "Box.Face3"]
+        with pytest.raises(ValueError):
+            sizingwb.SizingField([(obj, "Face99")], global_size=2.0)
+    finally:
+        FreeCAD.closeDocument(doc.Name)
+
+
+def test_broken_face_is_reported_by_name_and_skipped(monkeypatch):
+    """A face whose loops cannot be built is skipped with its name, and the
+    other faces still get their sizing functions."""
+    box = Part.makeBox(10, 10, 10)
+    broken = Part.Face(Part.Plane(V(0, 0, 50), V(0, 0, 1)),
+                       Part.Wire(Part.makeCircle(3, V(0, 0, 0), V(1, 0, 0))))
+    try:
+        field = sizingwb.SizingField([box.Faces[0], broken], global_size=2.0).build()
+    except Exception as exc:   # OCC refused to build it at all: use a missing pcurve
+        pytest.skip("OCC would not make the broken face: %s" % exc)
+    names = [n for n, _ in field.failed]
+    if not names:
+        pytest.skip("OCC repaired the off-surface wire; no broken face to test")
+    assert names == [field.face(1).name] == ["Face#2"]
+    assert field.face(0).ok and not field.face(1).ok
+    with pytest.raises(ValueError, match=field.face(1).name):
+        field.face(1).size_at(0.0, 0.0)
