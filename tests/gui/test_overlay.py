@@ -114,7 +114,7 @@ def _texts(node):
 def plate_sizings():
     if not (HAVE_FREECAD and HAVE_PIVY):
         pytest.skip("needs FreeCAD (Part) and pivy")
-    import FreeCAD  # noqa: F401  (before Part)
+    importlib.import_module("FreeCAD")  # before Part
     from sizingwb.cad import shapes
     shape = shapes.plate_with_holes()
     # a graded stand-in: sizes shrink towards x = 0, a 1:20 range
@@ -185,7 +185,7 @@ def test_overlay_build_time_as1(shared_models_dir):
     path = shared_models_dir / "as1-oc-214.stp"
     if not path.exists():
         pytest.skip("%s is absent" % path)
-    import FreeCAD  # noqa: F401
+    importlib.import_module("FreeCAD")  # before Part
     import Part
     from sizingwb.gui.overlay import build_overlay
     shape = Part.read(str(path))
