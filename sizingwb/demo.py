@@ -144,10 +144,20 @@ def write_figure1(outdir):
 
 
 def main(argv=None):
+    """Write Figure 1 and, where FreeCAD is importable, the paper's
+    Figures 5-7, 9 and 10 (see sizingwb.figures) into OUTDIR."""
     argv = sys.argv[1:] if argv is None else argv
     outdir = argv[0] if argv else os.path.join("out", "demo")
-    path = write_figure1(outdir)
-    print("wrote", path)
+    paths = [write_figure1(outdir)]
+    try:
+        import FreeCAD  # noqa: F401  (the later figures mesh real Part faces)
+    except ImportError:
+        print("FreeCAD not importable: only Figure 1 was drawn")
+    else:
+        from .figures import write_all
+        paths += write_all(outdir)
+    for path in paths:
+        print("wrote", path)
     return 0
 
 

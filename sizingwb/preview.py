@@ -26,9 +26,10 @@ def view_matrix(azimuth=-60.0, elevation=30.0):
     return np.vstack([right, up, toward])
 
 
-def rasterize(points, triangles, width, height, R, margin=0.04):
-    """Z-buffer the front faces of a mesh; returns (triangle id per pixel,
-    -1 where empty; facing (m,) cosine of each triangle with the view)."""
+def rasterize(points, triangles, width, height, R, margin=0.04, two_sided=False):
+    """Z-buffer the front faces (all faces when ``two_sided``, for open
+    sheets) of a mesh; returns (triangle id per pixel, -1 where empty;
+    facing (m,) cosine of each triangle's normal with the view)."""
     pts = np.asarray(points, dtype=float)
     tri = np.asarray(triangles, dtype=np.int64)
     view = (pts - pts.mean(axis=0)) @ R.T
@@ -45,7 +46,7 @@ def rasterize(points, triangles, width, height, R, margin=0.04):
     facing = (normal @ R[2]) / nlen
     zbuf = np.full((height, width), -np.inf)
     ids = np.full((height, width), -1, dtype=np.int64)
-    for t in np.nonzero(facing > 0)[0]:
+    for t in np.nonzero((facing > 0) | two_sided)[0]:
         a, b, c = tri[t]
         xs = (sx[a], sx[b], sx[c])
         ys = (sy[a], sy[b], sy[c])

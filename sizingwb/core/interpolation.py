@@ -95,8 +95,110 @@ def sibson_weights(tri, px, py):
             return [v], [1.0]
     if _on_hull_edge(tri, t0, px, py):
         return _barycentric(tri, t0, px, py)
+    cache = _static_cache(tri)
+    if cache is not None:
+        return cache.sibson(px, py, t0)
     cav, boundary = tri._cavity_with_boundary(t0, px, py)
     return sibson_from_cavity(tri, px, py, cav, boundary)
+
+
+#: Queries on an unchanged triangulation before its per-triangle terms are
+#: precomputed (building them costs about as much as this many queries).
+STATIC_AFTER = 256
+
+
+def _static_cache(tri):
+    """The :class:`_StaticSibson` of ``tri`` once it has stopped changing."""
+    version = tri._version
+    state = getattr(tri, "_sibson_static", None)
+    if state is None or state[0] != version:
+        tri._sibson_static = (version, 1, None)
+        return None
+    _, count, cache = state
+    if cache is None:
+        if count < STATIC_AFTER:
+            tri._sibson_static = (version, count + 1, None)
+            return None
+        cache = _StaticSibson(tri)
+        tri._sibson_static = (version, count + 1, cache)
+    return cache
+
+
+class _StaticSibson:
+    """Per-triangle circumcircles and Sibson terms of a triangulation that no
+    longer changes (a background mesh while a face is being meshed).
+
+    The old-triangle term Q(v, t) = (w1 - w2) x (c_t - v) does not depend on
+    the query, so it is computed once per triangle (relative to a vertex, for
+    accuracy).  The cavity is grown with a plain floating-point circumcircle
+    test: a triangle whose circle passes within rounding of the query adds a
+    term that vanishes there, so the interpolant stays continuous and the
+    exact predicate is not needed for *interpolation* (insertion still uses
+    it).
+    """
+
+    def __init__(self, tri):
+        a = tri.arrays()
+        tv, live, ghost, x, y = a["tv"], a["live"], a["ghost"], a["x"], a["y"]
+        fin = live & ~ghost
+        v = np.where(fin[:, None], tv, 0)
+        ax, ay = x[v[:, 0]], y[v[:, 0]]
+        bx, by = x[v[:, 1]] - ax, y[v[:, 1]] - ay
+        cx, cy = x[v[:, 2]] - ax, y[v[:, 2]] - ay
+        with np.errstate(divide="ignore", invalid="ignore"):
+            d = 2.0 * (bx * cy - by * cx)
+            lb, lc = bx * bx + by * by, cx * cx + cy * cy
+            ox = (cy * lb - by * lc) / d          # circumcenter relative to vertex 0
+            oy = (bx * lc - cx * lb) / d
+        r2 = np.where(fin, ox * ox + oy * oy, -1.0)   # ghosts never conflict here
+        # Q(v, t) with v = vertex 0, 1, 2 (relative coordinates, vertex 0 at 0)
+        q0 = (bx - cx) * oy - (by - cy) * ox
+        q1 = cx * (oy - by) - cy * (ox - bx)
+        q2 = -bx * (oy - cy) + by * (ox - cx)
+        self.tri = tri
+        self.ox = np.where(fin, ax + ox, 0.0).tolist()
+        self.oy = np.where(fin, ay + oy, 0.0).tolist()
+        self.r2 = r2.tolist()
+        self.q = np.column_stack([q0, q1, q2]).ravel().tolist()
+
+    def sibson(self, px, py, t0):
+        tri = self.tri
+        tv, tn, x, y = tri._tv, tri._tn, tri._x, tri._y
+        ox, oy, r2, q = self.ox, self.oy, self.r2, self.q
+        inside = {t0}
+        stack = [t0]
+        edges = []
+        stolen = {}
+        while stack:
+            t = stack.pop()
+            b3 = 3 * t
+            for i in range(3):
+                v = tv[b3 + i]
+                stolen[v] = stolen.get(v, 0.0) + q[b3 + i]
+                nb = tn[b3 + i]
+                if nb in inside:
+                    continue
+                dx = px - ox[nb]
+                dy = py - oy[nb]
+                if dx * dx + dy * dy < r2[nb]:
+                    inside.add(nb)
+                    stack.append(nb)
+                else:
+                    edges.append((tv[b3 + (i + 1) % 3], tv[b3 + (i + 2) % 3]))
+        for e0, e1 in edges:
+            e0x, e0y = x[e0] - px, y[e0] - py
+            e1x, e1y = x[e1] - px, y[e1] - py
+            d = 2.0 * (e0x * e1y - e0y * e1x)
+            l0 = e0x * e0x + e0y * e0y
+            l1 = e1x * e1x + e1y * e1y
+            cx = (e1y * l0 - e0y * l1) / d
+            cy = (e0x * l1 - e1x * l0) / d
+            stolen[e0] -= e1x * (cy - e0y) - e1y * (cx - e0x)
+            stolen[e1] += e0x * (cy - e1y) - e0y * (cx - e1x)
+        ids = list(stolen)
+        w = [max(stolen[v], 0.0) for v in ids]
+        total = math.fsum(w)
+        return ids, [wi / total for wi in w]
 
 
 def sibson_from_cavity(tri, px, py, cav, boundary):

@@ -272,3 +272,25 @@ def test_shared_triangulation_is_reused():
     a = NaturalNeighborInterpolator(pts, pts[:, 0], triangulation=tri)
     b = LinearInterpolator(pts, pts[:, 0], triangulation=tri)
     assert a.tri is b.tri is tri
+
+
+def test_static_cache_path_matches_oracle_and_uncached(random_sites):
+    """Once a triangulation stops changing, per-triangle terms are cached;
+    that path must give the same Sibson coordinates."""
+    from sizingwb.core import interpolation as I
+    nn = NaturalNeighborInterpolator(random_sites, np.zeros(len(random_sites)))
+    cache = I._StaticSibson(nn.tri)
+    rng = np.random.default_rng(19)
+    for q in 0.25 + 0.5 * rng.random((15, 2)):
+        t0 = nn.tri.locate(*q)
+        ids, w = cache.sibson(q[0], q[1], t0)
+        got = np.zeros(len(random_sites))
+        np.add.at(got, ids, w)
+        np.testing.assert_allclose(got, sibson_oracle(random_sites, q), atol=1e-9)
+    # the interpolator switches to the cache after STATIC_AFTER queries
+    vals = np.sin(5 * random_sites[:, 0]) + random_sites[:, 1]
+    nn = NaturalNeighborInterpolator(random_sites, vals)
+    q = 0.2 + 0.6 * rng.random((I.STATIC_AFTER + 200, 2))
+    got = np.array([nn.value(u, v) for u, v in q])
+    assert nn.tri._sibson_static[2] is not None
+    np.testing.assert_allclose(got, nn(q), atol=1e-12)
