@@ -47,6 +47,10 @@ def setup_paths():
     except ImportError as exc:
         sys.exit("FreeCAD is not importable from %s (%s); run this benchmark with "
                  "Debian's /usr/bin/python3, which has FreeCAD" % (sys.executable, exc))
+    # FreeCAD puts its Mod folders in front; the working tree must win
+    if sys.path[0] != REPO_ROOT:
+        sys.path.remove(REPO_ROOT)
+        sys.path.insert(0, REPO_ROOT)
 
 
 def model_paths():
