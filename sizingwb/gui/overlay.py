@@ -542,7 +542,7 @@ def build_overlay(face_sizings, levels=None, modes=("Contours",), *, scale=None,
         pts = np.vstack([g[0] for g in got])
         src = np.concatenate([g[1] for g in got])
         cols = np.array([source_color(s) for s in src], dtype=float).reshape(-1, 3)
-        sw.addChild(points_node(pts, cols, 6.0))
+        sw.addChild(points_node(pts, cols, 4.0))
         info["sizing_vertices"] = int(len(pts))
         info["sources"] = {s: int(np.sum(src == s)) for s in np.unique(src)}
 

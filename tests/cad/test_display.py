@@ -64,6 +64,20 @@ def test_display_mesh_of_sample_faces(sample_shapes, name):
         _check(face, mesh, dom)
 
 
+@pytest.mark.parametrize("model", ["splinecage.stp", "face_recognition_sample_part.stp"])
+def test_display_mesh_of_shared_model_faces(shared_models_dir, fc, model):
+    """Real STEP faces (BSplines, trimmed planes and cylinders)."""
+    path = shared_models_dir / model
+    if not path.exists():
+        pytest.skip("%s is absent" % path)
+    FreeCAD, Part = fc
+    shape = Part.read(str(path))
+    for face in shape.Faces:
+        dom = FaceDomain(face)
+        mesh = display_mesh(face, domain=dom, max_edge=dom.scale / 10)
+        _check(face, mesh, dom)
+
+
 def test_plate_with_holes_keeps_the_holes(sample_shapes):
     """The top face of the plate: no display node falls inside a hole."""
     shape = sample_shapes["plate"]

@@ -4,7 +4,8 @@ FreeCAD GUI under Xvfb (screenshots checked pixel by pixel).
 Screenshots are kept in ``out/screenshots/`` (gitignored) as artifacts:
 ``overlay_before.png`` (the model alone), ``overlay_contours.png`` (contours,
 iso-lines, legend), ``overlay_modes.png`` (background mesh and sizing
-vertices) and ``overlay_lit.png`` (shaded contours).
+vertices), ``overlay_lit.png`` (shaded contours) and ``overlay_layer.png``
+(a boundary layer on one edge, sizes 1:250, with the sizing vertices).
 """
 
 import importlib.util
@@ -285,6 +286,19 @@ result["roots_after_replace"] = sum(
 view.saveImage(os.path.join(OUTDIR, "overlay_lit.png"), 800, 600, "White")
 result["removed"] = overlay.remove_overlay(view)
 result["found_after_remove"] = overlay.find_node(sg, overlay.ROOT_NAME) is not None
+
+# A boundary layer on a circular edge of the large cylinder: sizes 1:250.
+if result["field"] == "api":
+    cyl = max((f for f in obj.Shape.Faces if type(f.Surface).__name__ == "Cylinder"),
+              key=lambda f: f.Area)
+    edge = [e for e in cyl.Edges if type(e.Curve).__name__ == "Circle"][0]
+    field = sizingwb.SizingField(obj.Shape, global_size=25.0, max_spanning_angle=30.0)
+    field.add_boundary_layer([edge], first_size=0.1, layers=6, growth=1.6)
+    field.build()
+    info3 = overlay.show_overlay(view, list(field), modes=("Contours", "Sizing vertices"))
+    result["layer_range"] = [info3["dmin"], info3["dmax"]]
+    result["layer_sources"] = info3.get("sources", {})
+    view.saveImage(os.path.join(OUTDIR, "overlay_layer.png"), 800, 600, "White")
 '''
 
 needs_gui = pytest.mark.skipif(shutil.which("freecad") is None or shutil.which("xvfb-run") is None,
@@ -300,7 +314,7 @@ def test_overlay_in_the_gui(run_freecad, fc_user_home, repo_root, shared_models_
         pytest.skip("%s is absent" % model)
     outdir = repo_root / "out" / "screenshots"
     outdir.mkdir(parents=True, exist_ok=True)
-    for name in ("before", "contours", "modes", "lit"):
+    for name in ("before", "contours", "modes", "lit", "layer"):
         p = outdir / ("overlay_%s.png" % name)
         if p.exists():
             p.unlink()
@@ -364,3 +378,11 @@ def test_overlay_in_the_gui(run_freecad, fc_user_home, repo_root, shared_models_
     modes = _screenshot.read_png(outdir / "overlay_modes.png")
     assert close[model_px].mean() > _screenshot.colormap_match(modes, VIRIDIS)[0][model_px].mean()
     assert math.isfinite(r["info"]["time_total_s"])
+
+    if "layer_range" in r:  # the boundary-layer field: a 1:250 range on the legend
+        lo, hi = r["layer_range"]
+        print("boundary layer: sizes %.3g .. %.3g, sources %s" % (lo, hi, r["layer_sources"]))
+        assert hi / lo > 100
+        assert r["layer_sources"].get("layer", 0) > 0
+        layer = _screenshot.read_png(outdir / "overlay_layer.png")
+        assert _screenshot.colormap_match(layer, VIRIDIS)[0][model_px].mean() > 0.5
