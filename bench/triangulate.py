@@ -208,6 +208,44 @@ class GmshCase:
         return pts[used], remap[tri]
 
 
+class SizingSpy:
+    """Within ``with``: counts the calls of a BackgroundMesh's ``size_at`` and
+    ``sizes_at`` and the CPU time spent in them (the analogue of the time Gmsh
+    spends in its size callback); instance attributes shadow the methods."""
+
+    def __init__(self, bm):
+        self.bm = bm
+        self.reset()
+
+    def reset(self):
+        self.calls, self.time = 0, 0.0
+
+    def __enter__(self):
+        bm, clock = self.bm, time.process_time
+        scalar, batched = bm.size_at, bm.sizes_at
+
+        def size_at(u, v, method=None):
+            t = clock()
+            h = scalar(u, v, method)
+            self.time += clock() - t
+            self.calls += 1
+            return h
+
+        def sizes_at(uv, method=None):
+            t = clock()
+            h = batched(uv, method)
+            self.time += clock() - t
+            self.calls += len(h)
+            return h
+
+        bm.size_at, bm.sizes_at = size_at, sizes_at
+        return self
+
+    def __exit__(self, *exc):
+        del self.bm.size_at, self.bm.sizes_at
+        return False
+
+
 # --------------------------------------------------------------- cases
 class Case:
     """A face, its sizing field and a description (what the field is)."""
@@ -330,11 +368,26 @@ def run_case(case, gmsh, args, tmpdir):
     proj = Projector(case.face, fs.background.bounds)
     rows = []
 
-    tm = C.repeat(lambda: sizingwb.mesh(case.field), args.repeats, args.clock, label="ours")
+    spy = SizingSpy(fs.background)
+    info = {}
+
+    def ours():
+        spy.reset()
+        out = sizingwb.mesh(case.field)
+        info["calls"], info["cb"] = spy.calls, spy.time
+        return out
+
+    with spy:
+        tm = C.repeat(ours, args.repeats, args.clock, label="ours")
     res = tm.result
     rep = measure(res.points, res.triangles, fs, proj)
-    rows.append(row_of("ours", len(res.triangles), tm, rep))
-    print("  ours: %d triangles, %s" % (len(res.triangles), tm.fmt()), flush=True)
+    r = row_of("ours", len(res.triangles), tm, rep,
+               extra="%d size queries, %.3g s in the sizing function" % (info["calls"],
+                                                                         info["cb"]))
+    r["cb"], r["calls"] = info["cb"], info["calls"]
+    rows.append(r)
+    print("  ours: %d triangles, %s; %s" % (len(res.triangles), tm.fmt(), r["extra"]),
+          flush=True)
 
     brep = os.path.join(tmpdir, case.key + ".brep")
     case.face.exportBrep(brep)
@@ -406,14 +459,15 @@ def ratio_rows(result):
     out = []
     for g in result["rows"][1:]:
         t_k = g["t"] - g["cb"]
+        o_k = ours["t"] - ours["cb"]
         out.append([g["name"], "%.2fx" % (ours["t"] / g["t"]),
-                    "%.2fx" % (ours["t"] / t_k) if t_k > 0 else "–",
+                    "%.2fx" % (o_k / t_k) if t_k > 0 else "–",
                     "%.2f" % (ours["n"] / g["n"]),
                     "%.2f" % (ours["rate"] / g["rate"]),
                     "%.3f" % (ours["f20"] / g["f20"]) if g["f20"] > 0 else "–",
                     "%.3f" % (ours["gmean"] / g["gmean"]),
                     "%.3f" % (ours["fsize"] / g["fsize"]) if g["fsize"] > 0 else "–"])
-    head = ["ours / ...", "time", "time vs Gmsh minus callback", "triangles",
+    head = ["ours / ...", "time", "time without sizing function / callback", "triangles",
             "triangles/s", "≥ 20° fraction", "mean gamma", "size conformance"]
     return head, out
 
@@ -431,10 +485,12 @@ def targets(result):
     for g in gm:
         out.append(("time <= 4x %s" % g["name"], ours["t"] <= 4 * g["t"],
                     "%.3g s vs 4 x %.3g s" % (ours["t"], g["t"])))
+    ok_ = ours["t"] - ours["cb"]
     for g in gm:
         k = g["t"] - g["cb"]
-        out.append(("(strict, info) time <= 4x %s minus its callback" % g["name"],
-                    k > 0 and ours["t"] <= 4 * k, "%.3g s vs 4 x %.3g s" % (ours["t"], k)))
+        out.append(("(info) triangulator only: ours minus sizing function <= 4x %s minus "
+                    "callback" % g["name"], k > 0 and ok_ <= 4 * k,
+                    "%.3g s vs 4 x %.3g s" % (ok_, k)))
     if result["case"].key == "plate":
         out.append((">= 10 000 triangles/s (ours, plate)", ours["rate"] >= 10_000,
                     "%.0f triangles/s over %d triangles" % (ours["rate"], ours["n"])))
@@ -488,7 +544,7 @@ def main(argv=None):
         print(C.text_table(rhead, rbody))
         print()
         for what, ok, detail in tg:
-            info = what.startswith("(strict")
+            info = what.startswith("(info")
             all_ok &= ok or info
             print("  %s  %s: %s" % ("PASS" if ok else "FAIL", what, detail))
         md += ["## %s" % case.title, "", case.note + ". Field build %.3g s, %d sizing vertices."
