@@ -52,21 +52,29 @@ def figure5_field():
     return field.build()
 
 
-def figure9_face(size=10.0, bump=3.0, n=6):
-    """A BSpline face over [0, size]^2 with a smooth off-centre bump (mm)."""
+def figure9_face(size=10.0, bump=3.0, n=9, degree=3):
+    """A cubic BSpline face over [0, size]^2 with a smooth off-centre bump
+    (mm), built from an n x n grid of control poles lifted by a Gaussian.
+    Poles rather than interpolation: interpolating the Gaussian rings near
+    the border (z < 0 there, curvier than the bump), while a BSpline stays
+    in the convex hull of its poles."""
     import FreeCAD
     import Part
-    pts = []
+    poles = []
     for i in range(n):
         row = []
         for j in range(n):
             x, y = size * i / (n - 1), size * j / (n - 1)
             z = bump * math.exp(-((x - 0.45 * size) ** 2 + (y - 0.55 * size) ** 2)
-                                / (0.22 * size) ** 2)
+                                / (0.2 * size) ** 2)
             row.append(FreeCAD.Vector(x, y, z))
-        pts.append(row)
+        poles.append(row)
+    inner = n - degree + 1
+    knots = [k / (inner - 1) for k in range(inner)]
+    mults = [degree + 1] + [1] * (inner - 2) + [degree + 1]
     surface = Part.BSplineSurface()
-    surface.interpolate(pts)
+    surface.buildFromPolesMultsKnots(poles, mults, mults, knots, knots,
+                                     False, False, degree, degree)
     return surface.toShape()
 
 
@@ -84,7 +92,15 @@ def _plt():
     return plt
 
 
-def _contour_panel(ax, fs, levels, n=400, window=None, mesh_lw=0.3):
+def _uv_window(face, x0, x1, y0, y1):
+    """The uv box of a world-axis box on a planar face (u, v follow x, y)."""
+    import FreeCAD
+    (u0, v0), (u1, v1) = (face.Surface.parameter(FreeCAD.Vector(x0, y0, 0)),
+                          face.Surface.parameter(FreeCAD.Vector(x1, y1, 0)))
+    return min(u0, u1), max(u0, u1), min(v0, v1), max(v0, v1)
+
+
+def _contour_panel(ax, fs, levels, n=300, window=None, mesh_lw=0.3):
     """Background mesh and natural-neighbor contours of one face, in uv."""
     from matplotlib.colors import LogNorm
     from matplotlib.tri import Triangulation
@@ -118,12 +134,15 @@ def write_figure5(outdir, field=None):
     plt = _plt()
     field = field or figure5_field()
     fs = field.face(0)
-    levels = np.geomspace(FIG5_GLOBAL / FIG5_RATIO, FIG5_GLOBAL, 16)
+    # the top level sits just under d_global: the field equals it over most of
+    # the plate, and a level at exactly that value only draws rounding noise
+    levels = np.geomspace(FIG5_GLOBAL / FIG5_RATIO, 0.97 * FIG5_GLOBAL, 16)
     fig, axes = plt.subplots(1, 2, figsize=(15, 5.2), gridspec_kw={"width_ratios": [2, 1]})
-    cs = _contour_panel(axes[0], fs, levels, n=600)
+    cs = _contour_panel(axes[0], fs, levels, n=320)
     axes[0].set_title("Background mesh (%d sizing vertices) with natural-neighbor contours"
                       % len(fs.background))
-    _contour_panel(axes[1], fs, levels, n=500, window=(4.0, 7.0, -0.05, 1.5), mesh_lw=0.4)
+    _contour_panel(axes[1], fs, levels, n=240, window=_uv_window(fs.face, 4.0, 7.0, 0.0, 1.5),
+                   mesh_lw=0.4)
     axes[1].set_title("Close-up of the gap between the opposing layers")
     _colorbar(fig, cs, levels, list(axes))
     counts = {k: int((fs.sources == k).sum()) for k in ("boundary", "layer", "transition")}
@@ -141,11 +160,12 @@ def write_figures6_7(outdir, field=None):
     uv = result.face_uv[0]
     tri = result.stats["faces"][0]["local_triangles"]
     fig, axes = plt.subplots(1, 2, figsize=(15, 5.4), gridspec_kw={"width_ratios": [2, 1]})
-    for ax, window in ((axes[0], None), (axes[1], (5.4, 6.6, -0.02, 0.85))):
+    close = _uv_window(field.face(0).face, 5.6, 6.4, 0.0, 0.85)
+    for ax, window in ((axes[0], None), (axes[1], close)):
         ax.triplot(uv[:, 0], uv[:, 1], tri, color="k", lw=0.15 if window is None else 0.3)
         if window:
             ax.set_xlim(window[0], window[1])
-            ax.set_ylim(window[2], window[3])
+            ax.set_ylim(window[2] - 0.01, window[3])
         ax.set_aspect("equal")
     axes[0].set_title("Figure 6: boundary-layer mesh with a 1:200 transition, %d triangles"
                       % len(result.triangles))
@@ -161,7 +181,7 @@ def write_figure9(outdir, fields=None):
     plt = _plt()
     fields = fields or {phi: figure9_field(phi) for phi in (15.0, 30.0)}
     all_sizes = np.concatenate([f.face(0).background_sizes for f in fields.values()])
-    levels = np.geomspace(all_sizes.min(), all_sizes.max(), 14)
+    levels = np.geomspace(all_sizes.min(), 0.97 * all_sizes.max(), 14)
     fig, axes = plt.subplots(1, len(fields), figsize=(14, 6.2))
     for ax, (phi, field) in zip(np.atleast_1d(axes), sorted(fields.items())):
         fs = field.face(0)

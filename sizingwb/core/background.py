@@ -18,9 +18,8 @@ import math
 import numpy as np
 
 from .delaunay import GHOST, Delaunay, DuplicatePointError
-from .interpolation import (barycentric_weights, barycentric_weights_batch,
-                            sibson_from_cavity, sibson_weights,
-                            sibson_weights_batch, _on_hull_edge, _barycentric)
+from .interpolation import (barycentric_weights, interpolate_batch, sibson_from_cavity,
+                            sibson_weights, _on_hull_edge, _barycentric)
 
 __all__ = ["BackgroundMesh", "METHODS"]
 
@@ -223,12 +222,7 @@ class BackgroundMesh:
         method = self._method if method is None else self._check_method(method)
         uv = self._check_points(uv)
         self._require_vertices()
-        if method == "linear":
-            qidx, vidx, w = barycentric_weights_batch(self._tri, uv)
-        else:
-            qidx, vidx, w = sibson_weights_batch(self._tri, uv, aggregate=False)
-        sizes = self.sizes
-        return np.bincount(qidx, weights=w * sizes[vidx], minlength=len(uv))
+        return interpolate_batch(self._tri, uv, self.sizes, method)
 
     __call__ = size_at
 

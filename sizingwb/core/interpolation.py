@@ -39,7 +39,7 @@ import numpy as np
 from .delaunay import GHOST, Delaunay, validate_points
 from .predicates import incircle_batch, orient2d_batch
 
-__all__ = ["LinearInterpolator", "NaturalNeighborInterpolator",
+__all__ = ["LinearInterpolator", "NaturalNeighborInterpolator", "interpolate_batch",
            "sibson_weights", "sibson_weights_batch",
            "barycentric_weights", "barycentric_weights_batch",
            "locate_batch"]
@@ -309,6 +309,57 @@ def barycentric_weights_batch(tri, uv):
     return np.repeat(inside, 3), v.ravel(), w.ravel()
 
 
+def _grow_cavities(a, q0, t0, qx, qy, cells=1 << 25):
+    """Cavities of the queries q0 (in lock-step breadth-first growth).
+
+    Queries go in chunks whose (query, triangle) state table has at most
+    ``cells`` entries, so memory stays bounded however large the cavities
+    (long skinny background triangles have huge circumcircles).  Returns
+    (cq, ct): every (query, cavity triangle) pair, and (bq, bt, bi): every
+    cavity boundary edge as (query, cavity triangle, edge slot).
+    """
+    tv, tn, ghost, x, y = a["tv"], a["tn"], a["ghost"], a["x"], a["y"]
+    ntri = len(tv)
+    chunk = max(1, min(len(q0), cells // max(ntri, 1)))
+    out = [[], [], [], [], []]
+    for s in range(0, len(q0), chunk):
+        qs, ts = q0[s:s + chunk], t0[s:s + chunk]
+        local = np.arange(len(qs))
+        # 0 untested, 1 tested and not in the cavity, 2 in the cavity
+        state = np.zeros(len(qs) * ntri, dtype=np.int8)
+        state[local * ntri + ts] = 2
+        cav_l, cav_t = [local], [ts]
+        fl, ft = local, ts
+        while len(fl):
+            cl, ct = np.repeat(fl, 3), tn[ft].ravel()
+            keep = ~ghost[ct]
+            cl, ct = cl[keep], ct[keep]
+            key = cl * ntri + ct
+            fresh = state[key] == 0
+            key, first = np.unique(key[fresh], return_index=True)
+            if not len(key):
+                break
+            cl, ct = cl[fresh][first], ct[fresh][first]
+            v = tv[ct]
+            det = incircle_batch(x[v[:, 0]], y[v[:, 0]], x[v[:, 1]], y[v[:, 1]],
+                                 x[v[:, 2]], y[v[:, 2]], qx[qs[cl]], qy[qs[cl]])
+            hit = det > 0
+            state[key] = np.where(hit, 2, 1)
+            fl, ft = cl[hit], ct[hit]
+            cav_l.append(fl)
+            cav_t.append(ft)
+        cl, ct = np.concatenate(cav_l), np.concatenate(cav_t)
+        nb = tn[ct]
+        bnd = ghost[nb] | (state[cl[:, None] * ntri + nb] != 2)
+        r, i = np.nonzero(bnd)
+        for lst, val in zip(out, (qs[cl], ct, qs[cl[r]], ct[r], i)):
+            lst.append(val)
+    if not out[0]:
+        e = np.zeros(0, dtype=np.int64)
+        return e, e, e, e, e
+    return tuple(np.concatenate(lst) for lst in out)
+
+
 def sibson_weights_batch(tri, uv, aggregate=True):
     """Sibson coordinates for (m, 2) queries, vectorised over all of them.
 
@@ -323,7 +374,6 @@ def sibson_weights_batch(tri, uv, aggregate=True):
     a = tri.arrays()
     tv, tn, ghost, x, y = a["tv"], a["tn"], a["ghost"], a["x"], a["y"]
     m = len(uv)
-    ntri = len(tv)
     t_loc = locate_batch(tri, uv)
     inside = ~ghost[t_loc]
     qx, qy = uv[:, 0], uv[:, 1]
@@ -345,62 +395,8 @@ def sibson_weights_batch(tri, uv, aggregate=True):
     sq = np.nonzero(special)[0]
     sv, sw = _barycentric_batch(a, t_loc[sq], qx[sq], qy[sq])
 
-    # cavities by breadth-first growth, all queries in lock-step; the
-    # members of each query's cavity are kept in a dense (m, K) table
     q0 = np.nonzero(inside & ~special)[0]
-    rank = np.full(m, -1, dtype=np.int64)
-    rank[q0] = np.arange(len(q0))
-    members = np.full((len(q0), 8), -1, dtype=np.int64)
-    members[:, 0] = t_loc[q0]
-    count = np.ones(len(q0), dtype=np.int64)
-    cav_q = [q0]
-    cav_t = [t_loc[q0]]
-    empty = np.zeros(0, dtype=np.int64)
-    bnd_q, bnd_t, bnd_i = [empty], [empty], [empty]
-    fq, ft = q0, t_loc[q0]
-    while len(fq):
-        cq = np.repeat(fq, 3)
-        src = np.repeat(ft, 3)
-        slots = np.tile(np.arange(3), len(fq))
-        ct = tn[ft].ravel()
-        # each cavity triangle is expanded once, so its three edges are
-        # classified here: towards a member (inner edge), a newly
-        # conflicting triangle (inner), or a ghost / non-conflicting one
-        # (cavity boundary)
-        test = ~ghost[ct]
-        sel = np.nonzero(test)[0]
-        test[sel] = ~(members[rank[cq[sel]]] == ct[sel, None]).any(axis=1)
-        sel = np.nonzero(test)[0]
-        v = tv[ct[sel]]
-        qs = cq[sel]
-        det = incircle_batch(x[v[:, 0]], y[v[:, 0]], x[v[:, 1]], y[v[:, 1]],
-                             x[v[:, 2]], y[v[:, 2]], qx[qs], qy[qs])
-        hit = np.zeros(len(ct), dtype=bool)
-        hit[sel] = det > 0
-        bnd = ghost[ct] | (test & ~hit)
-        bnd_q.append(cq[bnd])
-        bnd_t.append(src[bnd])
-        bnd_i.append(slots[bnd])
-        keys = np.unique(cq[hit] * ntri + ct[hit])
-        fq, ft = keys // ntri, keys % ntri
-        if not len(fq):
-            break
-        r = rank[fq]
-        # slot of each new member: its query's count plus its order in the run
-        first = np.r_[True, r[1:] != r[:-1]]
-        run_start = np.maximum.accumulate(np.where(first, np.arange(len(r)), 0))
-        slot = count[r] + np.arange(len(r)) - run_start
-        need = int(slot.max()) + 1
-        if need > members.shape[1]:
-            grown = np.full((len(q0), max(need, 2 * members.shape[1])), -1, dtype=np.int64)
-            grown[:, :members.shape[1]] = members
-            members = grown
-        members[r, slot] = ft
-        np.add.at(count, r, 1)
-        cav_q.append(fq)
-        cav_t.append(ft)
-    cq = np.concatenate(cav_q)
-    ct = np.concatenate(cav_t)
+    cq, ct, bq, bt, bi = _grow_cavities(a, q0, t_loc[q0], qx, qy)
     px, py = qx[cq], qy[cq]
 
     # old cavity triangles: Q(v, t) for each of the three vertices
@@ -419,10 +415,7 @@ def sibson_weights_batch(tri, uv, aggregate=True):
         (cx - ax) * (oy - by) - (cy - ay) * (ox - bx),
         (ax - bx) * (oy - cy) - (ay - by) * (ox - cx)])
 
-    # boundary edges (e0, e1) of each cavity, found during its growth
-    bq = np.concatenate(bnd_q)
-    bt = np.concatenate(bnd_t)
-    bi = np.concatenate(bnd_i)
+    # boundary edges (e0, e1) of each cavity
     e0 = tv[bt, (bi + 1) % 3]
     e1 = tv[bt, (bi + 2) % 3]
     e0x, e0y = x[e0] - qx[bq], y[e0] - qy[bq]
@@ -451,11 +444,29 @@ def sibson_weights_batch(tri, uv, aggregate=True):
             np.concatenate([w, sw.ravel()]))
 
 
+def interpolate_batch(tri, uv, values, method="natural", chunk=8192):
+    """Interpolated ``values`` (one per vertex) at (m, 2) uv points, NaN
+    outside the hull.  Queries are handled ``chunk`` at a time and reduced
+    at once, so memory stays bounded even where cavities are huge."""
+    uv = _check_queries(uv)
+    values = np.asarray(values, dtype=float)
+    out = np.full(len(uv), np.nan)
+    for s in range(0, len(uv), chunk):
+        part = uv[s:s + chunk]
+        if method == "linear":
+            qidx, vidx, w = barycentric_weights_batch(tri, part)
+        else:
+            qidx, vidx, w = sibson_weights_batch(tri, part, aggregate=False)
+        hit = np.bincount(qidx, minlength=len(part)) > 0
+        out[s:s + chunk][hit] = np.bincount(qidx, weights=w * values[vidx],
+                                            minlength=len(part))[hit]
+    return out
+
+
 # ---------------------------------------------------------------- classes
 class _Interpolator:
     _scalar = None
-    _batch = None
-    _batch_kw = {}
+    _method = None
 
     def __init__(self, points, values, triangulation=None):
         if triangulation is None:
@@ -496,12 +507,7 @@ class _Interpolator:
 
     def __call__(self, uv):
         """Interpolated values at (m, 2) uv points; NaN outside the hull."""
-        uv = _check_queries(uv)
-        qidx, vidx, w = type(self)._batch(self.tri, uv, **self._batch_kw)
-        out = np.full(len(uv), np.nan)
-        hit = np.bincount(qidx, minlength=len(uv)) > 0
-        out[hit] = np.bincount(qidx, weights=w * self.values[vidx], minlength=len(uv))[hit]
-        return out
+        return interpolate_batch(self.tri, uv, self.values, self._method)
 
 
 class LinearInterpolator(_Interpolator):
@@ -512,7 +518,7 @@ class LinearInterpolator(_Interpolator):
     (m, 2) points returns (m,) values, NaN outside the convex hull.
     """
     _scalar = staticmethod(barycentric_weights)
-    _batch = staticmethod(barycentric_weights_batch)
+    _method = "linear"
 
 
 class NaturalNeighborInterpolator(_Interpolator):
@@ -522,5 +528,4 @@ class NaturalNeighborInterpolator(_Interpolator):
     sites, reproduces linear functions exactly, equals the data at the sites.
     """
     _scalar = staticmethod(sibson_weights)
-    _batch = staticmethod(sibson_weights_batch)
-    _batch_kw = {"aggregate": False}
+    _method = "natural"

@@ -34,11 +34,10 @@ def test_linear_has_abrupt_changes_natural_neighbor_does_not():
         assert lin.max() > 20 * nat.max()
 
 
-def test_demo_writes_png(tmp_path):
+def test_figure1_writes_png(tmp_path):
     pytest.importorskip("matplotlib")
-    from sizingwb.demo import main
-    assert main([str(tmp_path)]) == 0
-    path = tmp_path / "figure1_interpolation.png"
+    from sizingwb.demo import write_figure1
+    path = write_figure1(str(tmp_path))
     with open(path, "rb") as f:
         assert f.read(8) == b"\x89PNG\r\n\x1a\n"
     assert os.path.getsize(path) > 50_000
