@@ -149,9 +149,8 @@ def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
     outdir = argv[0] if argv else os.path.join("out", "demo")
     paths = [write_figure1(outdir)]
-    try:
-        import FreeCAD  # noqa: F401  (the later figures mesh real Part faces)
-    except ImportError:
+    import importlib.util
+    if importlib.util.find_spec("FreeCAD") is None:
         print("FreeCAD not importable: only Figure 1 was drawn")
     else:
         from .figures import write_all
