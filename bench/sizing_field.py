@@ -276,7 +276,7 @@ def profile_largest(args):
     import sizingwb
     models = C.model_paths()
     if not models:
-        return
+        return None
     name, path = max(models.items(), key=lambda kv: os.path.getsize(kv[1]))
     shape = Part.read(path)
     h = shape.BoundBox.DiagonalLength / args.divisions
@@ -284,8 +284,16 @@ def profile_largest(args):
     pr.enable()
     sizingwb.SizingField(shape, global_size=h, max_spanning_angle=args.phi).build()
     pr.disable()
-    print("\ncProfile of the %s build, top 15 by own time:" % name)
-    pstats.Stats(pr).sort_stats("tottime").print_stats(15)
+    st = pstats.Stats(pr)
+    items = sorted(st.stats.items(), key=lambda kv: -kv[1][2])[:15]
+    rows = [["`%s:%d(%s)`" % (fn.replace(C.REPO_ROOT + os.sep, ""), ln, func), nc,
+             "%.3f" % tt, "%.3f" % ct] for (fn, ln, func), (cc, nc, tt, ct, _) in items]
+    head = ["function", "calls", "own s", "cum s"]
+    print("\ncProfile of the %s build (%.3g s under the profiler), top 15 by own time:"
+          % (name, st.total_tt))
+    print(C.text_table(head, rows))
+    return ["## Profile", "", "cProfile of the %s build (%.3g s under the profiler), top 15 "
+            "functions by own time:" % (name, st.total_tt), "", C.md_table(head, rows), ""]
 
 
 def main(argv=None):
@@ -325,7 +333,7 @@ def main(argv=None):
                  % (qq["face"], qq["div"], qq["h"], qq["nv"]), "",
                  C.md_table(head, body), ""]
     if args.profile:
-        profile_largest(args)
+        text += profile_largest(args) or []
     if args.md:
         print("\nwrote", C.write_result(args.md, "\n".join(text)))
     return 0

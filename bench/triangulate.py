@@ -528,8 +528,10 @@ def main(argv=None):
           "face via `occ.importShapes` of a .brep, our sizing function as size callback "
           "(world point -> uv by `Surface.parameter`, then `size_at`), "
           "MeshSizeExtendFromBoundary = MeshSizeFromPoints = MeshSizeFromCurvature = 0, one "
-          "thread. Gmsh's time includes our Python callback (its share is in the notes and "
-          "in the ratio 'vs Gmsh minus callback'). Quality: `sizingwb.core.quality.report` "
+          "thread. Gmsh's time includes our Python callback (its share is in the notes); ours "
+          "includes the same sizing function (its share is in the notes too, timed the same "
+          "way); the ratio 'time without sizing function / callback' compares the two "
+          "triangulators alone. Quality: `sizingwb.core.quality.report` "
           "for every mesh; target = our sizing function at each edge's world midpoint "
           "projected to uv, for every mesh.", ""]
     all_ok = True
