@@ -189,6 +189,11 @@ class _StaticSibson:
             e0x, e0y = x[e0] - px, y[e0] - py
             e1x, e1y = x[e1] - px, y[e1] - py
             d = 2.0 * (e0x * e1y - e0y * e1x)
+            if d == 0.0:
+                # the float circle test left out a triangle the query sits on
+                # the edge of: take the exact path for this query
+                cav, boundary = tri._cavity_with_boundary(t0, px, py)
+                return sibson_from_cavity(tri, px, py, cav, boundary)
             l0 = e0x * e0x + e0y * e0y
             l1 = e1x * e1x + e1y * e1y
             cx = (e1y * l0 - e0y * l1) / d

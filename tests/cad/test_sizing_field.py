@@ -234,3 +234,17 @@ def test_broken_face_is_reported_by_name_and_skipped(monkeypatch):
     assert field.face(0).ok and not field.face(1).ok
     with pytest.raises(ValueError, match=field.face(1).name):
         field.face(1).size_at(0.0, 0.0)
+
+
+def test_queries_on_boundary_lines_after_the_static_cache_kicks_in():
+    """Reproduction from the triangulator benchmark: once the background mesh
+    is static, a query on the straight top boundary of a cylinder face (on an
+    edge whose far triangle has a huge circumcircle) must not divide by zero."""
+    from sizingwb.core.interpolation import STATIC_AFTER
+    fs = sizingwb.SizingField(Part.makeCylinder(10, 60).Faces[0], global_size=2,
+                              max_spanning_angle=5).build().face(0)
+    for _ in range(STATIC_AFTER + 44):
+        fs.size_at(1.0, 30.0)
+    d = fs.size_at(3.1415926535897944, 60.0)
+    ref = fs.sizes_at(np.array([[3.1415926535897944, 60.0]]))[0]
+    assert d == pytest.approx(ref, rel=1e-12)

@@ -294,3 +294,22 @@ def test_static_cache_path_matches_oracle_and_uncached(random_sites):
     got = np.array([nn.value(u, v) for u, v in q])
     assert nn.tri._sibson_static[2] is not None
     np.testing.assert_allclose(got, nn(q), atol=1e-12)
+
+
+def test_static_cache_on_grid_lines_and_edges():
+    """Queries exactly on background edges (grid lines, where the float
+    circle test may drop the triangle across the edge) stay exact."""
+    from sizingwb.core import interpolation as I
+    g = np.array([(i, j) for i in range(12) for j in range(12)], float)
+    vals = 2.0 * g[:, 0] - g[:, 1] + 3.0
+    nn = NaturalNeighborInterpolator(g, vals)
+    for _ in range(I.STATIC_AFTER + 1):
+        nn.value(5.5, 5.5)
+    assert nn.tri._sibson_static[2] is not None      # the cache is in use
+    q = np.vstack([np.c_[np.linspace(0.5, 10.5, 41), np.full(41, 3.0)],
+                   np.c_[np.full(41, 7.0), np.linspace(0.5, 10.5, 41)],
+                   np.c_[np.linspace(1, 10, 37), np.linspace(1, 10, 37)]])
+    for u, v in q:
+        assert nn.value(u, v) == pytest.approx(2 * u - v + 3.0, abs=1e-10)
+        ids, w = nn.weights(u, v)
+        assert abs(w.sum() - 1.0) < 1e-12 and (w >= 0).all()
