@@ -138,6 +138,13 @@ class MeshResult:
         return rep
 
 
+#: Triangulator options of the mesher (see sizingwb.core.triangulate.triangulate).
+#: A gradation cap of 3 instead of the triangulator's 2: on the paper's 1:200
+#: boundary-layer model, 2 held transition edges at about 0.65 of their target
+#: (84 % of edges in [0.7, 1.4]); 3 gives 91 % with every angle still >= 20.
+MESH_OPTIONS = {"growth": 3.0}
+
+
 def mesh(field, progress=None, cancel=None, max_triangles=MAX_TRIANGLES, **options):
     """Mesh every face of a built :class:`~sizingwb.api.SizingField`.
 
@@ -173,7 +180,7 @@ def mesh(field, progress=None, cancel=None, max_triangles=MAX_TRIANGLES, **optio
                              "local_triangles": np.zeros((0, 3), dtype=np.int64)})
             continue
         tf = time.perf_counter()
-        res = _mesh_face(fs, **options)
+        res = _mesh_face(fs, **{**MESH_OPTIONS, **options})
         nb = res.n_boundary
         ids = np.concatenate([fs.boundary.node_ids,
                               np.arange(next_id, next_id + len(res.uv) - nb)])

@@ -1,0 +1,234 @@
+"""Whole-shape meshing (issue 4 acceptance): validity, watertightness, quality,
+size conformance, boundary layers, curvature, round trips.
+
+Independent references: the BRep's own Euler characteristic (V - E + F minus
+inner loops, degenerated edges left out), FreeCAD's Mesh module for solidity
+and STL reading, exact surface radii for the chordal bound.
+"""
+
+import math
+import os
+
+import numpy as np
+import pytest
+
+Part = pytest.importorskip("Part")
+import FreeCAD  # noqa: E402
+import Mesh  # noqa: E402
+
+import sizingwb  # noqa: E402
+from sizingwb.cad import shapes  # noqa: E402
+from sizingwb.core import quality as q  # noqa: E402
+
+MIN_ANGLE_OK = 0.995
+MEAN_GAMMA = 0.90
+SIZE_OK = 0.90
+
+
+def brep_euler(shape):
+    """V - E + F of the BRep surface, inner loops subtracted, poles collapsed."""
+    v = len(shape.Vertexes)
+    e = sum(1 for ed in shape.Edges if not ed.Degenerated)
+    f = len(shape.Faces)
+    holes = sum(len(face.Wires) - 1 for face in shape.Faces)
+    return v - e + f - holes
+
+
+def check_faces_valid(result):
+    """Per face: triangles positive in uv, boundary nodes kept exactly."""
+    for fi, fs in enumerate(result.field.faces):
+        if not fs.ok:
+            continue
+        loc = result.stats["faces"][fi]["local_triangles"]
+        uv = result.face_uv[fi]
+        p = uv[loc]
+        area = ((p[:, 1, 0] - p[:, 0, 0]) * (p[:, 2, 1] - p[:, 0, 1])
+                - (p[:, 1, 1] - p[:, 0, 1]) * (p[:, 2, 0] - p[:, 0, 0]))
+        if fs.domain.reversed:
+            area = -area
+        assert (area > 0).all(), "%s: %d inverted triangles in uv" % (fs.name, (area <= 0).sum())
+        nb = len(fs.boundary.uv)
+        assert np.array_equal(uv[:nb], fs.boundary.uv), fs.name
+        assert np.array_equal(result.face_nodes[fi][:nb], fs.boundary.node_ids), fs.name
+        # the face's triangles cover its uv domain exactly (no overlap, no gap)
+        loops_area = sum(abs(0.5 * np.sum(lp.uv[:, 0] * np.roll(lp.uv[:, 1], -1)
+                                          - np.roll(lp.uv[:, 0], -1) * lp.uv[:, 1]))
+                         * (1 if lp.outer else -1) for lp in fs.boundary.loops)
+        covered = 0.5 * np.abs(area).sum()
+        if any(lp.pole.any() for lp in fs.boundary.loops):
+            # the zero-area triangles on collapsed poles are dropped
+            assert 0.8 * loops_area < covered < loops_area, fs.name
+        else:
+            assert covered == pytest.approx(loops_area, rel=1e-9), fs.name
+    # boundary nodes keep their world position (the shared EdgeMesh nodes)
+    em = result.field.edge_mesh
+    for fi, fs in enumerate(result.field.faces):
+        if fs.ok:
+            nodes = result.face_nodes[fi][:len(fs.boundary.uv)]
+            np.testing.assert_allclose(result.points[nodes], fs.boundary.xyz, atol=1e-12)
+    assert len(em.nodes) >= 1
+
+
+def check_quality(result, name):
+    rep = result.quality()
+    print("%s: %d triangles, min angle %.2f (%.3f %% >= 20), mean gamma %.3f, "
+          "size ok %.1f %%, worst triangles %s"
+          % (name, rep["n_triangles"], rep["min_angle"]["min"], 100 * rep["frac_min_angle_ok"],
+             rep["gamma"]["mean"], 100 * rep["frac_size_ok"], rep["min_angle"]["worst"][:3]))
+    assert rep["frac_min_angle_ok"] >= MIN_ANGLE_OK, name
+    assert rep["gamma"]["mean"] >= MEAN_GAMMA, name
+    assert rep["frac_size_ok"] >= SIZE_OK, name
+    return rep
+
+
+def check_closed(result, shape, name):
+    tri = result.triangles
+    assert q.is_watertight(tri), name
+    assert q.is_consistently_oriented(tri), name
+    assert q.euler_characteristic(tri) == brep_euler(shape), name
+    # outward: the signed volume is positive and equals the solid's
+    p = result.points[tri]
+    vol = np.einsum("ij,ij->i", p[:, 0], np.cross(p[:, 1], p[:, 2])).sum() / 6.0
+    assert vol == pytest.approx(shape.Volume, rel=0.02), name
+
+
+ANALYTIC = {
+    "plate_with_holes": lambda: shapes.plate_with_holes(),
+    "cylinder": lambda: Part.makeCylinder(3, 10),
+    "sphere": lambda: Part.makeSphere(5),
+    "torus": lambda: Part.makeTorus(6, 2),
+    "filleted_box": lambda: shapes.filleted_box(),
+}
+
+
+@pytest.mark.parametrize("name", sorted(ANALYTIC))
+def test_analytic_solids(name):
+    shape = ANALYTIC[name]()
+    field = sizingwb.SizingField(shape, global_size=1.0, max_spanning_angle=20).build()
+    result = sizingwb.mesh(field)
+    check_faces_valid(result)
+    check_quality(result, name)
+    check_closed(result, shape, name)
+
+
+def test_bspline_patch_open_face():
+    face = shapes.bspline_patch()
+    field = sizingwb.SizingField(face, global_size=0.8, max_spanning_angle=15).build()
+    result = sizingwb.mesh(field)
+    check_faces_valid(result)
+    check_quality(result, "bspline_patch")
+    _, counts = q.edge_use_counts(result.triangles)
+    assert set(np.unique(counts)) <= {1, 2}
+    # the open boundary is exactly the face's boundary loop
+    assert (counts == 1).sum() == len(field.face(0).boundary.uv)
+
+
+def shared_solids(shared_models_dir):
+    out = []
+    for name in sorted(os.listdir(shared_models_dir)):
+        if name.lower().endswith((".stp", ".step")):
+            shape = Part.read(os.path.join(shared_models_dir, name))
+            for k, solid in enumerate(shape.Solids):
+                out.append(("%s#%d" % (name, k), solid))
+    return out
+
+
+def test_every_solid_of_the_shared_models(shared_models_dir):
+    solids = shared_solids(shared_models_dir)
+    if not solids:
+        pytest.skip("no solid in %s" % shared_models_dir)
+    for name, solid in solids:
+        diag = solid.BoundBox.DiagonalLength
+        field = sizingwb.SizingField(solid, global_size=diag / 25, max_spanning_angle=20).build()
+        assert not field.failed, (name, field.failed)
+        result = sizingwb.mesh(field)
+        check_faces_valid(result)
+        check_quality(result, name)
+        check_closed(result, solid, name)
+
+
+def test_roundtrip_to_freecad_mesh_and_stl(tmp_path):
+    shape = shapes.filleted_box()
+    result = sizingwb.mesh(sizingwb.SizingField(shape, global_size=1.5, max_spanning_angle=25))
+    m = result.to_mesh()
+    assert m.CountFacets == len(result.triangles)
+    assert m.CountPoints == len(result.points)
+    assert m.isSolid()
+    assert m.Volume == pytest.approx(shape.Volume, rel=0.02)
+    for ext in ("stl", "obj", "ply"):
+        path = str(tmp_path / ("box." + ext))
+        result.write(path)
+        back = Mesh.Mesh(path)
+        assert back.CountFacets == len(result.triangles), ext
+        assert back.Volume == pytest.approx(m.Volume, rel=1e-5), ext
+    with pytest.raises(ValueError, match="unsupported"):
+        result.write(str(tmp_path / "box.vtk"))
+
+
+def test_boundary_layer_on_the_paper_1_200_model():
+    from sizingwb.figures import FIG5_GLOBAL, FIG5_RATIO, figure5_model
+    face, layer_edges = figure5_model()
+    alpha = FIG5_GLOBAL / FIG5_RATIO
+    field = sizingwb.SizingField(face, global_size=FIG5_GLOBAL)
+    spec = field.add_boundary_layer(layer_edges, first_size=alpha, layers=5, growth=2.0)
+    result = sizingwb.mesh(field.build())
+    _, beta, _ = spec.resolve(FIG5_GLOBAL)
+    check_faces_valid(result)
+    rep = result.quality()
+    assert rep["frac_min_angle_ok"] >= MIN_ANGLE_OK
+    # edges whose midpoint lies within beta of a layer edge (world distance)
+    e = q.unique_edges(result.triangles)
+    mid = 0.5 * (result.points[e[:, 0]] + result.points[e[:, 1]])
+    samples = np.vstack([np.array([tuple(p) for p in edge.discretize(Distance=alpha / 4)])
+                         for edge in layer_edges])
+    near = np.zeros(len(mid), dtype=bool)
+    for k in range(0, len(mid), 4096):
+        d = np.min(np.linalg.norm(mid[k:k + 4096, None, :] - samples[None, :, :], axis=2), axis=1)
+        near[k:k + 4096] = d < beta
+    lengths = np.linalg.norm(result.points[e[:, 0]] - result.points[e[:, 1]], axis=1)
+    med = float(np.median(lengths[near]))
+    print("1:200 model: %d triangles, %d edges within beta, median %.5f vs alpha %.5f"
+          % (len(result.triangles), near.sum(), med, alpha))
+    assert abs(med / alpha - 1.0) <= 0.25
+
+
+@pytest.mark.xfail(strict=True, reason="issue 4 open: the triangulator leaves edges up "
+                   "to 1.4 x d_phi on the sphere (an ideal equilateral mesh at d_phi "
+                   "already reaches 1.33 x the edge sagitta at centroids)")
+def test_sphere_chordal_deviation_under_spanning_angle_bound():
+    r, phi = 10.0, 15.0
+    shape = Part.makeSphere(r)
+    result = sizingwb.mesh(sizingwb.SizingField(shape, global_size=100.0,
+                                                max_spanning_angle=phi))
+    p = result.points[result.triangles]
+    centroid = p.mean(axis=1)
+    deviation = r - np.linalg.norm(centroid, axis=1)      # exact sphere, centre 0
+    bound = r * (1 - math.cos(math.radians(phi) / 2)) * 1.5
+    print("sphere phi=%g: max chordal deviation %.4f, bound %.4f" % (phi, deviation.max(), bound))
+    assert deviation.max() < bound
+    rep = result.quality()
+    assert rep["chordal"]["max"] == pytest.approx(deviation.max(), rel=1e-3)
+
+
+def test_absurd_size_is_refused_with_the_count():
+    shape = Part.makeBox(100, 100, 100)
+    field = sizingwb.SizingField(shape, global_size=1e-9)
+    with pytest.raises(ValueError, match=r"about [0-9.e+]+ nodes"):
+        field.build()
+    field = sizingwb.SizingField(shape, global_size=0.05).build()
+    with pytest.raises(ValueError, match=r"about [0-9.e+]+ triangles"):
+        sizingwb.mesh(field)
+
+
+def test_progress_and_cancel():
+    from sizingwb.api import BuildCancelled
+    shape = Part.makeBox(5, 5, 5)
+    seen = []
+    field = sizingwb.SizingField(shape, global_size=1.0)
+    field.build(progress=lambda i, n, name: seen.append((i, n)))
+    assert seen == [(i, 6) for i in range(1, 7)]
+    calls = []
+    with pytest.raises(BuildCancelled):
+        sizingwb.mesh(field, cancel=lambda: len(calls) > 2 or calls.append(1))
+    with pytest.raises(BuildCancelled):
+        sizingwb.SizingField(shape, global_size=1.0).build(cancel=lambda: True)
