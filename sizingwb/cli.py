@@ -144,8 +144,10 @@ def _write_all(writers):
         os.replace(tmp, path)
 
 
-def run_mesh(args, out=sys.stdout):
-    """The ``mesh`` sub-command; returns the report dict."""
+def run_mesh(args, out=None):
+    """The ``mesh`` sub-command; returns the report dict.  Progress goes to
+    ``out`` (default: the current sys.stdout)."""
+    out = sys.stdout if out is None else out
     import sizingwb
     from sizingwb.preview import render_mesh_png
 

@@ -1,0 +1,137 @@
+"""The batch command line: outputs, bad input, and nothing half-written."""
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+Part = pytest.importorskip("Part")
+import FreeCAD  # noqa: E402
+
+from sizingwb.cli import CliError, main, parse_layer  # noqa: E402
+
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+
+def png_size(path):
+    with open(path, "rb") as f:
+        head = f.read(24)
+    assert head[:8] == b"\x89PNG\r\n\x1a\n"
+    return int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")
+
+
+def test_mesh_a_step_file_writes_mesh_report_and_png(tmp_path, capsys):
+    path = tmp_path / "box.step"
+    Part.makeCylinder(5, 12).exportStep(str(path))
+    out = tmp_path / "o" / "cyl.obj"
+    assert main(["mesh", str(path), "-o", str(out), "--size", "1.5", "--angle", "20"]) == 0
+    text = capsys.readouterr().out
+    assert "meshing face 3/3" in text and "sizing face 1/3" in text
+    rep = json.load(open(tmp_path / "o" / "cyl.json"))
+    assert rep["watertight"] and rep["n_triangles"] > 100
+    assert rep["parameters"]["global_size"] == 1.5
+    assert png_size(tmp_path / "o" / "cyl.png") == (1200, 900)
+    with open(out) as f:
+        faces = sum(1 for line in f if line.startswith("f "))
+    assert faces == rep["n_triangles"]
+    assert not [p for p in os.listdir(tmp_path / "o") if ".part" in p]
+
+
+def test_layer_option_and_fcstd_input(tmp_path):
+    doc = FreeCAD.newDocument("cli_fcstd")
+    try:
+        box = doc.addObject("Part::Box", "Box")
+        box.Length, box.Width, box.Height = 20, 10, 5
+        doc.recompute()
+        path = str(tmp_path / "box.FCStd")
+        doc.saveAs(path)
+    finally:
+        FreeCAD.closeDocument(doc.Name)
+    out = str(tmp_path / "box.stl")
+    assert main(["mesh", path, "-o", out, "--size", "2",
+                 "--layer", "Edge1:first=0.2,layers=3,growth=1.5"]) == 0
+    rep = json.load(open(str(tmp_path / "box.json")))
+    assert rep["parameters"]["layers"][0]["edges"] == ["Edge1"]
+    assert rep["field"]["sources"].get("layer", 0) > 0
+
+
+@pytest.mark.parametrize("text, message", [
+    ("Edge1", "expected EDGE_NAMES"),
+    ("Face1:first=0.1,layers=2,growth=2", "edge names"),
+    ("Edge1:layers=2,growth=2", "first=.. is required"),
+    ("Edge1:first=0.1,growth=2", "exactly one of layers"),
+    ("Edge1:first=0.1,layers=2", "exactly one of growth"),
+    ("Edge1:first=abc,layers=2,growth=2", "not a number"),
+    ("Edge1:first=0.1,layers=2.5,growth=2", "whole number"),
+    ("Edge1:first=0.1,layers=2,growth=2,colour=red", "unknown key"),
+])
+def test_malformed_layer_is_refused(text, message):
+    with pytest.raises(CliError, match=message):
+        parse_layer(text)
+
+
+def test_parse_layer_accepts_lists():
+    names, kw = parse_layer("Edge1,Edge5:first=0.1,thickness=0.5,transition=2")
+    assert names == ["Edge1", "Edge5"]
+    assert kw == {"first_size": 0.1, "thickness": 0.5, "transition": 2.0}
+
+
+def run_cli(args, cwd):
+    env = dict(os.environ, PYTHONPATH=REPO + os.pathsep + "/usr/lib/freecad-python3/lib")
+    return subprocess.run([sys.executable, "-m", "sizingwb"] + args, cwd=cwd, env=env,
+                          capture_output=True, text=True, timeout=600)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["mesh", "missing.step"], "input file not found"),
+    (["mesh", "{box}", "--size", "1e-9"], "nodes on the edges"),
+    (["mesh", "{box}", "--layer", "Edge1:first=0.1"], "exactly one of layers"),
+    (["mesh", "{box}", "--layer", "Edge99:first=0.1,layers=2,growth=2"], "does not exist"),
+    (["mesh", "{box}", "--size", "-1"], "global_size"),
+    (["mesh", "{box}", "-o", "out.vtk"], "output must end in"),
+    (["mesh", "{txt}"], "unsupported input type"),
+])
+def test_bad_input_exits_2_and_writes_nothing(tmp_path, args, message):
+    box = tmp_path / "box.brep"
+    Part.makeBox(100, 100, 100).exportBrep(str(box))
+    txt = tmp_path / "notes.txt"
+    txt.write_text("not a model")
+    args = [a.format(box=str(box), txt=str(txt)) for a in args]
+    proc = run_cli(args, tmp_path)
+    assert proc.returncode == 2, proc.stderr
+    assert message in proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert not (tmp_path / "out").exists()
+    assert sorted(os.listdir(tmp_path)) == ["box.brep", "notes.txt"]
+
+
+def test_broken_face_is_skipped_by_name(tmp_path):
+    box = Part.makeBox(10, 10, 10)
+    broken = Part.Face(Part.Plane(FreeCAD.Vector(0, 0, 50), FreeCAD.Vector(0, 0, 1)),
+                       Part.Wire(Part.makeCircle(3, FreeCAD.Vector(0, 0, 0), FreeCAD.Vector(1, 0, 0))))
+    Part.makeCompound([box.Faces[0], broken]).exportBrep(str(tmp_path / "two.brep"))
+    proc = run_cli(["mesh", str(tmp_path / "two.brep"), "-o", "two.stl", "--size", "2"], tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert "skipped Face2" in proc.stdout
+    rep = json.load(open(tmp_path / "two.json"))
+    assert [f[0] for f in rep["field"]["failed"]] == ["Face2"]
+
+
+def test_runs_under_freecadcmd(tmp_path):
+    script = tmp_path / "run.py"
+    script.write_text(
+        "import sys\n"
+        "sys.path.insert(0, %r)\n"
+        "from sizingwb.cli import main\n"
+        "code = main(['mesh', '-o', %r, '--size', '4'])\n"
+        "open(%r, 'w').write(str(code))\n"
+        % (REPO, str(tmp_path / "sample.stl"), str(tmp_path / "code.txt")))
+    proc = subprocess.run(["freecadcmd", str(script)], cwd=tmp_path, capture_output=True,
+                          text=True, timeout=600)
+    assert (tmp_path / "code.txt").read_text() == "0", proc.stdout + proc.stderr
+    assert "Traceback" not in proc.stdout + proc.stderr
+    rep = json.load(open(tmp_path / "sample.json"))
+    assert rep["input"] == "bundled sample part"
+    assert rep["watertight"] and rep["euler_characteristic"] == 0   # one through hole
