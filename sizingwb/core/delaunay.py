@@ -274,41 +274,23 @@ class Delaunay:
             return det
         return float(orient2d_exact(ax, ay, bx, by, px, py))
 
-    def _conflict(self, t, px, py):
-        """True when triangle t's circumcircle strictly contains (px, py)."""
+    def _ghost_conflict(self, t, px, py):
+        """True when ghost triangle t = (a, b, GHOST) is in conflict with the
+        point: strictly outside the hull edge a->b, or on its open segment.
+        (Finite triangles are tested inline in :meth:`_cavity_with_boundary`.)"""
         tv = self._tv
         a = tv[3 * t]
         b = tv[3 * t + 1]
-        c = tv[3 * t + 2]
+        o = self._orient(a, b, px, py)
+        if o > 0:
+            return True
+        if o < 0:
+            return False
         x, y = self._x, self._y
-        if c == GHOST:
-            o = self._orient(a, b, px, py)
-            if o > 0:
-                return True
-            if o < 0:
-                return False
-            # collinear with the hull edge: in conflict only strictly inside it
-            ax, ay, bx, by = x[a], y[a], x[b], y[b]
-            if ax != bx:
-                return min(ax, bx) < px < max(ax, bx)
-            return min(ay, by) < py < max(ay, by)
-        adx = x[a] - px
-        ady = y[a] - py
-        bdx = x[b] - px
-        bdy = y[b] - py
-        cdx = x[c] - px
-        cdy = y[c] - py
-        alift = adx * adx + ady * ady
-        blift = bdx * bdx + bdy * bdy
-        clift = cdx * cdx + cdy * cdy
-        det = (alift * (bdx * cdy - cdx * bdy) + blift * (cdx * ady - adx * cdy)
-               + clift * (adx * bdy - bdx * ady))
-        perm = ((abs(bdx * cdy) + abs(cdx * bdy)) * alift
-                + (abs(cdx * ady) + abs(adx * cdy)) * blift
-                + (abs(adx * bdy) + abs(bdx * ady)) * clift)
-        if abs(det) > _ICC_BOUND * perm:
-            return det > 0
-        return incircle_exact(x[a], y[a], x[b], y[b], x[c], y[c], px, py) > 0
+        ax, ay, bx, by = x[a], y[a], x[b], y[b]
+        if ax != bx:
+            return min(ax, bx) < px < max(ax, bx)
+        return min(ay, by) < py < max(ay, by)
 
     # ------------------------------------------------------------ location
     def locate(self, px, py, start=None):
@@ -437,7 +419,7 @@ class Delaunay:
         rejected = set()
         edges = []
         stack = [t0]
-        conflict = self._conflict
+        ghost_conflict = self._ghost_conflict
         while stack:
             t = stack.pop()
             b3 = 3 * t
@@ -451,7 +433,7 @@ class Delaunay:
                     n3 = 3 * nb
                     c = tv[n3 + 2]
                     if c == GHOST:
-                        hit = conflict(nb, px, py)
+                        hit = ghost_conflict(nb, px, py)
                     else:
                         a = tv[n3]
                         b = tv[n3 + 1]

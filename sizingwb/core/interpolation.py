@@ -185,25 +185,41 @@ class _StaticSibson:
                     stack.append(nb)
                 else:
                     edges.append((tv[b3 + (i + 1) % 3], tv[b3 + (i + 2) % 3]))
-        for e0, e1 in edges:
-            e0x, e0y = x[e0] - px, y[e0] - py
-            e1x, e1y = x[e1] - px, y[e1] - py
-            d = 2.0 * (e0x * e1y - e0y * e1x)
-            if d == 0.0:
-                # the float circle test left out a triangle the query sits on
-                # the edge of: take the exact path for this query
-                cav, boundary = tri._cavity_with_boundary(t0, px, py)
-                return sibson_from_cavity(tri, px, py, cav, boundary)
-            l0 = e0x * e0x + e0y * e0y
-            l1 = e1x * e1x + e1y * e1y
-            cx = (e1y * l0 - e0y * l1) / d
-            cy = (e0x * l1 - e1x * l0) / d
-            stolen[e0] -= e1x * (cy - e0y) - e1y * (cx - e0x)
-            stolen[e1] += e0x * (cy - e1y) - e0y * (cx - e1x)
-        ids = list(stolen)
-        w = [max(stolen[v], 0.0) for v in ids]
-        total = math.fsum(w)
-        return ids, [wi / total for wi in w]
+        if not _subtract_new_fan(stolen, x, y, px, py, edges):
+            # the float circle test left out a triangle the query sits on the
+            # edge of, so the new fan is degenerate: take the exact path
+            cav, boundary = tri._cavity_with_boundary(t0, px, py)
+            return sibson_from_cavity(tri, px, py, cav, boundary)
+        return _normalized(stolen)
+
+
+def _subtract_new_fan(stolen, x, y, px, py, edges):
+    """Subtract from ``stolen`` the area terms of the new fan (e0, e1, p) over
+    the cavity boundary edges; False (nothing usable) when a fan triangle is
+    degenerate."""
+    for e in edges:
+        e0, e1 = e[0], e[1]
+        e0x, e0y = x[e0] - px, y[e0] - py
+        e1x, e1y = x[e1] - px, y[e1] - py
+        d = 2.0 * (e0x * e1y - e0y * e1x)
+        if d == 0.0:
+            return False
+        l0 = e0x * e0x + e0y * e0y
+        l1 = e1x * e1x + e1y * e1y
+        ox = (e1y * l0 - e0y * l1) / d
+        oy = (e0x * l1 - e1x * l0) / d
+        stolen[e0] -= e1x * (oy - e0y) - e1y * (ox - e0x)
+        stolen[e1] += e0x * (oy - e1y) - e0y * (ox - e1x)
+    return True
+
+
+def _normalized(stolen):
+    """(vertex ids, weights): the stolen areas, rounding negatives clipped,
+    scaled to sum 1 (equation 4)."""
+    ids = list(stolen)
+    w = [max(stolen[v], 0.0) for v in ids]
+    total = math.fsum(w)
+    return ids, [wi / total for wi in w]
 
 
 def sibson_from_cavity(tri, px, py, cav, boundary):
@@ -235,20 +251,10 @@ def sibson_from_cavity(tri, px, py, cav, boundary):
         stolen[a] = stolen.get(a, 0.0) + qa
         stolen[b] = stolen.get(b, 0.0) + qb
         stolen[c] = stolen.get(c, 0.0) + qc
-    for e0, e1, _, _ in boundary:
-        e0x, e0y = x[e0] - px, y[e0] - py
-        e1x, e1y = x[e1] - px, y[e1] - py
-        d = 2.0 * (e0x * e1y - e0y * e1x)
-        l0 = e0x * e0x + e0y * e0y
-        l1 = e1x * e1x + e1y * e1y
-        ox = (e1y * l0 - e0y * l1) / d
-        oy = (e0x * l1 - e1x * l0) / d
-        stolen[e0] -= e1x * (oy - e0y) - e1y * (ox - e0x)
-        stolen[e1] += e0x * (oy - e1y) - e0y * (ox - e1x)
-    ids = list(stolen)
-    w = [max(stolen[v], 0.0) for v in ids]
-    total = math.fsum(w)
-    return ids, [wi / total for wi in w]
+    if not _subtract_new_fan(stolen, x, y, px, py, boundary):
+        raise ValueError("point (%r, %r) lies on a cavity boundary edge: not strictly "
+                         "inside the convex hull" % (px, py))
+    return _normalized(stolen)
 
 
 # ---------------------------------------------------------------- batched path
