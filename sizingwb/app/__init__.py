@@ -1,0 +1,10 @@
+"""FreeCAD document objects of sizingwb (headless-safe, no Qt).
+
+* :mod:`sizingwb.app.objects`: the ``SizingField``, ``BoundaryLayer`` and
+  ``SizingMesh`` FeaturePython objects and their ``make_*`` functions;
+* :mod:`sizingwb.app.progress`: progress / cancel hooks for their builds.
+
+This file imports nothing, so ``import sizingwb.app.progress`` stays light.
+FCStd files store the proxies' class paths
+(``sizingwb.app.objects.SizingFieldProxy`` ...): never move those classes.
+"""

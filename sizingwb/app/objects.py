@@ -1,0 +1,694 @@
+"""Parametric FreeCAD objects: sizing field, boundary layer, sizing mesh.
+
+::
+
+    from sizingwb.app import objects
+    field = objects.make_sizing_field(doc, [(box, ["Face1", "Face6"])], global_size=4)
+    layer = objects.make_boundary_layer(field, [(box, ["Edge1"])], first_size=0.2)
+    mesh = objects.make_sizing_mesh(field)
+    mesh.Mesh.CountFacets, mesh.Triangles, mesh.MinAngle
+
+* ``SizingField`` (``App::FeaturePython``, ``Proxy.Type == "Sizing::Field"``):
+  links the faces, holds the parameters of :class:`sizingwb.api.SizingField`
+  and rebuilds it on recompute; the built field lives transiently in
+  ``obj.Proxy.field`` (``obj.Proxy.get_field(obj)`` builds it when missing,
+  e.g. after a reload).
+* ``BoundaryLayer`` (``App::FeaturePython``, ``"Sizing::BoundaryLayer"``):
+  edges plus the layer's alpha, beta (layers or thickness) and chi (growth
+  or transition); listed in its field's ``Layers``.
+* ``SizingMesh`` (``Mesh::FeaturePython``, ``"Sizing::Mesh"``): the
+  triangulation of its ``Field``, stored in its ``Mesh`` property (saved in
+  the FCStd file), with read-only quality figures.
+
+Every property is a FreeCAD property, so a document saves, reloads and
+recomputes in a fresh session (GUI or ``freecadcmd``); the proxies keep only
+their ``Type``.  All lengths are world lengths in model units (mm), angles in
+degrees.  Each ``make_*`` runs in one undo transaction and recomputes; on a
+bad parameter it raises sizingwb's ValueError (or TypeError) and leaves the
+document as it was.  Progress and cancel: :mod:`sizingwb.app.progress`.
+"""
+
+import importlib
+import importlib.util
+import json
+import math
+
+import FreeCAD
+
+from .. import api
+from . import progress as _progress
+
+__all__ = ["make_sizing_field", "make_boundary_layer", "make_sizing_mesh",
+           "field_spec", "is_field", "is_layer", "is_mesh",
+           "SizingFieldProxy", "BoundaryLayerProxy", "SizingMeshProxy",
+           "TYPE_FIELD", "TYPE_LAYER", "TYPE_MESH", "INTERPOLATIONS", "LAYER_MODES"]
+
+TYPE_FIELD = "Sizing::Field"
+TYPE_LAYER = "Sizing::BoundaryLayer"
+TYPE_MESH = "Sizing::Mesh"
+
+#: Interpolation property value -> sizingwb.api method name.
+INTERPOLATIONS = {"Natural neighbor": "natural", "Linear": "linear"}
+
+#: BoundaryLayer.Mode values: how beta and chi are given.
+LAYER_MODES = ("Layers and growth", "Thickness and transition",
+               "Layers and transition", "Thickness and growth")
+
+#: Module the GUI provides; its attach_field / attach_layer / attach_mesh
+#: functions get the new object's ViewObject when FreeCAD.GuiUp.
+VIEWPROVIDER_MODULE = "sizingwb.gui.viewproviders"
+
+_READ_ONLY = 1
+_HIDDEN = 2
+
+# (type, name, group, tooltip); defaults are set by the make_* functions
+_FIELD_PROPERTIES = (
+    ("App::PropertyLinkSubList", "Faces", "Sizing",
+     "Faces the sizing field covers (an object without sub-elements means all its faces)"),
+    ("App::PropertyLength", "GlobalSize", "Sizing",
+     "d_global: the largest element size, used away from every size source"),
+    ("App::PropertyLength", "MinSize", "Sizing",
+     "Lower bound of the sizing function (0 = automatic: GlobalSize / 1000 for curvature)"),
+    ("App::PropertyFloatConstraint", "Epsilon", "Sizing",
+     "Insertion filter: a sizing vertex is added only if it changes the interpolated "
+     "size by more than this fraction (paper: 0.05)"),
+    ("App::PropertyEnumeration", "Interpolation", "Sizing",
+     "How sizes between sizing vertices are interpolated on the background mesh"),
+    ("App::PropertyBool", "UseCurvature", "Curvature",
+     "Refine by surface curvature so no element spans more than MaxSpanningAngle"),
+    ("App::PropertyAngle", "MaxSpanningAngle", "Curvature",
+     "phi: the largest angle (degrees, 0 < phi < 180) an element may span on a curved surface"),
+    ("App::PropertyIntegerList", "QuadtreeGrid", "Curvature",
+     "Root grid [N, M] (1..10) of the curvature quadtree in each face's uv; [0, 0] = automatic"),
+    ("App::PropertyLinkList", "Layers", "Boundary layers",
+     "BoundaryLayer objects of this field"),
+    ("App::PropertyInteger", "FaceCount", "Result", "Number of faces in the field"),
+    ("App::PropertyInteger", "BackgroundVertices", "Result",
+     "Sizing vertices of all faces' background meshes (the four corner nodes excluded)"),
+    ("App::PropertyStringList", "FailedFaces", "Result",
+     "Faces skipped because their boundary loops could not be built, with the reason"),
+    ("App::PropertyFloat", "BuildTime", "Result", "Time of the last build (s)"),
+)
+_FIELD_OUTPUTS = ("FaceCount", "BackgroundVertices", "FailedFaces", "BuildTime")
+
+_LAYER_PROPERTIES = (
+    ("App::PropertyLinkSubList", "Edges", "Boundary layer",
+     "Edges that carry the layer; they must bound faces of the field"),
+    ("App::PropertyLength", "FirstSize", "Boundary layer",
+     "alpha: element size at the edge"),
+    ("App::PropertyEnumeration", "Mode", "Boundary layer",
+     "Whether the layer thickness is given by Layers or Thickness, and the transition "
+     "by GrowthRate or Transition"),
+    ("App::PropertyInteger", "Layers", "Boundary layer",
+     "Number of elements across the layer (beta = Layers * FirstSize)"),
+    ("App::PropertyFloat", "GrowthRate", "Boundary layer",
+     "Largest size ratio between neighbouring elements in the transition (> 1)"),
+    ("App::PropertyLength", "Thickness", "Boundary layer",
+     "beta: thickness of the layer of constant size FirstSize"),
+    ("App::PropertyLength", "Transition", "Boundary layer",
+     "chi: width over which the size grows from FirstSize to the interior size"),
+)
+
+_MESH_PROPERTIES = (
+    ("App::PropertyLink", "Field", "Sizing", "The SizingField this mesh follows"),
+    ("App::PropertyInteger", "Triangles", "Quality", "Number of triangles"),
+    ("App::PropertyInteger", "Nodes", "Quality", "Number of nodes"),
+    ("App::PropertyFloat", "MinAngle", "Quality", "Smallest triangle angle (degrees)"),
+    ("App::PropertyFloat", "MeanGamma", "Quality",
+     "Mean radius ratio gamma = 2 r_in / R_circ (1 = equilateral)"),
+    ("App::PropertyFloat", "FractionMinAngleOk", "Quality",
+     "Fraction of triangles whose smallest angle is at least 20 degrees"),
+    ("App::PropertyFloat", "FractionSizeOk", "Quality",
+     "Fraction of edges whose length is within [0.7, 1.4] of the sizing function"),
+    ("App::PropertyBool", "Watertight", "Quality", "Every edge has exactly two triangles"),
+    ("App::PropertyFloat", "MeshTime", "Quality", "Time of the last meshing (s)"),
+    ("App::PropertyString", "QualityReport", "Quality",
+     "The full quality report (JSON), for the quality dialog"),
+)
+_MESH_OUTPUTS = ("Triangles", "Nodes", "MinAngle", "MeanGamma", "FractionMinAngleOk",
+                 "FractionSizeOk", "Watertight", "MeshTime")
+
+
+def _add_properties(obj, table, read_only=()):
+    """Add the table's properties that ``obj`` lacks (so an older file gains
+    new ones on restore); returns the names added."""
+    added = []
+    for ptype, name, group, tip in table:
+        if name not in obj.PropertiesList:
+            obj.addProperty(ptype, name, group, tip)
+            added.append(name)
+    for name in read_only:
+        obj.setEditorMode(name, _READ_ONLY)
+    return added
+
+
+# ------------------------------------------------------------------ links
+
+def _normalize_links(doc, links, kind):
+    """``links`` as PropertyLinkSubList values ``[(obj, ("Face1", ...)) or
+    (obj, "")]`` ("" = the whole object).  Accepts (obj, "Face3"), (obj,
+    [..]), a selection object (``.Object``, ``.SubElementNames``), a bare
+    document object, or a list of these."""
+    if links is None:
+        raise ValueError("no %ss selected" % kind.lower())
+    if _is_link_pair(links):
+        items = [links]
+    elif isinstance(links, (list, tuple)):
+        items = list(links)
+    else:
+        items = [links]
+    if not items:
+        raise ValueError("no %ss selected" % kind.lower())
+    out = []
+    for it in items:
+        if hasattr(it, "Object") and hasattr(it, "SubElementNames"):
+            obj, subs = it.Object, it.SubElementNames
+        elif _is_link_pair(it):
+            obj, subs = it
+        elif hasattr(it, "Document") and hasattr(it, "Name"):
+            obj, subs = it, ()
+        else:
+            raise TypeError("cannot link %ss from %r: give (object, [\"%s1\", ...]) pairs"
+                            % (kind.lower(), it, kind))
+        if obj.Document is not doc:
+            raise ValueError("%s is in document %s, not %s"
+                             % (obj.Label, obj.Document.Name, doc.Name))
+        if isinstance(subs, str):
+            subs = (subs,) if subs else ()
+        subs = tuple(s for s in subs if s)
+        for s in subs:
+            if not isinstance(s, str):
+                raise TypeError("sub-element names must be strings, got %r" % (s,))
+        out.append((obj, subs if subs else ""))
+    return out
+
+
+def _is_link_pair(x):
+    return (isinstance(x, (tuple, list)) and len(x) == 2 and hasattr(x[0], "Document")
+            and isinstance(x[1], (str, list, tuple)))
+
+
+def _links_of(prop_value):
+    """PropertyLinkSubList value -> selection pairs for sizingwb.api
+    (an empty sub-element list means the whole object)."""
+    return [(obj, [s for s in subs if s]) for obj, subs in prop_value]
+
+
+# ------------------------------------------------------------------ field
+
+def _length_or_none(q):
+    v = float(q.Value)
+    return v if v > 0 else None
+
+
+def _field_kwargs(obj):
+    grid = list(obj.QuadtreeGrid)
+    if len(grid) != 2:
+        raise ValueError("QuadtreeGrid must be [N, M], got %r" % (grid,))
+    return dict(
+        global_size=float(obj.GlobalSize.Value),
+        min_size=_length_or_none(obj.MinSize),
+        max_spanning_angle=float(obj.MaxSpanningAngle.Value) if obj.UseCurvature else None,
+        epsilon=float(obj.Epsilon),
+        interpolation=INTERPOLATIONS[obj.Interpolation],
+        quadtree_grid=None if grid == [0, 0] else tuple(grid),
+    )
+
+
+def _layer_kwargs(layer):
+    mode = layer.Mode
+    by_thickness = mode.startswith("Thickness")
+    by_transition = mode.endswith("transition")
+    return dict(
+        first_size=float(layer.FirstSize.Value),
+        layers=None if by_thickness else int(layer.Layers),
+        thickness=float(layer.Thickness.Value) if by_thickness else None,
+        growth=None if by_transition else float(layer.GrowthRate),
+        transition=float(layer.Transition.Value) if by_transition else None,
+    )
+
+
+def _relabel(exc, label):
+    """The same exception type with the object's label in front."""
+    msg = "%s: %s" % (label, exc)
+    try:
+        new = type(exc)(msg)
+    except Exception:
+        new = ValueError(msg)
+    return new
+
+
+def field_spec(obj, extra_layers=(), **overrides):
+    """An unbuilt :class:`sizingwb.api.SizingField` from a SizingField
+    object's properties and layers, with keyword ``overrides`` of the API's
+    parameters (``global_size=...``; for previews of edits) and
+    ``extra_layers``: ``[(label, links, layer kwargs)]`` not yet in the
+    document.
+
+    Raises sizingwb's ValueError / TypeError (prefixed with the object's
+    label) for a bad parameter or an edge not on the field's faces.
+    """
+    kwargs = _field_kwargs(obj)
+    unknown = set(overrides) - set(kwargs)
+    if unknown:
+        raise TypeError("unknown SizingField parameters: %s" % ", ".join(sorted(unknown)))
+    kwargs.update(overrides)
+    try:
+        field = api.SizingField(_links_of(obj.Faces), **kwargs)
+    except (ValueError, TypeError) as exc:
+        raise _relabel(exc, obj.Label) from exc
+    layers = [(lay.Label, _links_of(lay.Edges), _layer_kwargs(lay))
+              for lay in obj.Layers if is_layer(lay)]
+    layers += [(label, links, kw) for label, links, kw in extra_layers]
+    for label, links, kw in layers:
+        try:
+            if not links:
+                raise ValueError("no edges linked")
+            field.add_boundary_layer(links, **kw)
+        except (ValueError, TypeError) as exc:
+            raise _relabel(exc, label) from exc
+    return field
+
+
+def _proxy_type(obj):
+    return getattr(getattr(obj, "Proxy", None), "Type", None)
+
+
+def is_field(obj):
+    """True for a SizingField document object."""
+    return _proxy_type(obj) == TYPE_FIELD
+
+
+def is_layer(obj):
+    """True for a BoundaryLayer document object."""
+    return _proxy_type(obj) == TYPE_LAYER
+
+
+def is_mesh(obj):
+    """True for a SizingMesh document object."""
+    return _proxy_type(obj) == TYPE_MESH
+
+
+def _dependency_touched(obj):
+    """True when something ``obj`` depends on is waiting for a recompute
+    (so ``obj.MustExecute`` reports it before ``doc.recompute()``)."""
+    return any("Touched" in o.State for o in obj.OutListRecursive)
+
+
+class _Proxy:
+    """Shared persistence: only ``Type`` is saved; the rest is transient."""
+
+    Type = None
+    _last_error = None
+
+    def dumps(self):
+        return {"Type": self.Type}
+
+    def loads(self, state):
+        if isinstance(state, dict) and state.get("Type"):
+            self.Type = state["Type"]
+        self._reset()
+        return None
+
+    # FreeCAD 0.20 calls these; 0.21+ call dumps/loads
+    def __getstate__(self):
+        return self.dumps()
+
+    def __setstate__(self, state):
+        return self.loads(state)
+
+    def _reset(self):
+        self._last_error = None
+
+    def mustExecute(self, obj):
+        return _dependency_touched(obj)
+
+    def _run(self, obj, fn):
+        """Run ``fn()`` remembering the exception for the make_* functions
+        (FreeCAD only keeps its message)."""
+        self._last_error = None
+        try:
+            return fn()
+        except BaseException as exc:
+            self._last_error = exc
+            raise
+
+
+class SizingFieldProxy(_Proxy):
+    """Proxy of a SizingField object.  ``field``: the built
+    :class:`sizingwb.api.SizingField` of the last successful recompute (or
+    None after a reload until :meth:`get_field` or a recompute)."""
+
+    Type = TYPE_FIELD
+    field = None
+
+    def __init__(self, obj):
+        self.Type = TYPE_FIELD
+        self.field = None
+        obj.Proxy = self
+        self.setup(obj)
+
+    def setup(self, obj):
+        added = _add_properties(obj, _FIELD_PROPERTIES, read_only=_FIELD_OUTPUTS)
+        if "Epsilon" in added:
+            obj.Epsilon = (0.05, 0.0, 0.99, 0.01)
+        if "Interpolation" in added:
+            obj.Interpolation = list(INTERPOLATIONS)
+        if "QuadtreeGrid" in added:
+            obj.QuadtreeGrid = [0, 0]
+        if "GlobalSize" in added:
+            obj.GlobalSize = 5.0
+        if "MaxSpanningAngle" in added:
+            obj.MaxSpanningAngle = 20.0
+
+    def _reset(self):
+        super()._reset()
+        self.field = None
+
+    def onDocumentRestored(self, obj):
+        self._reset()
+        self.setup(obj)
+
+    def build(self, obj):
+        """Build a new field from the properties (progress / cancel hooks of
+        :mod:`sizingwb.app.progress`); ``self.field`` is not changed."""
+        field = field_spec(obj)
+        report, cancel = _progress.hooks("Sizing field %s" % obj.Label)
+        try:
+            field.build(progress=report, cancel=cancel)
+        except (ValueError, TypeError) as exc:
+            raise _relabel(exc, obj.Label) from exc
+        return field
+
+    def get_field(self, obj):
+        """The built field, built now (without touching the document) when
+        missing."""
+        if self.field is None:
+            self.field = self._run(obj, lambda: self.build(obj))
+        return self.field
+
+    def execute(self, obj):
+        field = self._run(obj, lambda: self.build(obj))
+        # only a complete build replaces the previous field
+        self.field = field
+        s = field.summary()
+        obj.FaceCount = int(s["faces"])
+        obj.BackgroundVertices = int(s["background_vertices"])
+        obj.FailedFaces = ["%s: %s" % (n, why) for n, why in s["failed"]]
+        obj.BuildTime = float(s["build_time_s"])
+
+
+# ------------------------------------------------------------------ layer
+
+class BoundaryLayerProxy(_Proxy):
+    """Proxy of a BoundaryLayer object (all its data are properties)."""
+
+    Type = TYPE_LAYER
+
+    def __init__(self, obj):
+        self.Type = TYPE_LAYER
+        obj.Proxy = self
+        self.setup(obj)
+
+    def setup(self, obj):
+        added = _add_properties(obj, _LAYER_PROPERTIES)
+        if "Mode" in added:
+            obj.Mode = list(LAYER_MODES)
+        if "Layers" in added:
+            obj.Layers = 5
+        if "GrowthRate" in added:
+            obj.GrowthRate = 1.3
+        self._mode_editors(obj)
+
+    def onDocumentRestored(self, obj):
+        self._reset()
+        self.setup(obj)
+
+    def onChanged(self, obj, prop):
+        if prop == "Mode":
+            self._mode_editors(obj)
+
+    @staticmethod
+    def _mode_editors(obj):
+        """Grey out the two of Layers / Thickness / GrowthRate / Transition
+        that the Mode does not use."""
+        if "Mode" not in obj.PropertiesList or not obj.Mode:
+            return
+        by_thickness = obj.Mode.startswith("Thickness")
+        by_transition = obj.Mode.endswith("transition")
+        for name, unused in (("Layers", by_thickness), ("Thickness", not by_thickness),
+                             ("GrowthRate", by_transition), ("Transition", not by_transition)):
+            if name in obj.PropertiesList:
+                obj.setEditorMode(name, _READ_ONLY if unused else 0)
+
+    def execute(self, obj):
+        """Check the layer against every field that lists it."""
+        def check():
+            fields = [o for o in obj.InList if is_field(o)]
+            if not fields:
+                try:
+                    api.BoundaryLayer(**_layer_kwargs(obj))
+                except (ValueError, TypeError) as exc:
+                    raise _relabel(exc, obj.Label) from exc
+            for f in fields:
+                field_spec(f)
+        self._run(obj, check)
+
+
+# ------------------------------------------------------------------ mesh
+
+def _json_default(x):
+    try:
+        return float(x)
+    except (TypeError, ValueError):
+        return repr(x)
+
+
+class SizingMeshProxy(_Proxy):
+    """Proxy of a SizingMesh object.  ``result``: the
+    :class:`sizingwb.mesher.MeshResult` of the last recompute in this
+    session (None after a reload); ``report``: its quality dict (restored
+    from ``QualityReport`` after a reload)."""
+
+    Type = TYPE_MESH
+    result = None
+    report = None
+
+    def __init__(self, obj):
+        self.Type = TYPE_MESH
+        self.result = None
+        self.report = None
+        obj.Proxy = self
+        self.setup(obj)
+
+    def setup(self, obj):
+        _add_properties(obj, _MESH_PROPERTIES, read_only=_MESH_OUTPUTS)
+        obj.setEditorMode("QualityReport", _HIDDEN)
+
+    def _reset(self):
+        super()._reset()
+        self.result = None
+        self.report = None
+
+    def onDocumentRestored(self, obj):
+        self._reset()
+        self.setup(obj)
+        if obj.QualityReport:
+            try:
+                self.report = json.loads(obj.QualityReport)
+            except ValueError:
+                self.report = None
+
+    def execute(self, obj):
+        self._run(obj, lambda: self._mesh(obj))
+
+    def _mesh(self, obj):
+        field_obj = obj.Field
+        if field_obj is None:
+            raise ValueError("%s: no Field linked" % obj.Label)
+        if not is_field(field_obj):
+            raise TypeError("%s: Field %s is not a SizingField" % (obj.Label, field_obj.Label))
+        field = field_obj.Proxy.get_field(field_obj)
+        report, cancel = _progress.hooks("Mesh %s" % obj.Label)
+        try:
+            result = api.mesh(field, progress=report, cancel=cancel)
+        except (ValueError, TypeError) as exc:
+            raise _relabel(exc, obj.Label) from exc
+        rep = result.quality()
+        obj.Mesh = result.to_mesh()
+        self.result, self.report = result, rep
+        obj.Triangles = int(rep["n_triangles"])
+        obj.Nodes = int(rep["n_nodes"])
+        obj.MinAngle = _finite(rep["min_angle"]["min"])
+        obj.MeanGamma = _finite(rep["gamma"]["mean"])
+        obj.FractionMinAngleOk = _finite(rep["frac_min_angle_ok"])
+        obj.FractionSizeOk = _finite(rep.get("frac_size_ok", float("nan")))
+        obj.Watertight = bool(rep["watertight"])
+        obj.MeshTime = float(result.stats["time_s"])
+        obj.QualityReport = json.dumps(rep, default=_json_default)
+
+
+def _finite(x):
+    """A float property value: NaN (nothing measured) becomes -1."""
+    x = float(x)
+    return x if math.isfinite(x) else -1.0
+
+
+# ------------------------------------------------------------------ creation
+
+def _attach_view(obj, function):
+    """Give a new object its view provider when the GUI is up and the GUI
+    module exists (headless: nothing)."""
+    if not FreeCAD.GuiUp or importlib.util.find_spec(VIEWPROVIDER_MODULE) is None:
+        return
+    fn = getattr(importlib.import_module(VIEWPROVIDER_MODULE), function, None)
+    if fn is not None and getattr(obj, "ViewObject", None) is not None:
+        fn(obj.ViewObject)
+
+
+def _created(doc, title, create, check, undo=None):
+    """Run ``create(created)`` (appends each new object, main one first) in an undo
+    transaction, recompute, and commit only when every object in ``check``
+    (default: the new ones) recomputed cleanly.  On any error the
+    transaction is aborted, ``undo()`` and removal of the new objects also
+    undo it when the document records no undo (``UndoMode`` 0, the
+    headless default), and the error is raised again."""
+    doc.openTransaction(title)
+    created = []
+    try:
+        create(created)
+        doc.recompute()
+        for o in list(created) + list(check):
+            if not o.isValid():
+                exc = getattr(o.Proxy, "_last_error", None)
+                if exc is None:
+                    exc = RuntimeError("%s: %s" % (o.Label, o.getStatusString()))
+                raise exc
+    except BaseException:
+        names = [o.Name for o in created]   # abort may delete them
+        doc.abortTransaction()
+        if undo is not None:
+            undo()
+        for name in reversed(names):
+            if doc.getObject(name) is not None:
+                doc.removeObject(name)
+        if undo is not None:
+            doc.recompute()
+        raise
+    doc.commitTransaction()
+    return created[0]
+
+
+def make_sizing_field(doc, links, global_size=5.0, min_size=0.0, use_curvature=False,
+                      max_spanning_angle=20.0, epsilon=0.05, interpolation="Natural neighbor",
+                      quadtree_grid=(0, 0), name="SizingField"):
+    """A new SizingField on ``links`` (``[(object, ["Face1", ...])]``; an
+    empty list: all faces of the object), recomputed.
+
+    Sizes are world lengths (mm); ``min_size`` 0 = automatic;
+    ``max_spanning_angle`` in degrees, used when ``use_curvature``;
+    ``interpolation`` "Natural neighbor" or "Linear"; ``quadtree_grid``
+    (0, 0) = automatic.  Raises ValueError / TypeError (nothing is added).
+    """
+    if interpolation not in INTERPOLATIONS:
+        raise ValueError("interpolation must be one of %s, got %r"
+                         % (list(INTERPOLATIONS), interpolation))
+    faces = _normalize_links(doc, links, "Face")
+    grid = [int(k) for k in quadtree_grid]
+    if len(grid) != 2:
+        raise ValueError("quadtree_grid must be (N, M), got %r" % (quadtree_grid,))
+    kwargs = dict(
+        global_size=global_size, min_size=min_size if min_size else None,
+        max_spanning_angle=max_spanning_angle if use_curvature else None,
+        epsilon=epsilon, interpolation=INTERPOLATIONS[interpolation],
+        quadtree_grid=None if grid == [0, 0] else grid)
+    # the API's checks first: a bad value never reaches the document
+    api.SizingField(_links_of(faces), **kwargs)
+
+    def create(created):
+        obj = doc.addObject("App::FeaturePython", name)
+        created.append(obj)
+        SizingFieldProxy(obj)
+        obj.Label = name
+        obj.Faces = faces
+        obj.GlobalSize = float(global_size)
+        obj.MinSize = float(min_size or 0.0)
+        obj.UseCurvature = bool(use_curvature)
+        obj.MaxSpanningAngle = float(max_spanning_angle)
+        obj.Epsilon = (float(epsilon), 0.0, 0.99, 0.01)
+        obj.Interpolation = interpolation
+        obj.QuadtreeGrid = grid
+        _attach_view(obj, "attach_field")
+
+    return _created(doc, "Create sizing field", create, ())
+
+
+def make_boundary_layer(field_obj, links, first_size, layers=5, growth=1.3, thickness=0.0,
+                        transition=0.0, name="BoundaryLayer"):
+    """A new BoundaryLayer on ``links`` (edges of the field's faces), added
+    to ``field_obj.Layers``; the field is recomputed.
+
+    ``first_size`` alpha (world length); beta from ``thickness`` when it is
+    > 0, else from ``layers``; chi from ``transition`` when > 0, else from
+    ``growth``.  Raises ValueError / TypeError (e.g. an edge not on the
+    field's faces); the document is then left as it was.
+    """
+    if not is_field(field_obj):
+        raise TypeError("%r is not a SizingField" % (getattr(field_obj, "Label", field_obj),))
+    doc = field_obj.Document
+    edges = _normalize_links(doc, links, "Edge")
+    by_thickness = float(thickness) > 0
+    by_transition = float(transition) > 0
+    kw = dict(first_size=float(first_size),
+              layers=None if by_thickness else int(layers),
+              thickness=float(thickness) if by_thickness else None,
+              growth=None if by_transition else float(growth),
+              transition=float(transition) if by_transition else None)
+    mode = _mode_of(kw)
+    field_spec(field_obj, extra_layers=[(name, _links_of(edges), kw)])
+    old_layers = list(field_obj.Layers)
+
+    def create(created):
+        obj = doc.addObject("App::FeaturePython", name)
+        created.append(obj)
+        BoundaryLayerProxy(obj)
+        obj.Label = name
+        obj.Edges = edges
+        obj.FirstSize = float(first_size)
+        obj.Mode = mode
+        obj.Layers = int(layers)
+        obj.GrowthRate = float(growth)
+        obj.Thickness = float(thickness)
+        obj.Transition = float(transition)
+        field_obj.Layers = old_layers + [obj]
+        _attach_view(obj, "attach_layer")
+
+    def undo():
+        if list(field_obj.Layers) != old_layers:
+            field_obj.Layers = old_layers
+
+    return _created(doc, "Add boundary layer", create, [field_obj], undo)
+
+
+def _mode_of(kw):
+    return LAYER_MODES[(0, 2, 3, 1)[2 * (kw["thickness"] is not None)
+                                    + (kw["transition"] is not None)]]
+
+
+def make_sizing_mesh(field_obj, name="SizingMesh"):
+    """A new SizingMesh of ``field_obj``, meshed now (its ``Mesh`` holds the
+    triangles, the Quality group the figures).  Raises the mesher's error
+    (e.g. too many triangles) and then adds nothing."""
+    if not is_field(field_obj):
+        raise TypeError("%r is not a SizingField" % (getattr(field_obj, "Label", field_obj),))
+    doc = field_obj.Document
+
+    def create(created):
+        obj = doc.addObject("Mesh::FeaturePython", name)
+        created.append(obj)
+        SizingMeshProxy(obj)
+        obj.Label = name
+        obj.Field = field_obj
+        _attach_view(obj, "attach_mesh")
+
+    return _created(doc, "Create sizing mesh", create, ())
