@@ -32,6 +32,7 @@ import importlib
 import importlib.util
 import json
 import math
+import sys
 
 import FreeCAD
 
@@ -170,6 +171,9 @@ def _normalize_links(doc, links, kind):
         else:
             raise TypeError("cannot link %ss from %r: give (object, [\"%s1\", ...]) pairs"
                             % (kind.lower(), it, kind))
+        if getattr(getattr(obj, "Shape", None), "ShapeType", None) is None:
+            raise TypeError("%s (%s) has no Part shape to take %ss from"
+                            % (obj.Label, obj.TypeId, kind.lower()))
         if obj.Document is not doc:
             raise ValueError("%s is in document %s, not %s"
                              % (obj.Label, obj.Document.Name, doc.Name))
@@ -539,31 +543,39 @@ def _finite(x):
 def _attach_view(obj, function):
     """Give a new object its view provider when the GUI is up and the GUI
     module exists (headless: nothing)."""
-    if not FreeCAD.GuiUp or importlib.util.find_spec(VIEWPROVIDER_MODULE) is None:
+    if not FreeCAD.GuiUp:
         return
-    fn = getattr(importlib.import_module(VIEWPROVIDER_MODULE), function, None)
+    module = sys.modules.get(VIEWPROVIDER_MODULE)
+    if module is None:
+        if importlib.util.find_spec(VIEWPROVIDER_MODULE) is None:
+            return
+        module = importlib.import_module(VIEWPROVIDER_MODULE)
+    fn = getattr(module, function, None)
     if fn is not None and getattr(obj, "ViewObject", None) is not None:
         fn(obj.ViewObject)
 
 
 def _created(doc, title, create, check, undo=None):
-    """Run ``create(created)`` (appends each new object, main one first) in an undo
-    transaction, recompute, and commit only when every object in ``check``
-    (default: the new ones) recomputed cleanly.  On any error the
-    transaction is aborted, ``undo()`` and removal of the new objects also
-    undo it when the document records no undo (``UndoMode`` 0, the
-    headless default), and the error is raised again."""
+    """Run ``create(created)`` (it appends each new object, main one first)
+    in an undo transaction, recompute, and commit only when every object in
+    ``check`` and every new one recomputed cleanly.  On any error: abort the
+    transaction, then ``undo()`` and remove the new objects (which also
+    works when the document records no undo: ``UndoMode`` 0, the headless
+    default), and raise the error again."""
     doc.openTransaction(title)
     created = []
     try:
         create(created)
         doc.recompute()
-        for o in list(created) + list(check):
+        for o in list(check) + list(created):
             if not o.isValid():
-                exc = getattr(o.Proxy, "_last_error", None)
+                exc = getattr(getattr(o, "Proxy", None), "_last_error", None)
                 if exc is None:
                     exc = RuntimeError("%s: %s" % (o.Label, o.getStatusString()))
                 raise exc
+            if "Touched" in o.State:
+                raise RuntimeError("%s was not recomputed: %s"
+                                   % (o.Label, o.getStatusString()))
     except BaseException:
         names = [o.Name for o in created]   # abort may delete them
         doc.abortTransaction()
@@ -691,4 +703,4 @@ def make_sizing_mesh(field_obj, name="SizingMesh"):
         obj.Field = field_obj
         _attach_view(obj, "attach_mesh")
 
-    return _created(doc, "Create sizing mesh", create, ())
+    return _created(doc, "Create sizing mesh", create, [field_obj])

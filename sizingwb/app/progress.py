@@ -2,7 +2,7 @@
 
 The GUI installs its own hooks (a progress bar, an Esc check) with
 :func:`set_hooks`; headless, progress goes to ``FreeCAD.Console`` (at most
-about ten lines per build) and nothing cancels.  Both hooks are plain
+four lines per build) and nothing cancels.  Both hooks are plain
 callables so this module needs neither Qt nor FreeCAD:
 
 * ``progress(done, total, text)``: ``done`` of ``total`` steps (faces)
@@ -17,9 +17,9 @@ __all__ = ["set_hooks", "reset_hooks", "hooks", "hooks_set", "console_progress"]
 
 
 def console_progress(done, total, text):
-    """Default progress hook: a line on FreeCAD's console for about every
-    tenth step and the last one (plain ``print`` without FreeCAD)."""
-    step = max(1, total // 10)
+    """Default progress hook: a line on FreeCAD's console at every quarter
+    of the steps (plain ``print`` without FreeCAD)."""
+    step = max(1, -(-total // 4))
     if done != total and done % step:
         return
     line = "sizingwb: %s (%d/%d)\n" % (text, done, total)
