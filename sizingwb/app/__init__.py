@@ -2,7 +2,9 @@
 
 * :mod:`sizingwb.app.objects`: the ``SizingField``, ``BoundaryLayer`` and
   ``SizingMesh`` FeaturePython objects and their ``make_*`` functions;
-* :mod:`sizingwb.app.progress`: progress / cancel hooks for their builds.
+* :mod:`sizingwb.app.progress`: progress / cancel hooks for their builds;
+* :mod:`sizingwb.app.properties`, :mod:`sizingwb.app.links`: the objects'
+  property tables and the selection <-> LinkSubList conversion.
 
 This file imports nothing, so ``import sizingwb.app.progress`` stays light.
 FCStd files store the proxies' class paths

@@ -38,6 +38,10 @@ import FreeCAD
 
 from .. import api
 from . import progress as _progress
+from .links import links_of as _links_of, normalize_links as _normalize_links
+from .properties import (FIELD_OUTPUTS, FIELD_PROPERTIES, HIDDEN, INTERPOLATIONS, READ_ONLY,
+                         LAYER_MODES, LAYER_PROPERTIES, MESH_OUTPUTS, MESH_PROPERTIES,
+                         add_properties)
 
 __all__ = ["make_sizing_field", "make_boundary_layer", "make_sizing_mesh",
            "field_spec", "is_field", "is_layer", "is_mesh",
@@ -48,154 +52,9 @@ TYPE_FIELD = "Sizing::Field"
 TYPE_LAYER = "Sizing::BoundaryLayer"
 TYPE_MESH = "Sizing::Mesh"
 
-#: Interpolation property value -> sizingwb.api method name.
-INTERPOLATIONS = {"Natural neighbor": "natural", "Linear": "linear"}
-
-#: BoundaryLayer.Mode values: how beta and chi are given.
-LAYER_MODES = ("Layers and growth", "Thickness and transition",
-               "Layers and transition", "Thickness and growth")
-
 #: Module the GUI provides; its attach_field / attach_layer / attach_mesh
 #: functions get the new object's ViewObject when FreeCAD.GuiUp.
 VIEWPROVIDER_MODULE = "sizingwb.gui.viewproviders"
-
-_READ_ONLY = 1
-_HIDDEN = 2
-
-# (type, name, group, tooltip); defaults are set by the make_* functions
-_FIELD_PROPERTIES = (
-    ("App::PropertyLinkSubList", "Faces", "Sizing",
-     "Faces the sizing field covers (an object without sub-elements means all its faces)"),
-    ("App::PropertyLength", "GlobalSize", "Sizing",
-     "d_global: the largest element size, used away from every size source"),
-    ("App::PropertyLength", "MinSize", "Sizing",
-     "Lower bound of the sizing function (0 = automatic: GlobalSize / 1000 for curvature)"),
-    ("App::PropertyFloatConstraint", "Epsilon", "Sizing",
-     "Insertion filter: a sizing vertex is added only if it changes the interpolated "
-     "size by more than this fraction (paper: 0.05)"),
-    ("App::PropertyEnumeration", "Interpolation", "Sizing",
-     "How sizes between sizing vertices are interpolated on the background mesh"),
-    ("App::PropertyBool", "UseCurvature", "Curvature",
-     "Refine by surface curvature so no element spans more than MaxSpanningAngle"),
-    ("App::PropertyAngle", "MaxSpanningAngle", "Curvature",
-     "phi: the largest angle (degrees, 0 < phi < 180) an element may span on a curved surface"),
-    ("App::PropertyIntegerList", "QuadtreeGrid", "Curvature",
-     "Root grid [N, M] (1..10) of the curvature quadtree in each face's uv; [0, 0] = automatic"),
-    ("App::PropertyLinkList", "Layers", "Boundary layers",
-     "BoundaryLayer objects of this field"),
-    ("App::PropertyInteger", "FaceCount", "Result", "Number of faces in the field"),
-    ("App::PropertyInteger", "BackgroundVertices", "Result",
-     "Sizing vertices of all faces' background meshes (the four corner nodes excluded)"),
-    ("App::PropertyStringList", "FailedFaces", "Result",
-     "Faces skipped because their boundary loops could not be built, with the reason"),
-    ("App::PropertyFloat", "BuildTime", "Result", "Time of the last build (s)"),
-)
-_FIELD_OUTPUTS = ("FaceCount", "BackgroundVertices", "FailedFaces", "BuildTime")
-
-_LAYER_PROPERTIES = (
-    ("App::PropertyLinkSubList", "Edges", "Boundary layer",
-     "Edges that carry the layer; they must bound faces of the field"),
-    ("App::PropertyLength", "FirstSize", "Boundary layer",
-     "alpha: element size at the edge"),
-    ("App::PropertyEnumeration", "Mode", "Boundary layer",
-     "Whether the layer thickness is given by Layers or Thickness, and the transition "
-     "by GrowthRate or Transition"),
-    ("App::PropertyInteger", "Layers", "Boundary layer",
-     "Number of elements across the layer (beta = Layers * FirstSize)"),
-    ("App::PropertyFloat", "GrowthRate", "Boundary layer",
-     "Largest size ratio between neighbouring elements in the transition (> 1)"),
-    ("App::PropertyLength", "Thickness", "Boundary layer",
-     "beta: thickness of the layer of constant size FirstSize"),
-    ("App::PropertyLength", "Transition", "Boundary layer",
-     "chi: width over which the size grows from FirstSize to the interior size"),
-)
-
-_MESH_PROPERTIES = (
-    ("App::PropertyLink", "Field", "Sizing", "The SizingField this mesh follows"),
-    ("App::PropertyInteger", "Triangles", "Quality", "Number of triangles"),
-    ("App::PropertyInteger", "Nodes", "Quality", "Number of nodes"),
-    ("App::PropertyFloat", "MinAngle", "Quality", "Smallest triangle angle (degrees)"),
-    ("App::PropertyFloat", "MeanGamma", "Quality",
-     "Mean radius ratio gamma = 2 r_in / R_circ (1 = equilateral)"),
-    ("App::PropertyFloat", "FractionMinAngleOk", "Quality",
-     "Fraction of triangles whose smallest angle is at least 20 degrees"),
-    ("App::PropertyFloat", "FractionSizeOk", "Quality",
-     "Fraction of edges whose length is within [0.7, 1.4] of the sizing function"),
-    ("App::PropertyBool", "Watertight", "Quality", "Every edge has exactly two triangles"),
-    ("App::PropertyFloat", "MeshTime", "Quality", "Time of the last meshing (s)"),
-    ("App::PropertyString", "QualityReport", "Quality",
-     "The full quality report (JSON), for the quality dialog"),
-)
-_MESH_OUTPUTS = ("Triangles", "Nodes", "MinAngle", "MeanGamma", "FractionMinAngleOk",
-                 "FractionSizeOk", "Watertight", "MeshTime")
-
-
-def _add_properties(obj, table, read_only=()):
-    """Add the table's properties that ``obj`` lacks (so an older file gains
-    new ones on restore); returns the names added."""
-    added = []
-    for ptype, name, group, tip in table:
-        if name not in obj.PropertiesList:
-            obj.addProperty(ptype, name, group, tip)
-            added.append(name)
-    for name in read_only:
-        obj.setEditorMode(name, _READ_ONLY)
-    return added
-
-
-# ------------------------------------------------------------------ links
-
-def _normalize_links(doc, links, kind):
-    """``links`` as PropertyLinkSubList values ``[(obj, ("Face1", ...)) or
-    (obj, "")]`` ("" = the whole object).  Accepts (obj, "Face3"), (obj,
-    [..]), a selection object (``.Object``, ``.SubElementNames``), a bare
-    document object, or a list of these."""
-    if links is None:
-        raise ValueError("no %ss selected" % kind.lower())
-    if _is_link_pair(links):
-        items = [links]
-    elif isinstance(links, (list, tuple)):
-        items = list(links)
-    else:
-        items = [links]
-    if not items:
-        raise ValueError("no %ss selected" % kind.lower())
-    out = []
-    for it in items:
-        if hasattr(it, "Object") and hasattr(it, "SubElementNames"):
-            obj, subs = it.Object, it.SubElementNames
-        elif _is_link_pair(it):
-            obj, subs = it
-        elif hasattr(it, "Document") and hasattr(it, "Name"):
-            obj, subs = it, ()
-        else:
-            raise TypeError("cannot link %ss from %r: give (object, [\"%s1\", ...]) pairs"
-                            % (kind.lower(), it, kind))
-        if getattr(getattr(obj, "Shape", None), "ShapeType", None) is None:
-            raise TypeError("%s (%s) has no Part shape to take %ss from"
-                            % (obj.Label, obj.TypeId, kind.lower()))
-        if obj.Document is not doc:
-            raise ValueError("%s is in document %s, not %s"
-                             % (obj.Label, obj.Document.Name, doc.Name))
-        if isinstance(subs, str):
-            subs = (subs,) if subs else ()
-        subs = tuple(s for s in subs if s)
-        for s in subs:
-            if not isinstance(s, str):
-                raise TypeError("sub-element names must be strings, got %r" % (s,))
-        out.append((obj, subs if subs else ""))
-    return out
-
-
-def _is_link_pair(x):
-    return (isinstance(x, (tuple, list)) and len(x) == 2 and hasattr(x[0], "Document")
-            and isinstance(x[1], (str, list, tuple)))
-
-
-def _links_of(prop_value):
-    """PropertyLinkSubList value -> selection pairs for sizingwb.api
-    (an empty sub-element list means the whole object)."""
-    return [(obj, [s for s in subs if s]) for obj, subs in prop_value]
 
 
 # ------------------------------------------------------------------ field
@@ -257,6 +116,8 @@ def field_spec(obj, extra_layers=(), **overrides):
     if unknown:
         raise TypeError("unknown SizingField parameters: %s" % ", ".join(sorted(unknown)))
     kwargs.update(overrides)
+    if not obj.Faces:
+        raise ValueError("%s: no faces linked" % obj.Label)
     try:
         field = api.SizingField(_links_of(obj.Faces), **kwargs)
     except (ValueError, TypeError) as exc:
@@ -353,7 +214,7 @@ class SizingFieldProxy(_Proxy):
         self.setup(obj)
 
     def setup(self, obj):
-        added = _add_properties(obj, _FIELD_PROPERTIES, read_only=_FIELD_OUTPUTS)
+        added = add_properties(obj, FIELD_PROPERTIES, read_only=FIELD_OUTPUTS)
         if "Epsilon" in added:
             obj.Epsilon = (0.05, 0.0, 0.99, 0.01)
         if "Interpolation" in added:
@@ -415,7 +276,7 @@ class BoundaryLayerProxy(_Proxy):
         self.setup(obj)
 
     def setup(self, obj):
-        added = _add_properties(obj, _LAYER_PROPERTIES)
+        added = add_properties(obj, LAYER_PROPERTIES)
         if "Mode" in added:
             obj.Mode = list(LAYER_MODES)
         if "Layers" in added:
@@ -443,7 +304,7 @@ class BoundaryLayerProxy(_Proxy):
         for name, unused in (("Layers", by_thickness), ("Thickness", not by_thickness),
                              ("GrowthRate", by_transition), ("Transition", not by_transition)):
             if name in obj.PropertiesList:
-                obj.setEditorMode(name, _READ_ONLY if unused else 0)
+                obj.setEditorMode(name, READ_ONLY if unused else 0)
 
     def execute(self, obj):
         """Check the layer against every field that lists it."""
@@ -486,8 +347,8 @@ class SizingMeshProxy(_Proxy):
         self.setup(obj)
 
     def setup(self, obj):
-        _add_properties(obj, _MESH_PROPERTIES, read_only=_MESH_OUTPUTS)
-        obj.setEditorMode("QualityReport", _HIDDEN)
+        add_properties(obj, MESH_PROPERTIES, read_only=MESH_OUTPUTS)
+        obj.setEditorMode("QualityReport", HIDDEN)
 
     def _reset(self):
         super()._reset()

@@ -50,9 +50,12 @@ mesh = O.make_sizing_mesh(field)
 """
 
 COUNTS = """
+def of_type(doc, typ):
+    return [o for o in doc.Objects if getattr(getattr(o, "Proxy", None), "Type", None) == typ]
+
 def counts(doc):
-    f = [o for o in doc.Objects if getattr(getattr(o, "Proxy", None), "Type", None) == "Sizing::Field"][0]
-    m = [o for o in doc.Objects if getattr(getattr(o, "Proxy", None), "Type", None) == "Sizing::Mesh"][0]
+    f, = of_type(doc, "Sizing::Field")
+    m, = of_type(doc, "Sizing::Mesh")
     return {"field": f.Name, "mesh": m.Name, "faces": f.FaceCount,
             "background_vertices": f.BackgroundVertices, "failed": list(f.FailedFaces),
             "layers": [lay.Name for lay in f.Layers], "triangles": m.Triangles,

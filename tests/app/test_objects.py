@@ -179,6 +179,31 @@ def test_make_field_bad_links(doc, links, exc):
     assert [o.Name for o in doc.Objects] == ["Box"]
 
 
+class FakeSelection:
+    """What ``Gui.Selection.getSelectionEx()`` gives: ``.Object`` and
+    ``.SubElementNames``."""
+
+    def __init__(self, obj, subs):
+        self.Object, self.SubElementNames = obj, tuple(subs)
+
+
+def test_make_field_from_selection_objects(doc):
+    box = box_of(doc)
+    f = O.make_sizing_field(doc, [FakeSelection(box, ["Face2", "Face3"])], global_size=4.0)
+    assert f.Faces == [(box, ("Face2", "Face3"))] and f.FaceCount == 2
+    g = O.make_sizing_field(doc, FakeSelection(box, []), global_size=4.0)
+    assert g.FaceCount == 6
+    with pytest.raises(TypeError, match="not a face"):
+        O.make_sizing_field(doc, [FakeSelection(box, ["Edge1"])])
+
+
+def test_field_with_no_faces_left(doc):
+    f = O.make_sizing_field(doc, [(box_of(doc), [])], global_size=4.0)
+    f.Faces = []
+    doc.recompute()
+    assert not f.isValid() and "no faces linked" in f.getStatusString()
+
+
 def test_make_field_rejects_vertices_and_meshes(doc):
     box = box_of(doc)
     with pytest.raises(TypeError, match="not a face"):
