@@ -13,7 +13,6 @@ import numpy as np
 import pytest
 
 Part = pytest.importorskip("Part")
-import FreeCAD  # noqa: E402
 import Mesh  # noqa: E402
 
 import sizingwb  # noqa: E402
