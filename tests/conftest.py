@@ -56,7 +56,22 @@ def pytest_collect_file(file_path, parent):
     except ValueError:
         if importlib.util.find_spec("FreeCAD") is not None:
             importlib.import_module("FreeCAD")
+            _pin_checkout()
     return None
+
+
+def _pin_checkout():
+    """Importing FreeCAD puts every user Mod folder first on sys.path; a
+    Mod/sizingwb link to another checkout (a CI clone, say) would then shadow
+    this one.  Put this checkout first again and drop any sizingwb imported
+    from elsewhere."""
+    root = str(REPO_ROOT)
+    if sys.path[:1] != [root]:
+        sys.path.insert(0, root)
+    mod = sys.modules.get("sizingwb")
+    if mod is not None and not os.path.abspath(mod.__file__).startswith(root + os.sep):
+        for name in [m for m in sys.modules if m == "sizingwb" or m.startswith("sizingwb.")]:
+            del sys.modules[name]
 
 
 # --- tests/core never loads FreeCAD or Qt -----------------------------------

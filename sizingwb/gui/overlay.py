@@ -35,6 +35,9 @@ from pivy import coin
 from ..cad.display import display_mesh
 from .colors import LogScale, nice_levels, source_color
 
+#: Relative size difference treated as "on the iso-level" (log space).
+LEVEL_SNAP = 1e-6
+
 __all__ = ["MODES", "ROOT_NAME", "SWITCH_NAMES", "build_overlay", "set_modes",
            "visible_modes", "find_node", "iso_segments", "iso_polylines",
            "chain_segments", "show_overlay",
@@ -129,7 +132,12 @@ def iso_segments(points, values, triangles, levels, return_keys=False):
         ia, ib = triangles, np.roll(triangles, -1, axis=1)      # edge k: corner k -> k+1
         ekey = np.minimum(ia, ib) * len(points) + np.maximum(ia, ib)
         for k, level in enumerate(np.log(levels)):
-            fa, fb = logv[ia] - level, logv[ib] - level         # (m, 3)
+            # a size within rounding of the level counts as on it (above):
+            # a plateau at exactly a level (the global size) must not draw
+            # its rounding noise as contours
+            f = logv - level
+            f[np.abs(f) < LEVEL_SNAP] = 0.0
+            fa, fb = f[ia], f[ib]                               # (m, 3)
             cross = (fa >= 0) != (fb >= 0)
             has = cross.sum(axis=1) == 2                        # 0 or 2 for finite values
             if not has.any():

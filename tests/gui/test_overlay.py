@@ -386,3 +386,20 @@ def test_overlay_in_the_gui(run_freecad, fc_user_home, repo_root, shared_models_
         assert r["layer_sources"].get("layer", 0) > 0
         layer = _screenshot.read_png(outdir / "overlay_layer.png")
         assert _screenshot.colormap_match(layer, VIRIDIS)[0][model_px].mean() > 0.5
+
+
+def test_plateau_at_a_level_draws_no_contour():
+    """A field equal to an iso-level up to rounding (the global size over a
+    whole face) must not draw its rounding noise as contour lines."""
+    import numpy as np
+    from sizingwb.gui.overlay import iso_segments
+    rng = np.random.default_rng(0)
+    pts = rng.random((400, 2))
+    from sizingwb.core.delaunay import Delaunay
+    tri = Delaunay(pts).triangles
+    values = 20.0 * (1.0 + rng.choice([-1, 1], 400) * 1e-12)
+    seg, _ = iso_segments(pts, values, tri, [20.0])
+    assert len(seg) == 0
+    values[:200] = 10.0       # a real step still gives contours
+    seg, _ = iso_segments(pts, values, tri, [15.0])
+    assert len(seg) > 0
