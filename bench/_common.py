@@ -155,3 +155,27 @@ def write_result(path, text):
     with open(path, "w") as fh:
         fh.write(text)
     return path
+
+
+def most_curved_bspline(shape):
+    """Index of the BSpline face with the largest max curvature x face size."""
+    import numpy as np  # here: this module must load before numpy (BLAS pinning)
+    best, best_k = None, -1.0
+    for i, f in enumerate(shape.Faces):
+        if type(f.Surface).__name__ != "BSplineSurface":
+            continue
+        u0, u1, v0, v1 = f.ParameterRange
+        k = 0.0
+        for a in np.linspace(0.1, 0.9, 5):
+            for b in np.linspace(0.1, 0.9, 5):
+                try:
+                    c = f.Surface.curvature(u0 + a * (u1 - u0), v0 + b * (v1 - v0), "Max")
+                except Exception:  # a degenerate point: skip it
+                    continue
+                k = max(k, abs(c))
+        k *= f.BoundBox.DiagonalLength
+        if k > best_k:
+            best, best_k = i, k
+    if best is None:
+        raise RuntimeError("no BSpline face in the model")
+    return best

@@ -169,26 +169,6 @@ def model_tables(rows, args):
 
 
 # --------------------------------------------------------------- queries
-def _most_curved_bspline(shape):
-    best, best_k = None, -1.0
-    for i, f in enumerate(shape.Faces):
-        if type(f.Surface).__name__ != "BSplineSurface":
-            continue
-        u0, u1, v0, v1 = f.ParameterRange
-        k = 0.0
-        for a in np.linspace(0.1, 0.9, 5):
-            for b in np.linspace(0.1, 0.9, 5):
-                try:
-                    c = f.Surface.curvature(u0 + a * (u1 - u0), v0 + b * (v1 - v0), "Max")
-                except Exception:  # a degenerate point: skip it
-                    continue
-                k = max(k, abs(c))
-        k *= f.BoundBox.DiagonalLength  # curvature relative to the face's size
-        if k > best_k:
-            best, best_k = i, k
-    return best
-
-
 def bench_queries(args):
     import Part
 
@@ -197,7 +177,7 @@ def bench_queries(args):
         print("SKIP queries: splinecage.stp not in %s" % C.MODELS_DIR)
         return None
     shape = Part.read(models["splinecage.stp"])
-    fi = _most_curved_bspline(shape)
+    fi = C.most_curved_bspline(shape)
     if fi is None:
         print("SKIP queries: no BSpline face in splinecage.stp")
         return None

@@ -19,7 +19,7 @@ from ..delaunay import spatial_order
 
 __all__ = ["Surface", "as_surface", "plane_surface", "metric_norm",
            "metric_left_normal", "march", "loop_segment_lengths",
-           "insert_boundary_vertices", "point_segment_distance"]
+           "insert_boundary_vertices", "point_segment_distance", "check_epsilon"]
 
 
 @dataclass(frozen=True)
@@ -185,3 +185,17 @@ def point_segment_distance(p, a, b):
     t = np.clip(np.nan_to_num(t), 0.0, 1.0)
     closest = a[None, :, :] + t[:, :, None] * ab[None, :, :]
     return np.linalg.norm(p[:, None, :] - closest, axis=2)
+
+
+def check_epsilon(background, epsilon):
+    """The epsilon of a source's insertion filter, as a float in [0, 1);
+    the background mesh must already hold the boundary vertices."""
+    if len(background) == 0:
+        raise ValueError("insert the boundary vertices into the background mesh first")
+    try:
+        epsilon = float(epsilon)
+    except (TypeError, ValueError):
+        raise TypeError("epsilon must be a number, got %r" % (epsilon,))
+    if not 0.0 <= epsilon < 1.0:
+        raise ValueError("epsilon must be in [0, 1), got %r" % (epsilon,))
+    return epsilon

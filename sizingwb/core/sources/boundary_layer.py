@@ -75,8 +75,8 @@ from numbers import Integral
 
 import numpy as np
 
-from ._geometry import (as_surface, march, metric_left_normal, metric_norm,
-                        point_segment_distance)
+from ._geometry import (as_surface, check_epsilon, march, metric_left_normal,
+                        metric_norm, point_segment_distance)
 
 __all__ = ["BoundaryLayer", "LayerEdge", "LayerCandidates", "LayerPlan",
            "LayerReport", "layer_thickness", "transition_thickness",
@@ -637,14 +637,7 @@ def add_boundary_layers(background, surface, loops, layer_edges, d_global=None,
     through ``background.insert_if_changes(..., epsilon)``.  ``epsilon=0``
     inserts every proposal.  Returns a :class:`LayerReport`.
     """
-    if len(background) == 0:
-        raise ValueError("insert the boundary vertices into the background mesh first")
-    try:
-        epsilon = float(epsilon)
-    except (TypeError, ValueError):
-        raise TypeError("epsilon must be a number, got %r" % (epsilon,))
-    if not 0.0 <= epsilon < 1.0:
-        raise ValueError("epsilon must be in [0, 1), got %r" % (epsilon,))
+    epsilon = check_epsilon(background, epsilon)
     plan = plan_boundary_layers(surface, loops, layer_edges, d_global=d_global,
                                 bounds=background.bounds, every_node=every_node,
                                 inside=inside, fixed_radius=fixed_radius)

@@ -44,7 +44,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._geometry import as_surface
+from ._geometry import as_surface, check_epsilon
 
 __all__ = ["CurvaturePlan", "CurvatureReport", "spanning_angle_size",
            "radius_from_normals", "grid_shape", "plan_curvature",
@@ -279,14 +279,7 @@ def add_curvature_vertices(background, surface, phi, bounds=None, inside=None,
     size.  The background mesh must already hold the boundary vertices.
     Returns a :class:`CurvatureReport`.
     """
-    if len(background) == 0:
-        raise ValueError("insert the boundary vertices into the background mesh first")
-    try:
-        epsilon = float(epsilon)
-    except (TypeError, ValueError):
-        raise TypeError("epsilon must be a number, got %r" % (epsilon,))
-    if not 0.0 <= epsilon < 1.0:
-        raise ValueError("epsilon must be in [0, 1), got %r" % (epsilon,))
+    epsilon = check_epsilon(background, epsilon)
     plan = plan_curvature(surface, background.bounds if bounds is None else bounds, phi,
                           inside=inside, min_size=min_size, max_depth=max_depth, grid=grid)
     idx = np.nonzero(plan.inside)[0]
