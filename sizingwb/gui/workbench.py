@@ -16,10 +16,10 @@ import os
 import FreeCAD
 import FreeCADGui
 
-#: Command names shown in the "Sizing" toolbar and menu, in this order.
-#: Planned: "Sizing_Field", "Sizing_BoundaryLayer", "Sizing_Mesh",
-#: "Sizing_Overlay", "Sizing_Quality".
-COMMANDS = ()
+#: Command names shown in the "Sizing" toolbar and menu, in this order
+#: (registered by :mod:`sizingwb.gui.commands`).
+COMMANDS = ("Sizing_Field", "Sizing_BoundaryLayer", "Sizing_Mesh", "Sizing_Overlay",
+            "Sizing_Quality")
 
 #: Modules that register the commands above when imported (absent ones are
 #: skipped, so the workbench loads before they are written).

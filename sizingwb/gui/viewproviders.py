@@ -1,0 +1,430 @@
+"""View providers of the sizing document objects (Coin3D through pivy).
+
+* :class:`ViewProviderSizingField` draws the field's sizing function on the
+  real 3D faces with :func:`sizingwb.gui.overlay.build_overlay` (a
+  per-vertex coloured surface on a log scale with iso-lines) and a
+  screen-space legend with values and units.  Display modes
+  (:data:`FIELD_DISPLAY_MODES`) pick the overlay's parts: contours, the
+  background mesh, the sizing vertices coloured by source, or all.  The
+  overlay is rebuilt when a recompute gives the object a new
+  ``Proxy.field``; double-clicking opens the task panel.
+* :class:`ViewProviderBoundaryLayer` draws the layer's edges.
+* :class:`ViewProviderSizingMesh` adds a "Gamma" display mode to FreeCAD's
+  mesh display: every triangle coloured by gamma = 2 r_in / R_circ.
+
+Proxies keep no state worth saving: ``dumps``/``loads`` (and
+``__getstate__``/``__setstate__``) return None.  :func:`attach` gives a
+document object made by a macro its view provider.
+"""
+
+import os
+
+import numpy as np
+import FreeCAD
+from pivy import coin
+
+from . import overlay
+from .legend import build_legend
+from .selection_check import FIELD_TYPE, LAYER_TYPE, MESH_TYPE, sizing_type
+
+__all__ = ["FIELD_DISPLAY_MODES", "GAMMA_MODE", "GAMMA_NAME", "ViewProviderSizingField",
+           "attach_field", "attach_layer", "attach_mesh",
+           "ViewProviderBoundaryLayer", "ViewProviderSizingMesh", "attach", "icon",
+           "gamma_colors", "facet_gamma"]
+
+#: Field display modes and the overlay parts each shows.
+FIELD_DISPLAY_MODES = {
+    "Contours": ("Contours",),
+    "Background mesh": ("Background mesh",),
+    "Sizing vertices": ("Sizing vertices",),
+    "All": overlay.MODES,
+}
+GAMMA_MODE = "Gamma"
+GAMMA_NAME = "SizingQuality_Gamma"
+LAYER_EDGES_NAME = "SizingLayer_Edges"
+LEGEND_SWITCH_NAME = "SizingField_Legend"
+# Outputs that execute() sets after a (re)build: a change means a new field.
+_RESULT_PROPS = ("BuildTime", "FaceCount", "BackgroundVertices", "FailedFaces")
+
+
+def icon(name):
+    """Path of ``resources/icons/<name>.svg``."""
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    return os.path.join(root, "resources", "icons", name + ".svg")
+
+
+class _Stateless:
+    """Nothing to save: FreeCAD 0.20 calls __getstate__, 0.21+ dumps."""
+
+    def dumps(self):
+        return None
+
+    def loads(self, state):
+        return None
+
+    def __getstate__(self):
+        return self.dumps()
+
+    def __setstate__(self, state):
+        return self.loads(state)
+
+
+def _replace_children(group, nodes):
+    group.removeAllChildren()
+    for n in nodes:
+        group.addChild(n)
+
+
+# ----------------------------------------------------------------------------
+# sizing field
+# ----------------------------------------------------------------------------
+
+class ViewProviderSizingField(_Stateless):
+    """Contour overlay, background mesh and sizing vertices of a field."""
+
+    def __init__(self, vobj):
+        vobj.Proxy = self
+
+    def attach(self, vobj):
+        self.ViewObject = vobj
+        self.Object = vobj.Object
+        self.groups = {}
+        for mode in FIELD_DISPLAY_MODES:
+            g = coin.SoSeparator()
+            g.setName("SizingField_" + mode.replace(" ", ""))
+            vobj.addDisplayMode(g, mode)
+            self.groups[mode] = g
+        self.root = None
+        self.info = None
+        self._drawn = None
+        self._lazy_pending = False
+        self._refresh_lazily()
+
+    # -- FreeCAD hooks ------------------------------------------------------
+    def getIcon(self):
+        return icon("Sizing_Field")
+
+    def getDisplayModes(self, vobj):
+        return list(FIELD_DISPLAY_MODES)
+
+    def getDefaultDisplayMode(self):
+        return "Contours"
+
+    def setDisplayMode(self, mode):
+        self._apply_mode(mode)
+        return mode
+
+    def onChanged(self, vobj, prop):
+        if prop == "DisplayMode":
+            self._apply_mode(vobj.DisplayMode)
+
+    def updateData(self, fp, prop):
+        if prop in _RESULT_PROPS:
+            self.refresh()
+
+    def claimChildren(self):
+        obj = getattr(self, "Object", None)
+        kids = list(getattr(obj, "Layers", []) or [])
+        kids += [o for o in getattr(obj, "Group", []) or [] if all(o is not k for k in kids)]
+        return kids
+
+    def doubleClicked(self, vobj):
+        vobj.Document.setEdit(vobj.Object.Name, 0)
+        return True
+
+    def setEdit(self, vobj, mode=0):
+        if mode != 0:
+            return None  # FreeCAD's own transform etc.
+        import FreeCADGui
+        from .taskpanel import SizingFieldTaskPanel
+        self.panel = SizingFieldTaskPanel(vobj.Object)
+        FreeCADGui.Control.showDialog(self.panel)
+        return True
+
+    def unsetEdit(self, vobj, mode=0):
+        if mode != 0:
+            return None
+        import FreeCADGui
+        FreeCADGui.Control.closeDialog()
+        self.panel = None
+        return True
+
+    # -- the overlay -------------------------------------------------------
+    def _field(self, build=False):
+        proxy = getattr(getattr(self, "Object", None), "Proxy", None)
+        field = getattr(proxy, "field", None)
+        if field is None and build and hasattr(proxy, "get_field"):
+            field = proxy.get_field(self.Object)
+        if field is None or not getattr(field, "faces", None):
+            return None
+        return field
+
+    def _apply_mode(self, mode):
+        if self.root is not None and mode in FIELD_DISPLAY_MODES:
+            overlay.set_modes(self.root, FIELD_DISPLAY_MODES[mode])
+            # the colour legend belongs to the contours
+            self.legend_switch.whichChild = (coin.SO_SWITCH_ALL if "Contours"
+                                             in FIELD_DISPLAY_MODES[mode] else coin.SO_SWITCH_NONE)
+
+    def refresh(self, force=False):
+        """Rebuild the overlay if the object holds a field not drawn yet
+        (always with `force`); returns the overlay's info dict or None."""
+        field = self._field()
+        if field is None:
+            if self._drawn is not None:
+                self.clear()
+            return None
+        if field is self._drawn and not force:
+            return self.info
+        try:
+            mode = self.ViewObject.DisplayMode
+            root, info = overlay.build_overlay(field, modes=FIELD_DISPLAY_MODES.get(
+                mode, ("Contours",)))
+            legend = coin.SoSwitch()
+            legend.setName(LEGEND_SWITCH_NAME)
+            legend.addChild(build_legend(info["scale"], info["levels"], title="Size",
+                                         units="mm"))
+        except Exception as exc:  # a broken overlay must not break the document
+            FreeCAD.Console.PrintError("sizingwb: overlay of %s failed: %s\n"
+                                       % (self.Object.Label, exc))
+            self.clear()
+            return None
+        for name, why in info["skipped"]:
+            FreeCAD.Console.PrintWarning("sizingwb: %s not drawn: %s\n" % (name, why))
+        for g in self.groups.values():
+            # one overlay shared by every display mode group (Coin nodes may
+            # have several parents); the switches inside pick the parts
+            _replace_children(g, [root, legend])
+        self.root, self.info, self._drawn = root, info, field
+        self.legend_switch = legend
+        self._apply_mode(mode)
+        return info
+
+    def clear(self):
+        for g in self.groups.values():
+            g.removeAllChildren()
+        self.root = self.info = self._drawn = None
+
+    def _refresh_lazily(self):
+        """After a document is opened the field is not built yet: build it
+        (``Proxy.get_field``) once the event loop is idle, then draw."""
+        if self._lazy_pending or not FreeCAD.GuiUp:
+            return
+        try:
+            from PySide import QtCore
+        except ImportError:
+            return
+        self._lazy_pending = True
+
+        def later():
+            self._lazy_pending = False
+            try:
+                obj = self.Object
+                if obj.Document is None or self._field() is not None:
+                    self.refresh()
+                    return
+                if "Invalid" in obj.State or "Touched" in obj.State:
+                    return  # the next recompute draws it
+                if self._field(build=True) is not None:
+                    self.refresh()
+            except Exception as exc:
+                FreeCAD.Console.PrintWarning("sizingwb: overlay not drawn: %s\n" % exc)
+
+        QtCore.QTimer.singleShot(0, later)
+
+
+# ----------------------------------------------------------------------------
+# boundary layer
+# ----------------------------------------------------------------------------
+
+class ViewProviderBoundaryLayer(_Stateless):
+    """Draws the layer's edges as thick red lines."""
+
+    def __init__(self, vobj):
+        vobj.Proxy = self
+
+    def attach(self, vobj):
+        self.ViewObject = vobj
+        self.Object = vobj.Object
+        self.group = coin.SoSeparator()
+        self.group.setName(LAYER_EDGES_NAME)
+        vobj.addDisplayMode(self.group, "Edges")
+        self._draw()
+
+    def getIcon(self):
+        return icon("Sizing_BoundaryLayer")
+
+    def getDisplayModes(self, vobj):
+        return ["Edges"]
+
+    def getDefaultDisplayMode(self):
+        return "Edges"
+
+    def setDisplayMode(self, mode):
+        return mode
+
+    def onChanged(self, vobj, prop):
+        pass
+
+    def updateData(self, fp, prop):
+        if prop == "Edges":
+            self._draw()
+
+    def _draw(self):
+        self.group.removeAllChildren()
+        polylines = []
+        for obj, subs in getattr(self.Object, "Edges", []) or []:
+            subs = [subs] if isinstance(subs, str) else list(subs)
+            edges = getattr(getattr(obj, "Shape", None), "Edges", [])
+            for sub in subs:
+                try:
+                    e = edges[int(sub[4:]) - 1]
+                    pts = e.discretize(Deflection=max(e.Length * 1e-3, 1e-6))
+                except Exception:
+                    continue
+                polylines.append(np.array([(p.x, p.y, p.z) for p in pts]))
+        if polylines:
+            self.group.addChild(overlay.lines_node(polylines, (0.85, 0.1, 0.1), 4.0))
+
+
+# ----------------------------------------------------------------------------
+# sizing mesh
+# ----------------------------------------------------------------------------
+
+def facet_gamma(mesh):
+    """(points (n, 3), triangles (m, 3), gamma (m,)) of a FreeCAD Mesh.Mesh:
+    gamma = 2 r_in / R_circ per facet (1 for an equilateral triangle)."""
+    from ..core.quality import radius_ratio
+    pts, tri = mesh.Topology
+    pts = np.array([(p.x, p.y, p.z) for p in pts], dtype=float).reshape(-1, 3)
+    tri = np.array(tri, dtype=np.int64).reshape(-1, 3)
+    g = radius_ratio(pts, tri) if len(tri) else np.zeros(0)
+    return pts, tri, np.nan_to_num(np.asarray(g, dtype=float), nan=0.0)
+
+
+def gamma_colors(gamma):
+    """RGB (m, 3) of gamma values in [0, 1]: red (0) through yellow (0.5)
+    to green (1); the scale the quality dialog's legend states."""
+    g = np.clip(np.asarray(gamma, dtype=float), 0.0, 1.0)
+    r = np.clip(2.0 * (1.0 - g), 0.0, 1.0)
+    gr = np.clip(2.0 * g, 0.0, 1.0) * 0.8
+    return np.column_stack([r, gr, np.full_like(g, 0.1)])
+
+
+class ViewProviderSizingMesh(_Stateless):
+    """FreeCAD's mesh display plus a "Gamma" display mode (per-triangle
+    colours by gamma, element edges on top)."""
+
+    def __init__(self, vobj):
+        vobj.Proxy = self
+
+    def attach(self, vobj):
+        self.ViewObject = vobj
+        self.Object = vobj.Object
+        self.group = coin.SoSeparator()
+        self.group.setName(GAMMA_NAME)
+        vobj.addDisplayMode(self.group, GAMMA_MODE)
+        self._drawn_for = None
+
+    def getIcon(self):
+        return icon("Sizing_Mesh")
+
+    def getDisplayModes(self, vobj):
+        return [GAMMA_MODE]
+
+    def getDefaultDisplayMode(self):
+        return "Flat Lines"
+
+    def setDisplayMode(self, mode):
+        if mode == GAMMA_MODE:
+            self.draw_gamma()
+        return mode
+
+    def onChanged(self, vobj, prop):
+        pass
+
+    def updateData(self, fp, prop):
+        if prop == "Mesh":
+            self._drawn_for = None
+            if getattr(self.ViewObject, "DisplayMode", None) == GAMMA_MODE:
+                self.draw_gamma()
+
+    def draw_gamma(self):
+        """Build the Gamma display mode's nodes from the object's mesh;
+        returns the per-facet gamma array."""
+        mesh = self.Object.Mesh
+        if self._drawn_for is not None and self._drawn_for[0] == mesh.CountFacets:
+            return self._drawn_for[1]
+        pts, tri, g = facet_gamma(mesh)
+        self.group.removeAllChildren()
+        if len(tri):
+            sep = coin.SoSeparator()
+            off = coin.SoPolygonOffset()
+            # behind the element edges, in front of the CAD faces' (1, 1)
+            off.factor, off.units = 0.5, 0.5
+            sep.addChild(off)
+            hints = coin.SoShapeHints()
+            hints.vertexOrdering = coin.SoShapeHints.COUNTERCLOCKWISE
+            sep.addChild(hints)
+            model = coin.SoLightModel()
+            model.model = coin.SoLightModel.BASE_COLOR
+            sep.addChild(model)
+            coords = coin.SoCoordinate3()
+            coords.point.setValues(0, len(pts), pts.astype(np.float32))
+            sep.addChild(coords)
+            mat = coin.SoMaterial()
+            cols = gamma_colors(g).astype(np.float32)
+            mat.diffuseColor.setValues(0, len(cols), cols)
+            sep.addChild(mat)
+            mb = coin.SoMaterialBinding()
+            mb.value = coin.SoMaterialBinding.PER_FACE
+            sep.addChild(mb)
+            faces = coin.SoIndexedFaceSet()
+            idx = np.empty((len(tri), 4), dtype=np.int32)
+            idx[:, :3] = tri
+            idx[:, 3] = -1
+            faces.coordIndex.setValues(0, idx.size, idx.ravel().tolist())
+            sep.addChild(faces)
+            self.group.addChild(sep)
+            e = np.sort(np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]]), axis=1)
+            e = np.unique(e, axis=0)
+            self.group.addChild(overlay.lines_node(pts[e], (0.1, 0.1, 0.1), 1.0))
+        self._drawn_for = (mesh.CountFacets, g)
+        return g
+
+
+# ----------------------------------------------------------------------------
+
+_BY_TYPE = {FIELD_TYPE: ViewProviderSizingField, LAYER_TYPE: ViewProviderBoundaryLayer,
+            MESH_TYPE: ViewProviderSizingMesh}
+
+
+def attach(obj):
+    """Give a sizing document object (field, layer, mesh) its view provider
+    unless it has one; returns the view provider proxy (None headless or for
+    other objects)."""
+    vobj = getattr(obj, "ViewObject", None)
+    cls = _BY_TYPE.get(sizing_type(obj))
+    if vobj is None or cls is None:
+        return None
+    if isinstance(getattr(vobj, "Proxy", None), cls):
+        return vobj.Proxy
+    cls(vobj)
+    return vobj.Proxy
+
+
+
+# Called by sizingwb.app.objects on every new object when the GUI is up.
+def attach_field(vobj):
+    """Give a SizingField's ViewObject its view provider."""
+    return ViewProviderSizingField(vobj)
+
+
+def attach_layer(vobj):
+    """Give a BoundaryLayer's ViewObject its view provider."""
+    return ViewProviderBoundaryLayer(vobj)
+
+
+def attach_mesh(vobj):
+    """Give a SizingMesh's ViewObject its view provider."""
+    return ViewProviderSizingMesh(vobj)
