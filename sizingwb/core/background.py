@@ -19,7 +19,8 @@ import numpy as np
 
 from .delaunay import GHOST, Delaunay, DuplicatePointError
 from .interpolation import (barycentric_weights, interpolate_batch, sibson_from_cavity,
-                            sibson_weights, _on_hull_edge, _barycentric)
+                            sibson_value_static, sibson_weights, _on_hull_edge,
+                            _barycentric)
 
 __all__ = ["BackgroundMesh", "METHODS"]
 
@@ -214,6 +215,9 @@ class BackgroundMesh:
         if method == "linear":
             weights = barycentric_weights(self._tri, u, v)
         else:
+            fast = sibson_value_static(self._tri, u, v, self._sizes)
+            if fast is not None:
+                return fast
             weights = sibson_weights(self._tri, u, v)
         return self._interpolate(weights)
 

@@ -102,6 +102,24 @@ def sibson_weights(tri, px, py):
     return sibson_from_cavity(tri, px, py, cav, boundary)
 
 
+def sibson_value_static(tri, px, py, values):
+    """Natural-neighbor value at (px, py) through the static cache, or None
+    when the cache is not active yet or the query needs the general path
+    (outside the hull, at a site, on a hull edge, degenerate fan)."""
+    state = getattr(tri, "_sibson_static", None)
+    if state is None or state[0] != tri._version or state[2] is None:
+        return None
+    t0 = tri.locate(px, py)
+    if tri.is_ghost(t0) or _on_hull_edge(tri, t0, px, py):
+        return None
+    x, y, tv = tri._x, tri._y, tri._tv
+    for i in range(3):
+        v = tv[3 * t0 + i]
+        if x[v] == px and y[v] == py:
+            return values[v]
+    return state[2].value(px, py, t0, values)
+
+
 #: Queries on an unchanged triangulation before its per-triangle terms are
 #: precomputed (building them costs about as much as this many queries).
 STATIC_AFTER = 256
@@ -191,6 +209,51 @@ class _StaticSibson:
             cav, boundary = tri._cavity_with_boundary(t0, px, py)
             return sibson_from_cavity(tri, px, py, cav, boundary)
         return _normalized(stolen)
+
+    def value(self, px, py, t0, values):
+        """Sum of Sibson weight x values[v] at (px, py): the same areas as
+        :meth:`sibson`, summed straight into two totals (no per-vertex table;
+        the clipping of rounding negatives per vertex is not needed for a
+        value).  None when the fan is degenerate (use :meth:`sibson`)."""
+        tri = self.tri
+        tv, tn, x, y = tri._tv, tri._tn, tri._x, tri._y
+        ox, oy, r2, q = self.ox, self.oy, self.r2, self.q
+        inside = {t0}
+        stack = [t0]
+        total = 0.0
+        acc = 0.0
+        while stack:
+            t = stack.pop()
+            b3 = 3 * t
+            for i in range(3):
+                w = q[b3 + i]
+                total += w
+                acc += w * values[tv[b3 + i]]
+                nb = tn[b3 + i]
+                if nb in inside:
+                    continue
+                dx = px - ox[nb]
+                dy = py - oy[nb]
+                if dx * dx + dy * dy < r2[nb]:
+                    inside.add(nb)
+                    stack.append(nb)
+                    continue
+                e0 = tv[b3 + (i + 1) % 3]
+                e1 = tv[b3 + (i + 2) % 3]
+                e0x, e0y = x[e0] - px, y[e0] - py
+                e1x, e1y = x[e1] - px, y[e1] - py
+                d = 2.0 * (e0x * e1y - e0y * e1x)
+                if d == 0.0:
+                    return None
+                l0 = e0x * e0x + e0y * e0y
+                l1 = e1x * e1x + e1y * e1y
+                cx = (e1y * l0 - e0y * l1) / d
+                cy = (e0x * l1 - e1x * l0) / d
+                w0 = e1x * (cy - e0y) - e1y * (cx - e0x)
+                w1 = e0x * (cy - e1y) - e0y * (cx - e1x)
+                total += w1 - w0
+                acc += w1 * values[e1] - w0 * values[e0]
+        return acc / total
 
 
 def _subtract_new_fan(stolen, x, y, px, py, edges):

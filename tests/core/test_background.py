@@ -126,3 +126,18 @@ def test_out_of_bounds_and_bad_input():
         BackgroundMesh((0.0, np.nan, 0.0, 1.0))
     with pytest.raises(ValueError, match="no sizing vertex"):
         BackgroundMesh((0, 1, 0, 1)).size_at(0.5, 0.5)
+
+
+def test_static_value_path_matches_batched_sizes():
+    """Once the background mesh is static, size_at sums the Sibson areas
+    straight into a value; it must equal the batched interpolation."""
+    from sizingwb.core.interpolation import STATIC_AFTER
+    bm = ring_mesh()
+    rng = np.random.default_rng(3)
+    for _ in range(STATIC_AFTER + 1):
+        bm.size_at(5.0, 3.5)
+    assert bm.triangulation._sibson_static[2] is not None
+    uv = np.vstack([rng.random((2000, 2)) * [10, 4], bm.points[4:40],
+                    0.5 * (bm.points[4:40] + bm.points[5:41])])
+    scalar = np.array([bm.size_at(u, v) for u, v in uv])
+    np.testing.assert_allclose(scalar, bm.sizes_at(uv), rtol=1e-11)
