@@ -185,18 +185,36 @@ class _Proxy:
     def _reset(self):
         self._last_error = None
 
+    #: True after a cancelled build: the result is older than the properties
+    stale = False
+
     def mustExecute(self, obj):
-        return _dependency_touched(obj)
+        return bool(self.stale) or _dependency_touched(obj)
 
     def _run(self, obj, fn):
         """Run ``fn()`` remembering the exception for the make_* functions
-        (FreeCAD only keeps its message)."""
+        (FreeCAD only keeps its message).
+
+        A cancelled build is a user's choice, not an error: it keeps the
+        previous result, says so on the console and returns None instead of
+        raising (FreeCAD prints a traceback for anything raised in
+        ``execute``); the proxy is marked ``stale``, so that the next
+        recompute rebuilds it (``mustExecute``); :func:`_created` raises it
+        for the make_* functions."""
         self._last_error = None
         try:
-            return fn()
+            result = fn()
+        except api.BuildCancelled as exc:
+            self._last_error = exc
+            self.stale = True
+            FreeCAD.Console.PrintWarning("%s: %s; the previous result is kept\n"
+                                         % (obj.Label, exc))
+            return None
         except BaseException as exc:
             self._last_error = exc
             raise
+        self.stale = False
+        return result
 
 
 class SizingFieldProxy(_Proxy):
@@ -254,6 +272,8 @@ class SizingFieldProxy(_Proxy):
 
     def execute(self, obj):
         field = self._run(obj, lambda: self.build(obj))
+        if field is None:          # cancelled: the previous field stays
+            return
         # only a complete build replaces the previous field
         self.field = field
         s = field.summary()
@@ -373,6 +393,10 @@ class SizingMeshProxy(_Proxy):
             raise ValueError("%s: no Field linked" % obj.Label)
         if not is_field(field_obj):
             raise TypeError("%s: Field %s is not a SizingField" % (obj.Label, field_obj.Label))
+        if field_obj.Proxy.stale:
+            # its build was cancelled: meshing the older field would only
+            # redo the current mesh
+            raise api.BuildCancelled("%s was cancelled" % field_obj.Label)
         field = field_obj.Proxy.get_field(field_obj)
         report, cancel = _progress.hooks("Mesh %s" % obj.Label)
         try:
@@ -429,6 +453,9 @@ def _created(doc, title, create, check, undo=None):
         create(created)
         doc.recompute()
         for o in list(check) + list(created):
+            cancelled = getattr(getattr(o, "Proxy", None), "_last_error", None)
+            if isinstance(cancelled, api.BuildCancelled):
+                raise cancelled
             if not o.isValid():
                 exc = getattr(getattr(o, "Proxy", None), "_last_error", None)
                 if exc is None:

@@ -415,14 +415,17 @@ def test_cancel_keeps_previous_result(doc):
     f.GlobalSize = 2.0
     with progress.hooks_set(cancel=lambda: True):
         doc.recompute()
-        assert not f.isValid() and "cancelled" in f.getStatusString()
+        # cancelling is not an error: no exception (FreeCAD would print a
+        # traceback), the previous results stay, and both are marked stale
+        assert f.isValid() and f.Proxy.stale and m.Proxy.stale
         assert f.Proxy.field is built and m.Triangles == tris
         names = [o.Name for o in doc.Objects]
         with pytest.raises(api.BuildCancelled):
             O.make_sizing_mesh(f)
         assert [o.Name for o in doc.Objects] == names
     doc.recompute()
-    assert f.isValid() and m.Triangles > tris
+    assert f.isValid() and not f.Proxy.stale and not m.Proxy.stale
+    assert m.Triangles > tris
 
 
 def test_set_hooks_rejects_non_callables():

@@ -212,20 +212,6 @@ log("done")
 '''
 
 
-def _assert_clean_but_cancel(run):
-    """``run.assert_clean()``, except that after the "cancel" step FreeCAD
-    may print the traceback it gives every exception raised in a
-    FeaturePython ``execute``, here the expected BuildCancelled."""
-    head, sep, tail = run.output.partition(": cancel\n")
-    assert sep, "the cancel step never ran\n" + run.output
-    blocks = tail.split("Traceback (most recent call last):")[1:]
-    for b in blocks:
-        assert "sizingwb.api.BuildCancelled" in b.split("\n\n")[0], b
-    cleaned = type(run)(run.returncode, head + sep + tail.replace("Traceback", "[cancel]"),
-                        run.result, run.marker_seen)
-    cleaned.assert_clean()
-
-
 def _box_pixels(img0):
     return ~np.all(img0 > 245, axis=2)
 
@@ -243,7 +229,7 @@ def test_commands_in_the_gui(run_freecad, fc_user_home, repo_root, shared_models
     body = (BODY.replace("@MODEL@", repr(str(model))).replace("@OUTDIR@", repr(str(outdir)))
             .replace("@NAMES@", repr(NAMES)))
     run = run_freecad(body, home=fc_user_home, gui=True, timeout=300)
-    _assert_clean_but_cancel(run)
+    run.assert_clean()   # no traceback at all, the cancel included
     r = run.result
 
     # workbench: every command on the toolbar, with a tooltip and an icon that resolves
