@@ -95,9 +95,6 @@ def sibson_weights(tri, px, py):
             return [v], [1.0]
     if _on_hull_edge(tri, t0, px, py):
         return _barycentric(tri, t0, px, py)
-    cache = _static_cache(tri)
-    if cache is not None:
-        return cache.sibson(px, py, t0)
     cav, boundary = tri._cavity_with_boundary(t0, px, py)
     return sibson_from_cavity(tri, px, py, cav, boundary)
 
@@ -106,8 +103,8 @@ def sibson_value_static(tri, px, py, values):
     """Natural-neighbor value at (px, py) through the static cache, or None
     when the cache is not active yet or the query needs the general path
     (outside the hull, at a site, on a hull edge, degenerate fan)."""
-    state = getattr(tri, "_sibson_static", None)
-    if state is None or state[0] != tri._version or state[2] is None:
+    cache = _static_cache(tri)
+    if cache is None:
         return None
     t0 = tri.locate(px, py)
     if tri.is_ghost(t0) or _on_hull_edge(tri, t0, px, py):
@@ -117,7 +114,7 @@ def sibson_value_static(tri, px, py, values):
         v = tv[3 * t0 + i]
         if x[v] == px and y[v] == py:
             return values[v]
-    return state[2].value(px, py, t0, values)
+    return cache.value(px, py, t0, values)
 
 
 #: Queries on an unchanged triangulation before its per-triangle terms are
@@ -179,42 +176,14 @@ class _StaticSibson:
         self.r2 = r2.tolist()
         self.q = np.column_stack([q0, q1, q2]).ravel().tolist()
 
-    def sibson(self, px, py, t0):
-        tri = self.tri
-        tv, tn, x, y = tri._tv, tri._tn, tri._x, tri._y
-        ox, oy, r2, q = self.ox, self.oy, self.r2, self.q
-        inside = {t0}
-        stack = [t0]
-        edges = []
-        stolen = {}
-        while stack:
-            t = stack.pop()
-            b3 = 3 * t
-            for i in range(3):
-                v = tv[b3 + i]
-                stolen[v] = stolen.get(v, 0.0) + q[b3 + i]
-                nb = tn[b3 + i]
-                if nb in inside:
-                    continue
-                dx = px - ox[nb]
-                dy = py - oy[nb]
-                if dx * dx + dy * dy < r2[nb]:
-                    inside.add(nb)
-                    stack.append(nb)
-                else:
-                    edges.append((tv[b3 + (i + 1) % 3], tv[b3 + (i + 2) % 3]))
-        if not _subtract_new_fan(stolen, x, y, px, py, edges):
-            # the float circle test left out a triangle the query sits on the
-            # edge of, so the new fan is degenerate: take the exact path
-            cav, boundary = tri._cavity_with_boundary(t0, px, py)
-            return sibson_from_cavity(tri, px, py, cav, boundary)
-        return _normalized(stolen)
-
     def value(self, px, py, t0, values):
-        """Sum of Sibson weight x values[v] at (px, py): the same areas as
-        :meth:`sibson`, summed straight into two totals (no per-vertex table;
-        the clipping of rounding negatives per vertex is not needed for a
-        value).  None when the fan is degenerate (use :meth:`sibson`)."""
+        """Sum of Sibson weight x values[v] at (px, py), for a query strictly
+        inside the hull and not at a site: the areas of
+        :func:`sibson_from_cavity`, summed straight into two totals (no
+        per-vertex table; clipping rounding negatives per vertex is not
+        needed for a value).  None when the float circle test left out a
+        triangle the query sits on the edge of (a degenerate new fan): the
+        caller then takes the exact path."""
         tri = self.tri
         tv, tn, x, y = tri._tv, tri._tn, tri._x, tri._y
         ox, oy, r2, q = self.ox, self.oy, self.r2, self.q
@@ -573,7 +542,12 @@ class _Interpolator:
 
     def value(self, u, v):
         """Interpolated value at one uv point (fast scalar path); NaN outside."""
-        r = type(self)._scalar(self.tri, float(u), float(v))
+        u, v = float(u), float(v)
+        if self._method == "natural":
+            fast = sibson_value_static(self.tri, u, v, self._vals_list)
+            if fast is not None:
+                return fast
+        r = type(self)._scalar(self.tri, u, v)
         if r is None:
             return math.nan
         vals = self._vals_list

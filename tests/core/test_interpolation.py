@@ -275,25 +275,25 @@ def test_shared_triangulation_is_reused():
 
 
 def test_static_cache_path_matches_oracle_and_uncached(random_sites):
-    """Once a triangulation stops changing, per-triangle terms are cached;
-    that path must give the same Sibson coordinates."""
+    """Once a triangulation stops changing, per-triangle terms are cached
+    and values are summed straight from them; that path must agree with the
+    Voronoi oracle and with the uncached paths."""
     from sizingwb.core import interpolation as I
-    nn = NaturalNeighborInterpolator(random_sites, np.zeros(len(random_sites)))
+    vals = np.sin(5 * random_sites[:, 0]) + random_sites[:, 1]
+    nn = NaturalNeighborInterpolator(random_sites, vals)
     cache = I._StaticSibson(nn.tri)
     rng = np.random.default_rng(19)
     for q in 0.25 + 0.5 * rng.random((15, 2)):
-        t0 = nn.tri.locate(*q)
-        ids, w = cache.sibson(q[0], q[1], t0)
-        got = np.zeros(len(random_sites))
-        np.add.at(got, ids, w)
-        np.testing.assert_allclose(got, sibson_oracle(random_sites, q), atol=1e-9)
+        got = cache.value(q[0], q[1], nn.tri.locate(*q), vals.tolist())
+        assert got == pytest.approx(sibson_oracle(random_sites, q) @ vals, abs=1e-9)
     # the interpolator switches to the cache after STATIC_AFTER queries
-    vals = np.sin(5 * random_sites[:, 0]) + random_sites[:, 1]
-    nn = NaturalNeighborInterpolator(random_sites, vals)
     q = 0.2 + 0.6 * rng.random((I.STATIC_AFTER + 200, 2))
     got = np.array([nn.value(u, v) for u, v in q])
     assert nn.tri._sibson_static[2] is not None
     np.testing.assert_allclose(got, nn(q), atol=1e-12)
+    for (u, v), g in zip(q[-20:], got[-20:]):
+        ids, w = nn.weights(u, v)          # weights always take the exact path
+        assert g == pytest.approx(np.dot(w, vals[ids]), abs=1e-12)
 
 
 def test_static_cache_on_grid_lines_and_edges():
