@@ -64,16 +64,9 @@ def _length(value, what, allow_none=False):
 
 
 def estimate_edge_nodes(faces, size):
-    """Rough count of edge nodes at a uniform ``size``: sum of edge lengths / size."""
-    seen = []
-    total = 0.0
-    for f in faces:
-        for e in f.Edges:
-            if any(e.isSame(s) for s in seen[-64:]):
-                continue
-            seen.append(e)
-            total += e.Length
-    return total / size
+    """Rough count of edge nodes at a uniform ``size``: the faces' edge
+    lengths over ``size``, halved since an edge usually bounds two faces."""
+    return 0.5 * sum(e.Length for f in faces for e in f.Edges) / size
 
 
 class FaceSizing:
