@@ -400,9 +400,6 @@ class Delaunay:
         t0 = self.locate(px, py, start)
         if self._tv[3 * t0 + 2] != GHOST:
             self._check_duplicate(t0, px, py)
-        return self._grow_cavity(t0, px, py)
-
-    def _grow_cavity(self, t0, px, py):
         return self._cavity_with_boundary(t0, px, py)[0]
 
     def _cavity_with_boundary(self, t0, px, py):

@@ -12,8 +12,6 @@ sign guarantee: only the few entries the filter cannot certify go through
 the exact path.
 """
 
-import math
-
 import numpy as np
 
 _EPS = 2.0 ** -53
@@ -157,8 +155,3 @@ def incircle_batch(ax, ay, bx, by, cx, cy, dx, dy):
             det[i] = incircle_exact(ax[i], ay[i], bx[i], by[i], cx[i], cy[i],
                                     dx[i], dy[i])
     return det
-
-
-def is_finite_point(x, y):
-    """True when both coordinates are finite floats."""
-    return math.isfinite(x) and math.isfinite(y)
