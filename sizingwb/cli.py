@@ -118,7 +118,7 @@ def _node_sizes(result):
         if not len(nodes):
             continue
         bm = result.field.faces[fi].background
-        d = bm.sizes_at(np.clip(uv, (bm.bounds[0], bm.bounds[2]), (bm.bounds[1], bm.bounds[3])))
+        d = bm.sizes_at(bm.clamp(uv))
         unset = np.isnan(out[nodes])
         out[nodes[unset]] = d[unset]
     return out

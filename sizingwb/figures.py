@@ -106,9 +106,7 @@ def _contour_panel(ax, fs, levels, n=300, window=None, mesh_lw=0.3):
     from matplotlib.tri import Triangulation
     umin, umax, vmin, vmax = window or fs.background.bounds
     uu, vv = np.meshgrid(np.linspace(umin, umax, n), np.linspace(vmin, vmax, n))
-    uv = np.column_stack([uu.ravel(), vv.ravel()])
-    b = fs.background.bounds
-    uv = np.clip(uv, (b[0], b[2]), (b[1], b[3]))
+    uv = fs.background.clamp(np.column_stack([uu.ravel(), vv.ravel()]))
     d = fs.sizes_at(uv).reshape(uu.shape)
     inside = fs.domain.inside(uv).reshape(uu.shape)
     d = np.ma.masked_where(~inside, d)

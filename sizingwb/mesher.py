@@ -111,9 +111,7 @@ class MeshResult:
             pos, first = np.unique(pos, return_index=True)
             mid = 0.5 * (uv[le[first, 0]] + uv[le[first, 1]])
             bm = self.field.faces[fi].background
-            lo = (bm.bounds[0], bm.bounds[2])
-            hi = (bm.bounds[1], bm.bounds[3])
-            out[pos] = bm.sizes_at(np.clip(mid, lo, hi))
+            out[pos] = bm.sizes_at(bm.clamp(mid))
         return out
 
     def quality(self):
@@ -247,7 +245,7 @@ def _mesh_face(fs, **options):
         return bm.size_at(u, v)
 
     def sizes(uv):
-        return bm.sizes_at(np.clip(uv, [umin, vmin], [umax, vmax]))
+        return bm.sizes_at(bm.clamp(uv))
 
     loops = [lp.uv for lp in fs.boundary.loops]
     poles = [lp.pole for lp in fs.boundary.loops]

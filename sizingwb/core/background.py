@@ -221,6 +221,13 @@ class BackgroundMesh:
             weights = sibson_weights(self._tri, u, v)
         return self._interpolate(weights)
 
+    def clamp(self, uv):
+        """(m, 2) uv points moved onto the bounds where they lie outside
+        (for callers whose points may stray a hair off the box, such as
+        points on a boundary loop or edge midpoints)."""
+        umin, umax, vmin, vmax = self.bounds
+        return np.clip(np.asarray(uv, dtype=float), (umin, vmin), (umax, vmax))
+
     def sizes_at(self, uv, method=None):
         """Target sizes (world lengths) at (m, 2) uv points, vectorised."""
         method = self._method if method is None else self._check_method(method)
