@@ -18,9 +18,9 @@ import math
 import numpy as np
 
 from .delaunay import GHOST, Delaunay, DuplicatePointError
-from .interpolation import (barycentric_weights, interpolate_batch, sibson_from_cavity,
-                            sibson_value_static, sibson_weights, _on_hull_edge,
-                            _barycentric)
+from .interpolation import (SibsonGradient, barycentric_weights, interpolate_batch,
+                            sibson_from_cavity, sibson_value_static, sibson_weights,
+                            _on_hull_edge, _barycentric)
 
 __all__ = ["BackgroundMesh", "METHODS"]
 
@@ -76,6 +76,7 @@ class BackgroundMesh:
         self._sources = [CORNER] * 4
         self._corner_best = [math.inf] * 4
         self._array_cache = None
+        self._gradient = None
 
     # ------------------------------------------------------------ validation
     @staticmethod
@@ -140,11 +141,13 @@ class BackgroundMesh:
             if size < self._sizes[i]:
                 self._sizes[i] = size
                 self._array_cache = None
+                self._gradient = None
             return i
         self._sizes.append(size)
         self._sources.append(str(source))
         self._update_corners(u, v, size)
         self._array_cache = None
+        self._gradient = None
         return i
 
     def _weights_and_cavity(self, u, v, method):
@@ -203,6 +206,7 @@ class BackgroundMesh:
             self._sources.append(str(source))
             self._update_corners(u, v, size)
             self._array_cache = None
+            self._gradient = None
         return True
 
     # ------------------------------------------------------------ the sizing function
@@ -220,6 +224,25 @@ class BackgroundMesh:
                 return fast
             weights = sibson_weights(self._tri, u, v)
         return self._interpolate(weights)
+
+    def size_and_gradient(self, u, v):
+        """``(size, d size/du, d size/dv)`` of the natural-neighbor sizing
+        function at the uv point (u, v) (size in world length, derivatives per
+        uv unit), or None where it has no gradient: at a sizing vertex (the
+        interpolant is only continuous there) or on a degenerate query.
+
+        Meant for a background mesh that no longer changes (a face being
+        meshed): the first call after a change precomputes per-triangle
+        terms, about the cost of a few hundred queries.  Always natural
+        neighbor, whatever the default method.
+        """
+        u, v = float(u), float(v)
+        self._check_point(u, v)
+        self._require_vertices()
+        g = self._gradient
+        if g is None or g.version != self._tri._version:
+            g = self._gradient = SibsonGradient(self._tri, self._sizes)
+        return g(u, v)
 
     def clamp(self, uv):
         """(m, 2) uv points moved onto the bounds where they lie outside

@@ -225,6 +225,133 @@ class _StaticSibson:
         return acc / total
 
 
+class SibsonGradient:
+    """Natural-neighbor value *and gradient* at uv points, on a triangulation
+    that no longer changes and with fixed vertex values.
+
+    ``SibsonGradient(tri, values)(px, py)`` returns ``(f, df/du, df/dv)`` or
+    None where the interpolant has no gradient or the query needs the
+    general path: at a data site (Sibson's interpolant is only C0 there),
+    outside the convex hull or on a hull edge, or for a degenerate new fan.
+    The value is the sum of :meth:`_StaticSibson.value` (same cavity, same
+    float circle test; totals summed per triangle, so it equals the value
+    path to rounding, not bit for bit).
+
+    The gradient is exact (not a finite difference).  Write ``T`` for the
+    area of the query's Voronoi cell after its insertion and ``A_i`` for the
+    part of it taken from site i, so ``f = sum_i A_i f_i / T``.  Moving the
+    query p moves only the Voronoi edges between p and its natural
+    neighbors, so ``grad A_i = l_i (m_i - p) / |x_i - p|`` (l_i and m_i the
+    length and midpoint of the edge between the cells of p and of x_i) and
+
+        grad f = sum_i (f_i - f) grad A_i / T.
+
+    Each Voronoi edge of p joins the circumcenters of two new fan triangles
+    (one per cavity boundary edge), and its integral splits into one term
+    per end point, so every boundary edge contributes to its two end
+    vertices without pairing them up.
+    """
+
+    def __init__(self, tri, values):
+        st = _StaticSibson(tri)
+        tv, tn = tri._tv, tri._tn
+        q = st.q
+        n = len(tv) // 3
+        vals = [float(f) for f in values]
+        if len(vals) < tri.n_vertices:
+            raise ValueError("one value per vertex is needed")
+        qs, qv, rec = [], [], []
+        for t in range(n):
+            b = 3 * t
+            a0, a1, a2 = tv[b], tv[b + 1], tv[b + 2]
+            if st.r2[t] < 0.0 or min(a0, a1, a2) < 0:   # ghost or dead: never in a cavity
+                qs.append(0.0)
+                qv.append(0.0)
+            else:
+                qs.append(q[b] + q[b + 1] + q[b + 2])
+                qv.append(q[b] * vals[a0] + q[b + 1] * vals[a1] + q[b + 2] * vals[a2])
+            rec.append(((tn[b], a1, a2), (tn[b + 1], a2, a0), (tn[b + 2], a0, a1)))
+        self.tri = tri
+        self.version = tri._version
+        self.values = vals
+        self._qs, self._qv, self._rec = qs, qv, rec
+        self._circ = list(zip(st.ox, st.oy, st.r2))
+
+    def __call__(self, px, py):
+        tri = self.tri
+        if tri._version != self.version:
+            raise RuntimeError("the triangulation changed after SibsonGradient was built")
+        px, py = float(px), float(py)
+        t0 = tri.locate(px, py)
+        if tri.is_ghost(t0) or _on_hull_edge(tri, t0, px, py):
+            return None
+        x, y, tv = tri._x, tri._y, tri._tv
+        for i in range(3):
+            v = tv[3 * t0 + i]
+            if x[v] == px and y[v] == py:
+                return None
+        values = self.values
+        qs, qv, rec, circ = self._qs, self._qv, self._rec, self._circ
+        inside = {t0}
+        stack = [t0]
+        pop, push, add = stack.pop, stack.append, inside.add
+        total = acc = 0.0
+        gtx = gty = gax = gay = 0.0
+        while stack:
+            t = pop()
+            total += qs[t]
+            acc += qv[t]
+            for nb, e0, e1 in rec[t]:
+                if nb in inside:
+                    continue
+                ox, oy, r2 = circ[nb]
+                dx = px - ox
+                dy = py - oy
+                if dx * dx + dy * dy < r2:
+                    add(nb)
+                    push(nb)
+                    continue
+                # boundary edge e0 -> e1: new fan triangle (e0, e1, p), all
+                # relative to p; c its circumcenter
+                e0x, e0y = x[e0] - px, y[e0] - py
+                e1x, e1y = x[e1] - px, y[e1] - py
+                d = 2.0 * (e0x * e1y - e0y * e1x)
+                if d == 0.0:
+                    return None
+                l0 = e0x * e0x + e0y * e0y
+                l1 = e1x * e1x + e1y * e1y
+                cx = (e1y * l0 - e0y * l1) / d
+                cy = (e0x * l1 - e1x * l0) / d
+                w0 = e1x * (cy - e0y) - e1y * (cx - e0x)
+                w1 = e0x * (cy - e1y) - e0y * (cx - e1x)
+                f0, f1 = values[e0], values[e1]
+                total += w1 - w0
+                acc += w1 * f1 - w0 * f0
+                # Voronoi edge end point c: +term for e0 (start of its edge
+                # with p, counter-clockwise), -term for e1 (end of its edge).
+                # term = (r s + perp(r) s^2 / |r|^2) / (2 |r|^2), r = x_i - p,
+                # s = c x r (signed position of c along the edge, times |r|)
+                s0 = cy * e0x - cx * e0y
+                k0 = s0 * s0 / l0
+                h0 = 0.5 / l0
+                gx0 = (e0x * s0 - e0y * k0) * h0
+                gy0 = (e0y * s0 + e0x * k0) * h0
+                s1 = cy * e1x - cx * e1y
+                k1 = s1 * s1 / l1
+                h1 = 0.5 / l1
+                gx1 = (e1x * s1 - e1y * k1) * h1
+                gy1 = (e1y * s1 + e1x * k1) * h1
+                gtx += gx0 - gx1
+                gty += gy0 - gy1
+                gax += f0 * gx0 - f1 * gx1
+                gay += f0 * gy0 - f1 * gy1
+        f = acc / total
+        # total and acc carry 4x the areas (see _StaticSibson), the end
+        # point terms 1x: scale T accordingly
+        area = 0.25 * total
+        return f, (gax - f * gtx) / area, (gay - f * gty) / area
+
+
 def _subtract_new_fan(stolen, x, y, px, py, edges):
     """Subtract from ``stolen`` the area terms of the new fan (e0, e1, p) over
     the cavity boundary edges; False (nothing usable) when a fan triangle is
