@@ -1,0 +1,364 @@
+"""A lazily built, error-controlled cache of the sizing function over uv.
+
+The frontal mesher asks for the target size (a world length) at about four
+uv points per inserted point.  An exact natural-neighbor query walks the
+background mesh and sums over its cavity, which on a background mesh made of
+boundary sites only (long, skinny triangles) costs about 100 us in Python:
+the sizing function then dominates the meshing time.  This cache answers
+most queries from a quadtree over the uv box instead, in a couple of
+microseconds, and sends the others to the exact function.
+
+Leaves and error control
+    A leaf is a uv rectangle whose four corners hold the exact size and its
+    exact gradient (``size_grad``); inside it the cache returns
+    ``exp(bilinear(log h))``.  A node becomes a leaf only when
+
+    * the estimated error of that interpolant is at most ``tol`` (relative,
+      i.e. ``|log h_cache - log h| <= log(1 + tol)``).  The estimate compares
+      the exact directional derivatives at the corners with the slopes of
+      the bilinear interpolant: along an edge of the rectangle, the cubic
+      Hermite curve through the two end values and derivatives differs from
+      the straight line by at most ``4/27 (|a - m| + |b - m|)`` (``a``, ``b``
+      the end derivatives and ``m`` the slope, all times the edge length);
+      the estimate is the worst u edge plus the worst v edge.  A kink or a
+      steep change near a corner shows up as a derivative that disagrees
+      with the secant, which value checks at midpoints can miss;
+    * its longest side, measured in WORLD length with the surface metric
+      (``sqrt(E) du`` and ``sqrt(G) dv`` at the corners), is at most
+      ``max_leaf`` times the smallest corner size;
+    * for every sizing site (background vertex) in its closed box: the
+      bilinear interpolant reproduces the site's own size within ``tol`` and
+      the rectangle is at most ``site_leaf`` times that size (world).  The
+      natural-neighbor interpolant is smooth except at the sites (only C0
+      there), so a site is where a small feature hides; it is never smoothed
+      over by a rectangle large compared with its size (see "Sites" below).
+
+    Otherwise the node is split into four.  The corners are shared through
+    one table of exact values keyed by integer lattice coordinates, so a
+    refinement costs about one new exact evaluation per new rectangle.
+
+Exact fallback
+    A node becomes EXACT (every query inside goes to ``size``, the exact
+    function) when it fails the checks although it is already at most
+    ``min_leaf`` times its size (a steep boundary layer), when the error
+    estimate predicts that the leaves would have to be that small, when a
+    corner has no gradient and the node cannot be split further, or at the
+    maximum depth.  Queries outside the box go to ``size`` too.
+
+Laziness
+    Nothing is evaluated up front: a node is examined the first time a query
+    lands in it, and only the node holding the query is refined (its
+    siblings wait for their own queries).  The root is a grid of cells of
+    about ``max_leaf * hmax`` (world), so the tree is shallow.
+
+Sites
+    With ``sites`` (uv and size of the points where the sizing function is
+    not smooth), a site inside a rectangle is a check point (its exact size
+    is known for free) and it caps the rectangle at ``site_leaf`` times its
+    size.  A size-0.01 site in a size-1 region therefore lives in a leaf of
+    at most 0.02 (world) that must reproduce 0.01 at the site, and its cone
+    is refined by the gradient test around it; far from it, leaves grow to
+    ``max_leaf`` times the local size.  Leaving sites out of interpolated
+    leaves altogether would refine every boundary site (where the sizing
+    vertices sit) down to the exact fallback; a plate with 550 boundary
+    sites would need several thousand more exact evaluations.
+
+The interpolant is continuous inside a leaf; across leaves of different
+levels it may jump by up to about ``tol`` (hanging corners).
+"""
+
+import math
+
+__all__ = ["SizeCache", "DEFAULT_TOL"]
+
+#: Default relative tolerance of the cached sizes (see the module text).
+DEFAULT_TOL = 0.01
+
+UNBUILT, SPLIT, LEAF, EXACT = 0, 1, 2, 3
+_C427 = 4.0 / 27.0
+_NO_LEAF = (1.0, 0.0, 1.0, 0.0)  # an empty box: the fast path never matches
+
+
+class SizeCache:
+    """Callable ``cache(u, v) -> size`` (world length) at a uv point.
+
+    ``size(u, v)``: the exact sizing function (world length), used for the
+    fallback; the cache never changes what it returns.  ``size_grad(u, v)``:
+    ``(h, dh/du, dh/dv)`` exactly, or None where there is no gradient (at a
+    site).  ``bounds = (umin, umax, vmin, vmax)``: the uv box cached;
+    queries outside it go to ``size``.  ``metric(u, v) -> (E, F, G)``: the
+    first fundamental form, None when uv is world.  ``sites``: iterable of
+    ``(u, v, h)`` (uv and size of the points where the function is not
+    smooth), or None.  ``tol``, ``max_leaf``, ``min_leaf``, ``site_leaf``:
+    see the module text (sizes relative, lengths in world units).
+    ``hmax``/``hmin``: the largest/smallest size expected (world), for the
+    root grid and the depth; by default from the sites, else from a few
+    exact queries.
+    """
+
+    def __init__(self, size, size_grad, bounds, *, metric=None, sites=None,
+                 tol=DEFAULT_TOL, max_leaf=8.0, min_leaf=0.5, site_leaf=2.0,
+                 hmax=None, hmin=None, max_base=64, max_depth=24):
+        umin, umax, vmin, vmax = (float(b) for b in bounds)
+        if not (umax > umin and vmax > vmin):
+            raise ValueError(f"degenerate uv bounds {bounds!r}")
+        if not (0.0 < tol < 1.0):
+            raise ValueError(f"tol must be in (0, 1), got {tol!r}")
+        if not (0.0 < min_leaf < max_leaf):
+            raise ValueError("need 0 < min_leaf < max_leaf")
+        self.size = size
+        self.size_grad = size_grad
+        self.bounds = (umin, umax, vmin, vmax)
+        self.metric = metric
+        self.tol = tol
+        self._ltol = math.log1p(tol)
+        self.max_leaf = float(max_leaf)
+        self.min_leaf = float(min_leaf)
+        self.site_leaf = float(site_leaf)
+        eu, ev = 1e-9 * (umax - umin), 1e-9 * (vmax - vmin)
+        site_list = []
+        if sites is not None:
+            for su, sv, sh in sites:
+                su, sv, sh = float(su), float(sv), float(sh)
+                if (umin - eu <= su <= umax + eu and vmin - ev <= sv <= vmax + ev
+                        and sh > 0.0):
+                    site_list.append((su, sv, sh, math.log(sh)))
+        if hmax is None or hmin is None:
+            hs = [s[2] for s in site_list]
+            if not hs:
+                hs = [float(size(umin + (umax - umin) * a, vmin + (vmax - vmin) * b))
+                      for a in (0.25, 0.5, 0.75) for b in (0.25, 0.5, 0.75)]
+            hmax = max(hs) if hmax is None else float(hmax)
+            hmin = min(hs) if hmin is None else float(hmin)
+        if not (0.0 < hmin <= hmax < math.inf):
+            raise ValueError(f"bad size range hmin={hmin!r}, hmax={hmax!r}")
+        # root grid: cells of about max_leaf * hmax in world length
+        wu, wv = self._world_extent()
+        cell = self.max_leaf * hmax
+        nbu = min(max_base, max(1, math.ceil(wu / cell)))
+        nbv = min(max_base, max(1, math.ceil(wv / cell)))
+        depth = 1
+        base_w = max(wu / nbu, wv / nbv)
+        while base_w / (1 << depth) > 0.5 * self.min_leaf * hmin and depth < max_depth:
+            depth += 1
+        self.nbu, self.nbv, self.depth = nbu, nbv, depth
+        self._fu = (umax - umin) / (nbu << depth)   # uv step of the finest lattice
+        self._fv = (vmax - vmin) / (nbv << depth)
+        self._ibu = nbu / (umax - umin)
+        self._ibv = nbv / (vmax - vmin)
+        self._kstride = (nbv << depth) + 1
+        nb = nbu * nbv
+        self._kind = [UNBUILT] * nb
+        self._child = [0] * nb          # first child id (SPLIT) or leaf data (LEAF)
+        self._mu = [0.0] * nb
+        self._mv = [0.0] * nb
+        self._info = [(i << depth, j << depth, 0) for j in range(nbv) for i in range(nbu)]
+        buckets = [[] for _ in range(nb)]
+        for s in site_list:
+            i0 = max(0, int((s[0] - eu - umin) * self._ibu))
+            i1 = min(nbu - 1, int((s[0] + eu - umin) * self._ibu))
+            j0 = max(0, int((s[1] - ev - vmin) * self._ibv))
+            j1 = min(nbv - 1, int((s[1] + ev - vmin) * self._ibv))
+            for j in range(j0, j1 + 1):
+                for i in range(i0, i1 + 1):
+                    buckets[j * nbu + i].append(s)
+        self._sites = [b or None for b in buckets]
+        self._eps = (eu, ev)
+        self._lattice = {}
+        self._last = _NO_LEAF
+        self.n_grad = 0        # exact value + gradient evaluations (corners)
+        self.n_fallback = 0    # queries answered by the exact function
+        self.n_leaves = 0
+        self.n_exact_nodes = 0
+
+    # ------------------------------------------------------------ geometry
+    def _metric_at(self, u, v):
+        if self.metric is None:
+            return 1.0, 1.0
+        e, _, g = self.metric(u, v)
+        return math.sqrt(e if e > 0.0 else 0.0), math.sqrt(g if g > 0.0 else 0.0)
+
+    def _world_extent(self):
+        """Longest world length of a u line and of a v line over the box
+        (trapezoid sums of sqrt(E) du and sqrt(G) dv on a 9 x 9 sample)."""
+        umin, umax, vmin, vmax = self.bounds
+        n = 9
+        us = [umin + (umax - umin) * k / (n - 1) for k in range(n)]
+        vs = [vmin + (vmax - vmin) * k / (n - 1) for k in range(n)]
+        m = [[self._metric_at(u, v) for u in us] for v in vs]
+        du, dv = (umax - umin) / (n - 1), (vmax - vmin) / (n - 1)
+        wu = max(sum(0.5 * (row[k][0] + row[k + 1][0]) * du for k in range(n - 1))
+                 for row in m)
+        wv = max(sum(0.5 * (m[k][i][1] + m[k + 1][i][1]) * dv for k in range(n - 1))
+                 for i in range(n))
+        return wu, wv
+
+    def _corner(self, I, J):
+        """(log h, dlog h/du, dlog h/dv, sqrt E, sqrt G) at lattice point
+        (I, J), or None where the exact function has no gradient."""
+        key = I * self._kstride + J
+        lat = self._lattice
+        if key in lat:
+            return lat[key]
+        umin, umax, vmin, vmax = self.bounds
+        u = umin + I * self._fu
+        v = vmin + J * self._fv
+        if u > umax:
+            u = umax
+        if v > vmax:
+            v = vmax
+        self.n_grad += 1
+        r = self.size_grad(u, v)
+        out = None
+        if r is not None:
+            h, hu, hv = r
+            if h > 0.0 and math.isfinite(h) and math.isfinite(hu) and math.isfinite(hv):
+                se, sg = self._metric_at(u, v)
+                out = (math.log(h), hu / h, hv / h, se, sg)
+        lat[key] = out
+        return out
+
+    # ------------------------------------------------------------ building
+    def _split(self, node, I0, J0, lev, n, sites):
+        kind = self._kind
+        first = len(kind)
+        h = n >> 1
+        umin, vmin = self.bounds[0], self.bounds[2]
+        fu, fv = self._fu, self._fv
+        eu, ev = self._eps
+        kind[node] = SPLIT
+        self._child[node] = first
+        self._mu[node] = umin + (I0 + h) * fu
+        self._mv[node] = vmin + (J0 + h) * fv
+        for b in (0, 1):
+            for a in (0, 1):
+                I, J = I0 + a * h, J0 + b * h
+                kind.append(UNBUILT)
+                self._child.append(0)
+                self._mu.append(0.0)
+                self._mv.append(0.0)
+                self._info.append((I, J, lev + 1))
+                inner = None
+                if sites:
+                    u0, v0 = umin + I * fu, vmin + J * fv
+                    u1, v1 = u0 + h * fu, v0 + h * fv
+                    inner = [s for s in sites
+                             if u0 - eu <= s[0] <= u1 + eu and v0 - ev <= s[1] <= v1 + ev]
+                self._sites.append(inner or None)
+
+    def _exact(self, node):
+        self._kind[node] = EXACT
+        self.n_exact_nodes += 1
+
+    def _build(self, node):
+        """Decide what ``node`` is: a leaf, split, or exact (module text)."""
+        I0, J0, lev = self._info[node]
+        n = 1 << (self.depth - lev)
+        umin, vmin = self.bounds[0], self.bounds[2]
+        du, dv = n * self._fu, n * self._fv
+        u0, v0 = umin + I0 * self._fu, vmin + J0 * self._fv
+        sites = self._sites[node]
+        bottom = n < 2
+        min_leaf = self.min_leaf
+        if sites:
+            hs = min(s[2] for s in sites)
+            w = 0.0
+            for u, v in ((u0, v0), (u0 + du, v0), (u0, v0 + dv), (u0 + du, v0 + dv)):
+                se, sg = self._metric_at(u, v)
+                w = max(w, se * du, sg * dv)
+            if w > self.site_leaf * hs:
+                if bottom or w <= min_leaf * hs:
+                    self._exact(node)
+                else:
+                    self._split(node, I0, J0, lev, n, sites)
+                return
+        corner = self._corner
+        c00 = corner(I0, J0)
+        c10 = corner(I0 + n, J0)
+        c01 = corner(I0, J0 + n)
+        c11 = corner(I0 + n, J0 + n)
+        if c00 is None or c10 is None or c01 is None or c11 is None:
+            if bottom:
+                self._exact(node)
+            else:
+                self._split(node, I0, J0, lev, n, sites)
+            return
+        f00, f10, f01, f11 = c00[0], c10[0], c01[0], c11[0]
+        w = max(c00[3] * du, c10[3] * du, c01[3] * du, c11[3] * du,
+                c00[4] * dv, c10[4] * dv, c01[4] * dv, c11[4] * dv)
+        hmin = math.exp(min(f00, f10, f01, f11))
+        # Hermite-vs-secant error estimate along the four edges (log h)
+        m = f10 - f00
+        eb = abs(c00[1] * du - m) + abs(c10[1] * du - m)
+        m = f11 - f01
+        et = abs(c01[1] * du - m) + abs(c11[1] * du - m)
+        m = f01 - f00
+        el = abs(c00[2] * dv - m) + abs(c01[2] * dv - m)
+        m = f11 - f10
+        er = abs(c10[2] * dv - m) + abs(c11[2] * dv - m)
+        err = _C427 * (max(eb, et) + max(el, er))
+        a, b, c, d = f00, f10 - f00, f01 - f00, f11 - f10 - f01 + f00
+        if sites:
+            for su, sv, _, lh in sites:
+                s = (su - u0) / du
+                t = (sv - v0) / dv
+                e = abs(lh - (a + b * s + t * (c + d * s)))
+                if e > err:
+                    err = e
+        ltol = self._ltol
+        if err <= ltol and w <= self.max_leaf * hmin:
+            self._kind[node] = LEAF
+            self._child[node] = (u0, u0 + du, v0, v0 + dv, 1.0 / du, 1.0 / dv, a, b, c, d)
+            self.n_leaves += 1
+            return
+        if bottom or w <= min_leaf * hmin:
+            self._exact(node)
+            return
+        if err > ltol:
+            # the estimate shrinks about 4x per level: if the leaves would
+            # end up below min_leaf x size, answer this node exactly now
+            levels = math.ceil(0.5 * math.log2(err / ltol))
+            if w < min_leaf * hmin * (1 << min(levels, 60)):
+                self._exact(node)
+                return
+        self._split(node, I0, J0, lev, n, sites)
+
+    # ------------------------------------------------------------ queries
+    def __call__(self, u, v):
+        """Target size (world length) at the uv point (u, v)."""
+        L = self._last
+        if L[0] <= u <= L[1] and L[2] <= v <= L[3]:
+            s = (u - L[0]) * L[4]
+            return math.exp(L[6] + s * L[7] + (v - L[2]) * L[5] * (L[8] + s * L[9]))
+        umin, umax, vmin, vmax = self.bounds
+        if not (umin <= u <= umax and vmin <= v <= vmax):
+            self.n_fallback += 1
+            return self.size(u, v)
+        i = int((u - umin) * self._ibu)
+        if i >= self.nbu:
+            i = self.nbu - 1
+        j = int((v - vmin) * self._ibv)
+        if j >= self.nbv:
+            j = self.nbv - 1
+        node = j * self.nbu + i
+        kind, child, mu, mv = self._kind, self._child, self._mu, self._mv
+        while True:
+            k = kind[node]
+            if k == SPLIT:
+                node = child[node] + (u >= mu[node]) + 2 * (v >= mv[node])
+            elif k == LEAF:
+                L = self._last = child[node]
+                s = (u - L[0]) * L[4]
+                return math.exp(L[6] + s * L[7] + (v - L[2]) * L[5] * (L[8] + s * L[9]))
+            elif k == EXACT:
+                self.n_fallback += 1
+                return self.size(u, v)
+            else:
+                self._build(node)
+
+    def stats(self):
+        """Counters: exact gradient evaluations, fallback queries, leaves,
+        exact nodes, nodes."""
+        return dict(cache_exact_grad=self.n_grad, cache_fallback=self.n_fallback,
+                    cache_leaves=self.n_leaves, cache_exact_nodes=self.n_exact_nodes,
+                    cache_nodes=len(self._kind))
