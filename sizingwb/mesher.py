@@ -247,10 +247,20 @@ def _mesh_face(fs, **options):
     def sizes(uv):
         return bm.sizes_at(bm.clamp(uv))
 
+    size_grad = sites = None
+    if bm.interpolation == "natural":
+        def size_grad(u, v):
+            u = umin if u < umin else (umax if u > umax else u)
+            v = vmin if v < vmin else (vmax if v > vmax else v)
+            return bm.size_and_gradient(u, v)
+        # the sizing vertices (the four corner nodes lie outside the box)
+        sites = np.column_stack([bm.points[4:], bm.sizes[4:]])
+
     loops = [lp.uv for lp in fs.boundary.loops]
     poles = [lp.pole for lp in fs.boundary.loops]
     domain = Domain(loops, size=size, metric=fs.domain.metric, sizes=sizes,
-                    xyz=fs.domain.xyz, pole_segments=poles)
+                    xyz=fs.domain.xyz, pole_segments=poles, size_grad=size_grad,
+                    size_sites=sites)
     return triangulate(domain, **options)
 
 

@@ -19,6 +19,9 @@ Riemannian parametric-space meshing of Tristano, Owen & Canann 1998):
    test. Points outside the domain or too close (metric) to a vertex or a
    boundary segment are rejected. The mesh is valid after every step, so
    there is no leftover polygon; the loop terminates (see ``frontal``).
+   Size queries go through a lazily built, error-controlled cache of the
+   sizing function (``sizecache``) when the domain offers the gradient
+   (``Domain.size_grad``); ``size_cache=False`` asks the exact function.
 4. Optimisation (``optimize``): quality-driven edge swaps and metric
    ideal-point smoothing, measured on world triangles when ``xyz`` is given;
    boundary nodes never move.
@@ -41,6 +44,7 @@ from .kernel import TriMesh, BoundaryRecoveryError
 from .metricfield import MetricGrid
 from .frontal import FrontalMesher
 from .optimize import Optimizer
+from .sizecache import DEFAULT_TOL, SizeCache
 
 __all__ = ["Domain", "TriangulationResult", "triangulate",
            "BoundaryRecoveryError", "signed_area"]
@@ -63,7 +67,7 @@ class TriangulationResult:
 
 def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
                 max_points=None, metric_grid=65, growth=2.0,
-                boundary_factor=1.2):
+                boundary_factor=1.2, size_cache=True, size_tol=DEFAULT_TOL):
     """Mesh ``domain`` (a :class:`Domain`); returns a TriangulationResult.
 
     ``limit``: a triangle whose metric circumradius is below ``limit`` times
@@ -74,6 +78,10 @@ def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
     to the front edge length (a gradation limit), None for none.
     ``boundary_factor``: the size used at a boundary node is capped at this
     multiple of the mean metric length of its segments (None: no cap).
+    ``size_cache``: answer the interior size queries from a
+    :class:`~.sizecache.SizeCache` (relative tolerance ``size_tol``) when
+    the domain gives ``size_grad``; False queries ``domain.size`` exactly
+    (boundary node sizes are always exact).
     Raises ValueError/TypeError for bad input (see ``Domain.check``) and
     ``BoundaryRecoveryError`` (a ValueError) for crossing boundary loops.
     """
@@ -145,6 +153,18 @@ def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
                 cap = boundary_factor * seglen[w] / segcnt[w]
                 if 0.0 < cap < H[w]:
                     H[w] = cap
+    size = domain.size
+    cache = None
+    if size_cache and domain.size_grad is not None:
+        hs = list(H)
+        if domain.size_sites is not None and len(domain.size_sites):
+            hs += domain.size_sites[:, 2].tolist()
+        cache = SizeCache(domain.size, domain.size_grad,
+                          (u0 - pad, u1 + pad, v0 - pad, v1 + pad),
+                          metric=None if grid.constant else grid.at,
+                          sites=domain.size_sites, tol=size_tol,
+                          hmax=max(hs), hmin=min(hs))
+        size = cache
     H += [1.0] * 4  # box corners (outside the domain, never used)
     if max_points is None:
         # estimate the element count from boundary sizes; the cap is generous
@@ -152,7 +172,7 @@ def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
         area_w = _world_area_estimate(grid, nodes_uv, domain.area())
         max_points = int(50 * area_w / (0.433 * hmin * hmin)) + 10 * nb + 1000
         max_points = min(max_points, 20_000_000)
-    front = FrontalMesher(mesh, inside, domain.size, grid, H, poles=poles,
+    front = FrontalMesher(mesh, inside, size, grid, H, poles=poles,
                           limit=limit, max_points=max_points, growth=growth)
     fstats = front.run()
     t2 = time.perf_counter()
@@ -173,6 +193,8 @@ def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
     uv = np.concatenate([uv[:nb], uv[nb + 4:]])
     uv[:nb] = nodes_uv  # boundary nodes exactly as given
     stats = dict(fstats)
+    if cache is not None:
+        stats.update(cache.stats())
     stats.update(ostats)
     stats.update(time_cdt=t1 - t0, time_front=t2 - t1, time_optimise=t3 - t2,
                  time_total=t3 - t0, n_points=len(uv), n_triangles=len(tri))

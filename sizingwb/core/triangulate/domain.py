@@ -48,6 +48,16 @@ class Domain:
     xyz
         optional ``xyz(uv (m, 2)) -> (m, 3)`` world points; when given, the
         optimisation measures element quality on the world triangles.
+    size_grad
+        optional ``size_grad(u, v) -> (h, dh/du, dh/dv)``: the same sizing
+        function with its exact gradient (per uv unit), or None at points
+        where it has none. When given, the triangulator answers its size
+        queries from an error-controlled cache built from it (see
+        ``sizecache``); without it every query goes to ``size``.
+    size_sites
+        optional (k, 3) array of (u, v, h): the points where the sizing
+        function is not smooth (the sizing vertices of a background mesh) and
+        their sizes; the cache never smooths over them (see ``sizecache``).
     pole_segments
         optional, one sequence of booleans per loop; ``pole_segments[i][j]``
         marks the segment from node j to node j + 1 of loop i as a pole (all
@@ -62,6 +72,8 @@ class Domain:
     sizes: Optional[Callable] = None
     xyz: Optional[Callable] = None
     pole_segments: Optional[Sequence] = None
+    size_grad: Optional[Callable] = None
+    size_sites: Optional[object] = None
     _checked: bool = field(default=False, init=False, repr=False)
 
     def check(self):
@@ -72,7 +84,7 @@ class Domain:
         """
         if not callable(self.size):
             raise TypeError("Domain.size must be a callable size(u, v) -> float")
-        for name in ("metric", "sizes", "xyz"):
+        for name in ("metric", "sizes", "xyz", "size_grad"):
             f = getattr(self, name)
             if f is not None and not callable(f):
                 raise TypeError(f"Domain.{name} must be callable or None")
@@ -106,6 +118,12 @@ class Domain:
             raise ValueError("boundary nodes must be distinct in uv "
                              "(a seam appears as two different uv copies)")
         self.loops = loops
+        if self.size_sites is not None:
+            sites = np.asarray(self.size_sites, dtype=float)
+            if sites.ndim != 2 or sites.shape[1] != 3 or not np.all(np.isfinite(sites)):
+                raise ValueError("Domain.size_sites must be a finite (k, 3) array "
+                                 "of (u, v, size)")
+            self.size_sites = sites
         if self.pole_segments is None:
             self.pole_segments = [np.zeros(len(a), dtype=bool) for a in loops]
         else:
