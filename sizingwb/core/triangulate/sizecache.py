@@ -75,8 +75,30 @@ __all__ = ["SizeCache", "DEFAULT_TOL"]
 DEFAULT_TOL = 0.01
 
 UNBUILT, SPLIT, LEAF, EXACT = 0, 1, 2, 3
+#: Sites within this fraction of a node's larger uv side count as near it.
+NEAR = 0.5
 _C427 = 4.0 / 27.0
 _NO_LEAF = (1.0, 0.0, 1.0, 0.0)  # an empty box: the fast path never matches
+
+
+def _edge_error(p, q, kinked):
+    """Largest deviation from the secant along an edge whose end
+    derivatives differ from it by p (start) and -q (end), all in units of
+    the secant's rise over the edge.
+
+    A smooth profile is estimated by the cubic Hermite curve through the
+    end data: at most 4/27 (|p| + |q|).  Near a cone (``kinked``) the
+    profile may bend at one point: a convex or concave profile stays under
+    its two end tangents, which meet p q / (p + q) off the secant; that is
+    up to 1.7 times more."""
+    e = _C427 * (abs(p) + abs(q))
+    if kinked and p * q > 0.0:
+        t = p * q / (p + q)
+        if t < 0.0:
+            t = -t
+        if t > e:
+            return t
+    return e
 
 
 class SizeCache:
@@ -153,16 +175,8 @@ class SizeCache:
         self._mu = [0.0] * nb
         self._mv = [0.0] * nb
         self._info = [(i << depth, j << depth, 0) for j in range(nbv) for i in range(nbu)]
-        buckets = [[] for _ in range(nb)]
-        for s in site_list:
-            i0 = max(0, int((s[0] - eu - umin) * self._ibu))
-            i1 = min(nbu - 1, int((s[0] + eu - umin) * self._ibu))
-            j0 = max(0, int((s[1] - ev - vmin) * self._ibv))
-            j1 = min(nbv - 1, int((s[1] + ev - vmin) * self._ibv))
-            for j in range(j0, j1 + 1):
-                for i in range(i0, i1 + 1):
-                    buckets[j * nbu + i].append(s)
-        self._sites = [b or None for b in buckets]
+        self._all_sites = site_list
+        self._sites = [None] * nb       # sites near the node (see _near), lazily
         self._eps = (eu, ev)
         self._lattice = {}
         self._last = _NO_LEAF
@@ -219,13 +233,21 @@ class SizeCache:
         return out
 
     # ------------------------------------------------------------ building
+    def _near(self, sites, u0, v0, du, dv):
+        """The sites within the box expanded by NEAR x its larger uv side
+        on every side (isotropic in uv, where the natural-neighbor
+        interpolant lives: a site's cone has the uv scale of its distance)."""
+        r = NEAR * (du if du > dv else dv)
+        a, b, c, d = u0 - r, u0 + du + r, v0 - r, v0 + dv + r
+        out = [s for s in sites if a <= s[0] <= b and c <= s[1] <= d]
+        return out or None
+
     def _split(self, node, I0, J0, lev, n, sites):
         kind = self._kind
         first = len(kind)
         h = n >> 1
         umin, vmin = self.bounds[0], self.bounds[2]
         fu, fv = self._fu, self._fv
-        eu, ev = self._eps
         kind[node] = SPLIT
         self._child[node] = first
         self._mu[node] = umin + (I0 + h) * fu
@@ -238,13 +260,9 @@ class SizeCache:
                 self._mu.append(0.0)
                 self._mv.append(0.0)
                 self._info.append((I, J, lev + 1))
-                inner = None
-                if sites:
-                    u0, v0 = umin + I * fu, vmin + J * fv
-                    u1, v1 = u0 + h * fu, v0 + h * fv
-                    inner = [s for s in sites
-                             if u0 - eu <= s[0] <= u1 + eu and v0 - ev <= s[1] <= v1 + ev]
-                self._sites.append(inner or None)
+                self._sites.append(
+                    self._near(sites, umin + I * fu, vmin + J * fv, h * fu, h * fv)
+                    if sites else None)
 
     def _exact(self, node):
         self._kind[node] = EXACT
@@ -257,7 +275,15 @@ class SizeCache:
         umin, vmin = self.bounds[0], self.bounds[2]
         du, dv = n * self._fu, n * self._fv
         u0, v0 = umin + I0 * self._fu, vmin + J0 * self._fv
-        sites = self._sites[node]
+        if lev == 0:
+            self._sites[node] = self._near(self._all_sites, u0, v0, du, dv)
+        near = self._sites[node]
+        sites = None
+        if near:
+            eu, ev = self._eps
+            u1, v1 = u0 + du, v0 + dv
+            sites = [s for s in near
+                     if u0 - eu <= s[0] <= u1 + eu and v0 - ev <= s[1] <= v1 + ev]
         bottom = n < 2
         min_leaf = self.min_leaf
         if sites:
@@ -270,7 +296,7 @@ class SizeCache:
                 if bottom or w <= min_leaf * hs:
                     self._exact(node)
                 else:
-                    self._split(node, I0, J0, lev, n, sites)
+                    self._split(node, I0, J0, lev, n, near)
                 return
         corner = self._corner
         c00 = corner(I0, J0)
@@ -281,31 +307,45 @@ class SizeCache:
             if bottom:
                 self._exact(node)
             else:
-                self._split(node, I0, J0, lev, n, sites)
+                self._split(node, I0, J0, lev, n, near)
             return
         f00, f10, f01, f11 = c00[0], c10[0], c01[0], c11[0]
         w = max(c00[3] * du, c10[3] * du, c01[3] * du, c11[3] * du,
                 c00[4] * dv, c10[4] * dv, c01[4] * dv, c11[4] * dv)
         hmin = math.exp(min(f00, f10, f01, f11))
-        # Hermite-vs-secant error estimate along the four edges (log h)
-        m = f10 - f00
-        eb = abs(c00[1] * du - m) + abs(c10[1] * du - m)
-        m = f11 - f01
-        et = abs(c01[1] * du - m) + abs(c11[1] * du - m)
-        m = f01 - f00
-        el = abs(c00[2] * dv - m) + abs(c01[2] * dv - m)
-        m = f11 - f10
-        er = abs(c10[2] * dv - m) + abs(c11[2] * dv - m)
-        err = _C427 * (max(eb, et) + max(el, er))
         a, b, c, d = f00, f10 - f00, f01 - f00, f11 - f10 - f01 + f00
-        if sites:
-            for su, sv, _, lh in sites:
+        ltol = self._ltol
+        # sites: inside, the leaf must reproduce a site's own size; nearby,
+        # the first-order Taylor model of the nearest corner must reach it
+        # (a site that does not fit marks a cone whose kink may hide
+        # between the corners)
+        esite = 0.0
+        if near:
+            for su, sv, _, lh in near:
                 s = (su - u0) / du
                 t = (sv - v0) / dv
-                e = abs(lh - (a + b * s + t * (c + d * s)))
-                if e > err:
-                    err = e
-        ltol = self._ltol
+                if -1e-9 <= s <= 1.0 + 1e-9 and -1e-9 <= t <= 1.0 + 1e-9:
+                    e = abs(lh - (a + b * s + t * (c + d * s)))
+                else:
+                    cc = (c00 if t < 0.5 else c01) if s < 0.5 else (c10 if t < 0.5 else c11)
+                    e = abs(lh - (cc[0] + cc[1] * (su - u0 - (s >= 0.5) * du)
+                                  + cc[2] * (sv - v0 - (t >= 0.5) * dv)))
+                if e > esite:
+                    esite = e
+        # edge estimates (log h): p = a - m and q = m - b, the corner
+        # derivatives against the secant, times the edge length
+        kinked = esite > 0.25 * ltol
+        m = f10 - f00
+        eb = _edge_error(c00[1] * du - m, m - c10[1] * du, kinked)
+        m = f11 - f01
+        et = _edge_error(c01[1] * du - m, m - c11[1] * du, kinked)
+        m = f01 - f00
+        el = _edge_error(c00[2] * dv - m, m - c01[2] * dv, kinked)
+        m = f11 - f10
+        er = _edge_error(c10[2] * dv - m, m - c11[2] * dv, kinked)
+        err = max(eb, et) + max(el, er)
+        if esite > err:
+            err = esite
         if err <= ltol and w <= self.max_leaf * hmin:
             self._kind[node] = LEAF
             self._child[node] = (u0, u0 + du, v0, v0 + dv, 1.0 / du, 1.0 / dv, a, b, c, d)
@@ -321,7 +361,7 @@ class SizeCache:
             if w < min_leaf * hmin * (1 << min(levels, 60)):
                 self._exact(node)
                 return
-        self._split(node, I0, J0, lev, n, sites)
+        self._split(node, I0, J0, lev, n, near)
 
     # ------------------------------------------------------------ queries
     def __call__(self, u, v):
