@@ -313,3 +313,47 @@ def test_static_cache_on_grid_lines_and_edges():
         assert nn.value(u, v) == pytest.approx(2 * u - v + 3.0, abs=1e-10)
         ids, w = nn.weights(u, v)
         assert abs(w.sum() - 1.0) < 1e-12 and (w >= 0).all()
+
+
+# ---------------------------------------------------------------- gradient
+def test_sibson_gradient_values_match_value_path_and_finite_differences(random_sites):
+    """SibsonGradient gives the same value as the static value path and an
+    exact gradient: central differences agree to their own truncation."""
+    from sizingwb.core import interpolation as I
+    vals = np.sin(5 * random_sites[:, 0]) + random_sites[:, 1] ** 2 + 2.0
+    nn = NaturalNeighborInterpolator(random_sites, vals)
+    grad = I.SibsonGradient(nn.tri, vals)
+    cache = I._StaticSibson(nn.tri)
+    vl = vals.tolist()
+    rng = np.random.default_rng(21)
+    eps = 1e-6
+    checked = 0
+    for u, v in 0.25 + 0.5 * rng.random((200, 2)):
+        f, fu, fv = grad(u, v)
+        assert f == pytest.approx(cache.value(u, v, nn.tri.locate(u, v), vl), rel=1e-12)
+        du = (cache.value(u + eps, v, nn.tri.locate(u + eps, v), vl)
+              - cache.value(u - eps, v, nn.tri.locate(u - eps, v), vl)) / (2 * eps)
+        dv = (cache.value(u, v + eps, nn.tri.locate(u, v + eps), vl)
+              - cache.value(u, v - eps, nn.tri.locate(u, v - eps), vl)) / (2 * eps)
+        scale = 1.0 + np.hypot(fu, fv)
+        assert abs(fu - du) < 1e-5 * scale and abs(fv - dv) < 1e-5 * scale
+        checked += 1
+    assert checked == 200
+
+
+def test_sibson_gradient_reproduces_linear_functions_and_refuses_sites(random_sites):
+    """Sibson's interpolant reproduces linear data, so its gradient is the
+    data's slope everywhere in the hull; at a site there is no gradient."""
+    from sizingwb.core import interpolation as I
+    vals = 3.0 - 2.0 * random_sites[:, 0] + 0.5 * random_sites[:, 1]
+    nn = NaturalNeighborInterpolator(random_sites, vals)
+    grad = I.SibsonGradient(nn.tri, vals)
+    q = 0.2 + 0.6 * np.random.default_rng(22).random((100, 2))
+    q = q[np.isfinite(nn(q))]            # inside the convex hull
+    assert len(q) > 90
+    for u, v in q:
+        f, fu, fv = grad(u, v)
+        assert f == pytest.approx(3.0 - 2.0 * u + 0.5 * v, abs=1e-12)
+        assert fu == pytest.approx(-2.0, abs=1e-9) and fv == pytest.approx(0.5, abs=1e-9)
+    assert grad(*random_sites[7]) is None
+    assert grad(-5.0, -5.0) is None      # outside the convex hull
