@@ -249,7 +249,9 @@ class SibsonGradient:
     Each Voronoi edge of p joins the circumcenters of two new fan triangles
     (one per cavity boundary edge), and its integral splits into one term
     per end point, so every boundary edge contributes to its two end
-    vertices without pairing them up.
+    vertices without pairing them up: relative to p, with the edge's
+    circumcenter c = x_i / 2 + t_i perp(x_i), the term is
+    +-(t_i / 2) (c + x_i / 2).
     """
 
     def __init__(self, tri, values):
@@ -312,39 +314,42 @@ class SibsonGradient:
                     push(nb)
                     continue
                 # boundary edge e0 -> e1: new fan triangle (e0, e1, p), all
-                # relative to p; c its circumcenter
-                e0x, e0y = x[e0] - px, y[e0] - py
-                e1x, e1y = x[e1] - px, y[e1] - py
-                d = 2.0 * (e0x * e1y - e0y * e1x)
-                if d == 0.0:
+                # relative to p, c its circumcenter: c = e0/2 + t0 perp(e0)
+                # = e1/2 + t1 perp(e1).  The fan terms of _subtract_new_fan
+                # are w0 = e1 x c + d/2 and w1 = e0 x c - d/2, with
+                # e0 x c = t0 |e0|^2 and e1 x c = t1 |e1|^2.
+                e0x = x[e0] - px
+                e0y = y[e0] - py
+                e1x = x[e1] - px
+                e1y = y[e1] - py
+                cr = e0x * e1y - e0y * e1x
+                if cr == 0.0:
                     return None
                 l0 = e0x * e0x + e0y * e0y
                 l1 = e1x * e1x + e1y * e1y
-                cx = (e1y * l0 - e0y * l1) / d
-                cy = (e0x * l1 - e1x * l0) / d
-                w0 = e1x * (cy - e0y) - e1y * (cx - e0x)
-                w1 = e0x * (cy - e1y) - e0y * (cx - e1x)
-                f0, f1 = values[e0], values[e1]
-                total += w1 - w0
-                acc += w1 * f1 - w0 * f0
-                # Voronoi edge end point c: +term for e0 (start of its edge
-                # with p, counter-clockwise), -term for e1 (end of its edge).
-                # term = (r s + perp(r) s^2 / |r|^2) / (2 |r|^2), r = x_i - p,
-                # s = c x r (signed position of c along the edge, times |r|)
-                s0 = cy * e0x - cx * e0y
-                k0 = s0 * s0 / l0
-                h0 = 0.5 / l0
-                gx0 = (e0x * s0 - e0y * k0) * h0
-                gy0 = (e0y * s0 + e0x * k0) * h0
-                s1 = cy * e1x - cx * e1y
-                k1 = s1 * s1 / l1
-                h1 = 0.5 / l1
-                gx1 = (e1x * s1 - e1y * k1) * h1
-                gy1 = (e1y * s1 + e1x * k1) * h1
-                gtx += gx0 - gx1
-                gty += gy0 - gy1
-                gax += f0 * gx0 - f1 * gx1
-                gay += f0 * gy0 - f1 * gy1
+                dot = e0x * e1x + e0y * e1y
+                ih = 0.5 / cr
+                t0 = (l1 - dot) * ih
+                t1 = (dot - l0) * ih
+                cx = (e1y * l0 - e0y * l1) * ih
+                cy = (e0x * l1 - e1x * l0) * ih
+                s0 = l0 * t0
+                s1 = l1 * t1
+                f0 = values[e0]
+                f1 = values[e1]
+                total += s0 - s1 - 2.0 * cr
+                acc += (s0 - cr) * f1 - (s1 + cr) * f0
+                # The Voronoi edge of e0 with p starts at c (counter-
+                # clockwise), that of e1 ends there; the end point term of
+                # l_i (m_i - p) / |x_i - p| is (t_i / 2) (c + x_i / 2).
+                a0 = 0.5 * t0
+                a1 = 0.5 * t1
+                b0 = f0 * a0
+                b1 = f1 * a1
+                gtx += (a0 - a1) * cx + 0.5 * (a0 * e0x - a1 * e1x)
+                gty += (a0 - a1) * cy + 0.5 * (a0 * e0y - a1 * e1y)
+                gax += (b0 - b1) * cx + 0.5 * (b0 * e0x - b1 * e1x)
+                gay += (b0 - b1) * cy + 0.5 * (b0 * e0y - b1 * e1y)
         f = acc / total
         # total and acc carry 4x the areas (see _StaticSibson), the end
         # point terms 1x: scale T accordingly
