@@ -231,3 +231,56 @@ def test_progress_and_cancel():
         sizingwb.mesh(field, cancel=lambda: len(calls) > 2 or calls.append(1))
     with pytest.raises(BuildCancelled):
         sizingwb.SizingField(shape, global_size=1.0).build(cancel=lambda: True)
+
+
+def _plate_field():
+    from FreeCAD import Vector as V
+    face = Part.makePlane(40.0, 20.0).cut(
+        Part.Face(Part.Wire(Part.makeCircle(4.0, V(14.0, 10.0, 0.0))))).Faces[0]
+    hole = [e for e in face.Edges if type(e.Curve).__name__ == "Circle"]
+    field = sizingwb.SizingField(face, global_size=1.0)
+    field.add_boundary_layer(hole, first_size=0.25, thickness=0.25, transition=8.0)
+    return field.build()
+
+
+def test_size_cache_option_reaches_mesh_and_off_is_exact(monkeypatch):
+    """sizingwb.mesh answers interior size queries from the size cache by
+    default (few exact queries, conformance kept against the exact sizing
+    function); size_cache=False is bit-identical to a mesher that never
+    offers the gradient, i.e. to exact queries throughout."""
+    from sizingwb import mesher
+    from sizingwb.core.background import BackgroundMesh
+
+    counts = {"size_at": 0, "grad": 0}
+    size_at, grad = BackgroundMesh.size_at, BackgroundMesh.size_and_gradient
+
+    def counting_size_at(self, u, v, method=None):
+        counts["size_at"] += 1
+        return size_at(self, u, v, method)
+
+    def counting_grad(self, u, v):
+        counts["grad"] += 1
+        return grad(self, u, v)
+
+    monkeypatch.setattr(BackgroundMesh, "size_at", counting_size_at)
+    monkeypatch.setattr(BackgroundMesh, "size_and_gradient", counting_grad)
+    cached = sizingwb.mesh(_plate_field())
+    n_cached = dict(counts)
+    counts.update(size_at=0, grad=0)
+    exact = sizingwb.mesh(_plate_field(), size_cache=False)
+    n_exact = dict(counts)
+    assert n_exact["grad"] == 0 and n_cached["grad"] > 0
+    assert n_cached["size_at"] + n_cached["grad"] < 0.3 * n_exact["size_at"]
+    f_cached = cached.quality()["frac_size_ok"]
+    f_exact = exact.quality()["frac_size_ok"]
+    assert f_cached >= f_exact - 0.002, (f_cached, f_exact)
+
+    real_domain = mesher.Domain
+
+    def no_gradient(*args, size_grad=None, size_sites=None, **kw):
+        return real_domain(*args, **kw)
+
+    monkeypatch.setattr(mesher, "Domain", no_gradient)
+    plain = sizingwb.mesh(_plate_field())
+    np.testing.assert_array_equal(plain.points, exact.points)
+    np.testing.assert_array_equal(plain.triangles, exact.triangles)
