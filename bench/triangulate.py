@@ -16,7 +16,8 @@ In one process, per case, one CAD face (a ``Part.Face``) and one
 
 * **ours**: ``sizingwb.mesh(field)`` (the field is built once beforehand and
   its build time printed separately; the boundary nodes come from our
-  EdgeMesh, built in ``field.build()``);
+  EdgeMesh, built in ``field.build()``; the triangulator answers its
+  interior size queries from its size cache, ``core/triangulate/sizecache.py``);
 * **Gmsh**, ``Mesh.Algorithm`` 6 (Frontal-Delaunay) and 5 (Delaunay), on the
   same face written with ``Face.exportBrep`` and read by
   ``gmsh.model.occ.importShapes``, with our sizing function as the size
@@ -209,20 +210,22 @@ class GmshCase:
 
 
 class SizingSpy:
-    """Within ``with``: counts the calls of a BackgroundMesh's ``size_at`` and
-    ``sizes_at`` and the CPU time spent in them (the analogue of the time Gmsh
-    spends in its size callback); instance attributes shadow the methods."""
+    """Within ``with``: counts the calls of a BackgroundMesh's ``size_at``,
+    ``sizes_at`` and ``size_and_gradient`` (the exact evaluations behind the
+    triangulator's size cache) and the CPU time spent in them (the analogue
+    of the time Gmsh spends in its size callback); instance attributes
+    shadow the methods."""
 
     def __init__(self, bm):
         self.bm = bm
         self.reset()
 
     def reset(self):
-        self.calls, self.time = 0, 0.0
+        self.calls, self.grad_calls, self.time = 0, 0, 0.0
 
     def __enter__(self):
         bm, clock = self.bm, time.process_time
-        scalar, batched = bm.size_at, bm.sizes_at
+        scalar, batched, gradient = bm.size_at, bm.sizes_at, bm.size_and_gradient
 
         def size_at(u, v, method=None):
             t = clock()
@@ -238,11 +241,18 @@ class SizingSpy:
             self.calls += len(h)
             return h
 
-        bm.size_at, bm.sizes_at = size_at, sizes_at
+        def size_and_gradient(u, v):
+            t = clock()
+            r = gradient(u, v)
+            self.time += clock() - t
+            self.grad_calls += 1
+            return r
+
+        bm.size_at, bm.sizes_at, bm.size_and_gradient = size_at, sizes_at, size_and_gradient
         return self
 
     def __exit__(self, *exc):
-        del self.bm.size_at, self.bm.sizes_at
+        del self.bm.size_at, self.bm.sizes_at, self.bm.size_and_gradient
         return False
 
 
@@ -351,7 +361,7 @@ def run_case(case, gmsh, args, tmpdir):
     def ours():
         spy.reset()
         out = sizingwb.mesh(case.field)
-        info["calls"], info["cb"] = spy.calls, spy.time
+        info["calls"], info["grad"], info["cb"] = spy.calls, spy.grad_calls, spy.time
         return out
 
     with spy:
@@ -359,8 +369,9 @@ def run_case(case, gmsh, args, tmpdir):
     res = tm.result
     rep = measure(res.points, res.triangles, fs, proj)
     r = row_of("ours", len(res.triangles), tm, rep,
-               extra="%d size queries, %.3g s in the sizing function" % (info["calls"],
-                                                                         info["cb"]))
+               extra="%d exact size queries + %d value-and-gradient evaluations (size "
+               "cache), %.3g s in the sizing function" % (info["calls"], info["grad"],
+                                                          info["cb"]))
     r["cb"], r["calls"] = info["cb"], info["calls"]
     rows.append(r)
     print("  ours: %d triangles, %s; %s" % (len(res.triangles), tm.fmt(), r["extra"]),
@@ -500,7 +511,10 @@ def main(argv=None):
     md = ["# Triangulator benchmark (issue 4): ours vs Gmsh, same sizing function", "",
           "`/usr/bin/python3 bench/triangulate.py %s`" % " ".join(argv), "",
           head_line + ".", "",
-          "Ours: `sizingwb.mesh(field)` on a built field (boundary nodes from our EdgeMesh). "
+          "Ours: `sizingwb.mesh(field)` on a built field (boundary nodes from our EdgeMesh; "
+          "interior size queries answered by the triangulator's error-controlled size cache, "
+          "relative tolerance 1 %, which calls the exact value and gradient lazily; quality "
+          "and conformance below always use the exact sizing function). "
           "Gmsh: `generate(2)` (its own 1D + 2D meshing and default smoothing) on the same "
           "face via `occ.importShapes` of a .brep, our sizing function as size callback "
           "(world point -> uv by `Surface.parameter`, then `size_at`), "
