@@ -312,7 +312,13 @@ class FrontalMesher:
             self.stats["rejected_edge"] += 1
             return None
         E, F, G = self.grid.at(xu, xv)
-        if self._too_close(s, xu, xv, E, F, G, h):
+        # The near test uses the mean of the element size and the size at
+        # the new point: where the size grows fast across the front (a
+        # boundary layer's transition) the new row is spaced for its own
+        # height, not copied from the finer row below. The size at the new
+        # point alone (max) coarsens too eagerly and leaves slivers.
+        hn = 0.5 * (h + min(hx, hcap))
+        if self._too_close(s, xu, xv, E, F, G, hn):
             self.stats["rejected_near"] += 1
             return None
         if code > 0:

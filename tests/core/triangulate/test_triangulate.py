@@ -177,6 +177,9 @@ def test_metric_matters_on_the_cylinder():
 
 
 def test_strongly_graded_boundary_layer():
+    """h = alpha + v doubles per element: the first row sits at alpha and
+    every row above follows the growing target (it is not a copy of the
+    finer row below)."""
     alpha = 0.001
     s, d, _, h = cases.graded_domain(alpha=alpha, hmax=200 * alpha)
     res = triangulate(d)
@@ -185,11 +188,19 @@ def test_strongly_graded_boundary_layer():
     e = Q.unique_edges(tri)
     mid = 0.5 * (uv[e[:, 0]] + uv[e[:, 1]])
     length = np.linalg.norm(uv[e[:, 0]] - uv[e[:, 1]], axis=1)
-    near = mid[:, 1] < 2 * alpha
-    assert near.sum() > 1000
-    med = float(np.median(length[near]))
-    print(f"graded: median edge near the fine boundary {med / alpha:.3f} alpha")
+    ratio = length / np.array([h(a, b) for a, b in mid.tolist()])
+    wall = mid[:, 1] < 0.5 * alpha
+    assert wall.sum() > 500
+    med = float(np.median(length[wall]))
+    print(f"graded: median edge on the fine boundary {med / alpha:.3f} alpha")
     assert abs(med / alpha - 1.0) <= 0.25
+    near = mid[:, 1] < 4 * alpha
+    med = float(np.median(ratio[near]))
+    print(f"graded: median length/target below 4 alpha {med:.3f}")
+    assert abs(med - 1.0) <= 0.25
+    conform = float(np.mean((ratio >= 0.7) & (ratio <= 1.4)))
+    print(f"graded: {conform:.3f} of edges within [0.7, 1.4] of the target")
+    assert conform >= 0.9
     # and the coarse side is reached: sizes grow to the large size
     far = mid[:, 1] > 0.6
     assert np.median(length[far]) > 0.5 * 200 * alpha
