@@ -118,16 +118,17 @@ class MeshResult:
         """Quality measures (a dict): angles, gamma = 2 r_in / R_circ, size
         conformance (3D edge length / target at the midpoint) and chordal
         deviation of triangle centroids from the surface, with histograms."""
-        cen_surface = np.empty((len(self.triangles), 3))
+        chordal = np.empty(len(self.triangles))
         for fi, fs in enumerate(self.field.faces):
             sel = np.nonzero(self.face_ids == fi)[0]
             if not len(sel):
                 continue
             loc = self.stats["faces"][fi]["local_triangles"]
             uv = self.face_uv[fi]
-            cen_surface[sel] = fs.domain.xyz(uv[loc].mean(axis=1))
+            cen = self.points[self.triangles[sel]].mean(axis=1)
+            chordal[sel] = fs.domain.surface_distance(cen, uv[loc].mean(axis=1))
         rep = q.report(self.points, self.triangles, target=self.target_sizes(),
-                       surface=cen_surface)
+                       chordal=chordal)
         rep["n_nodes"] = int(len(self.points))
         rep["n_faces"] = int(len(self.face_nodes))
         rep["watertight"] = bool(q.is_watertight(self.triangles))

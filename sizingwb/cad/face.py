@@ -106,6 +106,11 @@ def _vec(p):
     return np.array([p.x, p.y, p.z], dtype=float)
 
 
+def _fc_vector(x):
+    import FreeCAD
+    return FreeCAD.Vector(float(x[0]), float(x[1]), float(x[2]))
+
+
 class _Frame:
     """Origin and axes recovered from OCC evaluations (handles indirect axes)."""
 
@@ -695,6 +700,59 @@ class FaceDomain:
         return np.stack([np.einsum("ij,ij->i", su, su),
                          np.einsum("ij,ij->i", su, sv),
                          np.einsum("ij,ij->i", sv, sv)], axis=1)
+
+    def surface_distance(self, xyz, uv0, iterations=4, exact_max=2000):
+        """(m,) world distance from points ``xyz`` (m, 3) to the face's
+        surface, starting from uv guesses ``uv0`` (m, 2).
+
+        Damped Gauss-Newton steps (batched) move each guess towards the foot
+        of the perpendicular, a step being kept only where it brings the
+        surface point closer, so every value is an upper bound of the true
+        distance. The largest values are then replaced by OCC's exact
+        projection (``Surface.parameter``), in decreasing order, until the
+        next upper bound is below the largest exact one (at most
+        ``exact_max`` projections): the maximum is exact even near poles and
+        seams, where uv guesses are poor."""
+        xyz = np.asarray(xyz, dtype=float).reshape(-1, 3)
+        uv = np.array(uv0, dtype=float).reshape(-1, 2)
+        p, su, sv = (np.array(a, dtype=float) for a in self.d1(uv))
+        d = np.linalg.norm(xyz - p, axis=1)
+        for _ in range(iterations):
+            r = xyz - p
+            e = np.einsum("ij,ij->i", su, su)
+            f = np.einsum("ij,ij->i", su, sv)
+            g = np.einsum("ij,ij->i", sv, sv)
+            a = np.einsum("ij,ij->i", su, r)
+            b = np.einsum("ij,ij->i", sv, r)
+            lam = 1e-9 * (e + g) + 1e-300
+            det = (e + lam) * (g + lam) - f * f
+            with np.errstate(divide="ignore", invalid="ignore"):
+                du = ((g + lam) * a - f * b) / det
+                dv = ((e + lam) * b - f * a) / det
+            step = np.column_stack([du, dv])
+            step[~np.isfinite(step).all(axis=1)] = 0.0
+            trial = uv + step
+            pt, sut, svt = self.d1(trial)
+            dt = np.linalg.norm(xyz - pt, axis=1)
+            better = dt < d
+            uv[better], p[better], su[better], sv[better] = (
+                trial[better], pt[better], sut[better], svt[better])
+            d[better] = dt[better]
+        surface = self.face.Surface
+        worst = 0.0
+        for i in np.argsort(-d)[:exact_max].tolist():
+            if d[i] <= worst:
+                break
+            x = xyz[i]
+            try:
+                u, v = surface.parameter(_fc_vector(x))
+                q = surface.value(u, v)
+                di = math.sqrt((x[0] - q.x) ** 2 + (x[1] - q.y) ** 2 + (x[2] - q.z) ** 2)
+            except Exception:
+                di = d[i]
+            d[i] = min(d[i], di)
+            worst = max(worst, d[i])
+        return d
 
     def normal(self, uv):
         """Unit outward normals (m, 3) at uv (m, 2) (face orientation applied).

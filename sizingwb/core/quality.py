@@ -170,7 +170,7 @@ def _summary(v, worst="low", n_worst=10):
                 worst=[int(i) for i in order[:n_worst]])
 
 
-def report(points, triangles, target=None, uv=None, surface=None,
+def report(points, triangles, target=None, uv=None, surface=None, chordal=None,
            exclude=None, min_angle_threshold=20.0, conformance_band=(0.7, 1.4),
            n_worst=10, bins=10):
     """Quality report (a dict of plain floats, lists and ints).
@@ -181,7 +181,9 @@ def report(points, triangles, target=None, uv=None, surface=None,
     angle >= ``min_angle_threshold``), histograms; with ``target`` (see
     :func:`size_conformance`): ``size_ratio`` summary over unique edges and
     ``frac_size_ok`` (fraction within ``conformance_band``); with ``surface``
-    (see :func:`chordal_deviation`): ``chordal`` summary. ``exclude``: a
+    (see :func:`chordal_deviation`) or ``chordal`` (the (m,) centroid to
+    surface distances, world, computed by the caller): ``chordal`` summary.
+    ``exclude``: a
     boolean mask or index array of triangles to leave out of the element
     statistics (e.g. the necessary zero-area triangles at poles); indices in
     ``worst`` still refer to the full triangle array.
@@ -219,11 +221,13 @@ def report(points, triangles, target=None, uv=None, surface=None,
         out["size_ratio"] = s
         out["frac_size_ok"] = float(np.mean((ratio >= lo) & (ratio <= hi))) if len(ratio) else np.nan
         out["hist_size_ratio"] = [a.tolist() for a in histogram(ratio, bins, (0.0, 2.0))]
-    if surface is not None:
-        if callable(surface):
-            dev = chordal_deviation(points, t, surface)
-        else:
-            dev = chordal_deviation(points, t, surface)
+    if chordal is not None:
+        dev = np.asarray(chordal, dtype=float).reshape(-1)
+        if dev.shape != (len(t),):
+            raise ValueError("chordal must hold one distance per triangle")
+    elif surface is not None:
+        dev = chordal_deviation(points, t, surface)
+    if chordal is not None or surface is not None:
         out["chordal"] = _summary(dev, "high", n_worst)
         out["hist_chordal"] = [a.tolist() for a in histogram(dev, bins)]
     return out

@@ -293,3 +293,45 @@ def test_periodic_bspline_falls_back_to_occ(fc):
     assert d.evaluator_kind == "occ"
     uv = d.sample_interior(5, np.random.default_rng(10))
     assert np.allclose(d.xyz(uv), occ_d1(f, uv)[0], atol=1e-10 * d.scale)
+
+
+def test_surface_distance_on_a_sphere_from_poor_guesses():
+    """Oracle: the distance of x to a sphere of radius r about 0 is
+    | |x| - r |. Guesses are displaced uv points, some next to the poles,
+    where uv is degenerate; the result never undercuts the true distance
+    and the maximum is exact."""
+    r = 4.0
+    d = FaceDomain(Part.makeSphere(r).Faces[0])
+    rng = np.random.default_rng(5)
+    n = 400
+    u = rng.uniform(0.0, 2 * math.pi, n)
+    v = np.concatenate([rng.uniform(-1.4, 1.4, n - 40), rng.uniform(1.5, 1.5707, 40)])
+    off = rng.uniform(-0.3, 0.3, n)
+    xyz = d.xyz(np.column_stack([u, v])) * (1.0 + off[:, None] / r)
+    guess = np.column_stack([u + rng.normal(0, 0.05, n), np.clip(v + rng.normal(0, 0.05, n),
+                                                                 -math.pi / 2, math.pi / 2)])
+    got = d.surface_distance(xyz, guess)
+    want = np.abs(np.linalg.norm(xyz, axis=1) - r)
+    assert np.all(got >= want - 1e-9)
+    assert got.max() == pytest.approx(want.max(), abs=1e-7)
+    assert np.median(np.abs(got - want)) < 1e-6
+
+
+def test_surface_distance_matches_occ_projection_on_a_bspline():
+    from FreeCAD import Vector
+    from sizingwb.cad import shapes
+    face = shapes.bspline_patch()
+    d = FaceDomain(face)
+    rng = np.random.default_rng(2)
+    uv = d.sample_interior(200, rng)
+    p, su, sv = d.d1(uv)
+    nrm = np.cross(su, sv)
+    nrm /= np.linalg.norm(nrm, axis=1)[:, None]
+    xyz = p + rng.uniform(-0.2, 0.2, (len(uv), 1)) * nrm
+    got = d.surface_distance(xyz, uv + rng.normal(0, 0.01, uv.shape))
+    s = face.Surface
+    want = []
+    for x in xyz.tolist():
+        q = s.value(*s.parameter(Vector(*x)))
+        want.append(math.dist(x, (q.x, q.y, q.z)))
+    assert np.allclose(got, want, atol=1e-6)
