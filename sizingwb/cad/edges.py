@@ -8,9 +8,11 @@ Node spacing on an edge follows the sizing rules of the paper applied along
 the curve:
 
 * the global size d_global;
-* curvature under the maximum spanning angle phi: d_phi = 2 r sin(phi / 2)
-  (eq. 8), r = 1 / curvature of the edge, and r = the smallest principal
-  radius of every face the edge bounds (its nodes are those faces' boundary);
+* curvature under the maximum spanning angle phi: the target
+  TARGET_FRACTION x d_phi, d_phi = 2 r sin(phi / 2) (eq. 8, the maximum
+  size; see ``core/sources/curvature.py``), r = 1 / curvature of the edge, and
+  r = the smallest principal radius of every face the edge bounds (its nodes
+  are those faces' boundary);
 * on boundary-layer edges the first-layer size alpha;
 * clipped below by min_size;
 * graded: the size may grow at most by about `growth_ratio` (within EPS_LENGTH) from one segment to the
@@ -37,6 +39,8 @@ import heapq
 import math
 
 import numpy as np
+
+from ..core.sources.curvature import TARGET_FRACTION
 
 #: Segments may exceed the local size by this fraction (see module docstring).
 EPS_LENGTH = 0.05
@@ -243,7 +247,7 @@ class EdgeMesh:
             s *= length / s[-1]
         h = np.full(len(t), self.global_size)
         if self.max_spanning_angle is not None and curve_type not in ("Line", "LineSegment"):
-            fac = 2.0 * math.sin(math.radians(self.max_spanning_angle) / 2.0)
+            fac = TARGET_FRACTION * 2.0 * math.sin(math.radians(self.max_spanning_angle) / 2.0)
             for j, x in enumerate(t):
                 try:
                     kappa = abs(float(e.curvatureAt(float(x))))
@@ -252,7 +256,7 @@ class EdgeMesh:
                 if kappa > 0:
                     h[j] = min(h[j], fac / kappa)  # eq. 8 with r = 1/kappa
         if self.max_spanning_angle is not None:
-            fac = 2.0 * math.sin(math.radians(self.max_spanning_angle) / 2.0)
+            fac = TARGET_FRACTION * 2.0 * math.sin(math.radians(self.max_spanning_angle) / 2.0)
             for f in self._edge_faces.get(self._edges.find(e), ()):
                 h = np.minimum(h, fac * self._surface_radius(f, e, t))
         return t, s, h, curve_type

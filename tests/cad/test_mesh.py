@@ -191,11 +191,8 @@ def test_boundary_layer_on_the_paper_1_200_model():
     assert abs(med / alpha - 1.0) <= 0.25
 
 
-@pytest.mark.xfail(strict=True, reason="issue 4 open: the triangulator leaves edges up "
-                   "to 1.4 x d_phi on the sphere (an ideal equilateral mesh at d_phi "
-                   "already reaches 1.33 x the edge sagitta at centroids)")
-def test_sphere_chordal_deviation_under_spanning_angle_bound():
-    r, phi = 10.0, 15.0
+@pytest.mark.parametrize("r, phi", [(10.0, 15.0), (10.0, 30.0), (10.0, 10.0), (3.0, 15.0)])
+def test_sphere_chordal_deviation_under_spanning_angle_bound(r, phi):
     shape = Part.makeSphere(r)
     result = sizingwb.mesh(sizingwb.SizingField(shape, global_size=100.0,
                                                 max_spanning_angle=phi))

@@ -17,12 +17,14 @@ import FreeCAD  # noqa: E402
 
 import sizingwb  # noqa: E402
 from sizingwb.cad import shapes  # noqa: E402
+from sizingwb.core.sources.curvature import TARGET_FRACTION  # noqa: E402
 
 V = FreeCAD.Vector
 
 
 def d_phi(r, phi):
-    return 2.0 * r * math.sin(math.radians(phi) / 2.0)
+    """Target size where curvature binds: TARGET_FRACTION x eq. 8."""
+    return TARGET_FRACTION * 2.0 * r * math.sin(math.radians(phi) / 2.0)
 
 
 def interior_sizes(fs, n, far, rng):

@@ -17,7 +17,7 @@ angle *exceeds* phi (the paper's text says "less than"; splitting flat cells
 and keeping curved ones whole would be backwards), limited by ``min_size``
 (a cell is not split when its longest side is shorter than 2 min_size, world)
 and ``max_depth``.  Every leaf proposes a vertex at its uv centroid with size
-``min(d_phi, d_before)``, d_before being the background mesh's size there
+``min(TARGET_FRACTION * d_phi, d_before)``, d_before being the background mesh's size there
 before any curvature vertex was added (one batched ``sizes_at`` call), and
 the vertex goes in only if it changes the size by more than epsilon
 (``BackgroundMesh.insert_if_changes``).
@@ -29,6 +29,15 @@ eq. 9 radius over the six corner pairs, which is the pair along the direction
 of largest curvature.  Pairs with equal normals give r_c = inf; a plane gets
 d_phi = inf everywhere, its proposals equal the current size, and nothing is
 inserted.
+
+d_phi is the paper's *maximum* element size; the sizing function is the
+*target* (median) edge length, and a mesh sized to a target has edges and
+circumradii up to about 1.35 times it. So a leaf proposes
+``TARGET_FRACTION * d_phi`` (0.8): then the elements' edges stay near or
+below d_phi and the chordal deviation of a triangle's centroid stays within
+1.5 times the sagitta of a d_phi chord, r (1 - cos(phi / 2)) (with 1.0 the
+worst triangles on a sphere reach 1.4 times that; 0.85 still fails at some
+radii; measured in tests/cad/test_mesh.py).
 
 Sizes are world lengths: eq. 10 rescales d_phi into uv for a mesher working
 in isotropic parametric space.  Our background mesh stores world sizes and
@@ -48,10 +57,13 @@ from ._geometry import as_surface, check_epsilon
 
 __all__ = ["CurvaturePlan", "CurvatureReport", "spanning_angle_size",
            "radius_from_normals", "grid_shape", "plan_curvature",
-           "add_curvature_vertices", "CURVATURE", "MAX_GRID"]
+           "add_curvature_vertices", "curvature_target", "CURVATURE", "MAX_GRID",
+           "TARGET_FRACTION"]
 
 CURVATURE = "curvature"
 MAX_GRID = 10
+#: Target size over the maximum size d_phi of eq. 8 (see the module text).
+TARGET_FRACTION = 0.8
 _PAIRS = ((0, 1), (1, 2), (2, 3), (3, 0), (0, 2), (1, 3))
 
 
@@ -70,6 +82,12 @@ def _check_phi(phi):
 def spanning_angle_size(r_c, phi):
     """d_phi = 2 r_c sin(phi / 2) (eq. 8); r_c world, phi degrees in (0, 180)."""
     return 2.0 * np.asarray(r_c, dtype=float) * math.sin(0.5 * _check_phi(phi))
+
+
+def curvature_target(r_c, phi):
+    """Target element size (world) where curvature binds:
+    ``TARGET_FRACTION * d_phi`` (eq. 8, see the module text)."""
+    return TARGET_FRACTION * spanning_angle_size(r_c, phi)
 
 
 def radius_from_normals(h, dot):
@@ -274,7 +292,8 @@ def add_curvature_vertices(background, surface, phi, bounds=None, inside=None,
     """Insert curvature sizing vertices (source ``"curvature"``) into ``background``.
 
     ``bounds`` defaults to the background mesh's uv bounds.  Each leaf inside
-    the trimming proposes ``min(d_phi, size before)`` (world); proposals go
+    the trimming proposes ``min(TARGET_FRACTION * d_phi, size before)``
+    (world); proposals go
     through ``background.insert_if_changes(..., epsilon)`` in increasing
     size.  The background mesh must already hold the boundary vertices.
     Returns a :class:`CurvatureReport`.
@@ -285,15 +304,17 @@ def add_curvature_vertices(background, surface, phi, bounds=None, inside=None,
     idx = np.nonzero(plan.inside)[0]
     uv = plan.centroid[idx]
     before = background.sizes_at(uv) if len(idx) else np.zeros(0)
-    size = np.minimum(plan.d_phi[idx], before)
+    target = TARGET_FRACTION * plan.d_phi[idx]
+    size = np.minimum(target, before)
     good = np.isfinite(size) & (size > 0)
-    idx, uv, size, before = idx[good], uv[good], size[good], before[good]
+    idx, uv, size, before, target = (idx[good], uv[good], size[good], before[good],
+                                     target[good])
     rank = np.argsort(size, kind="stable")
-    # a leaf where curvature does not bind (d_phi >= the size before) would
+    # a leaf where curvature does not bind (its target >= the size before) would
     # only restate the pre-curvature size: it is not tried.  Deciding this
     # batched spares the scalar epsilon test, whose cavities are huge in a
     # boundary-only background mesh.
-    rank = rank[plan.d_phi[idx[rank]] < before[rank]]
+    rank = rank[target[rank] < before[rank]]
     mask = np.zeros(len(plan.centroid), dtype=bool)
     for i in rank:
         mask[idx[i]] = background.insert_if_changes(uv[i, 0], uv[i, 1], size[i],

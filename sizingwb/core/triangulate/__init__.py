@@ -63,7 +63,7 @@ class TriangulationResult:
 
 def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
                 max_points=None, metric_grid=65, growth=2.0,
-                boundary_factor=1.2):
+                boundary_factor=1.2, refine_limit=None, final_limit=1.3):
     """Mesh ``domain`` (a :class:`Domain`); returns a TriangulationResult.
 
     ``limit``: a triangle whose metric circumradius is below ``limit`` times
@@ -74,6 +74,12 @@ def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
     to the front edge length (a gradation limit), None for none.
     ``boundary_factor``: the size used at a boundary node is capped at this
     multiple of the mean metric length of its segments (None: no cap).
+    ``refine_limit``: a front triangle whose frontal point is refused gets
+    its circumcenter instead while its ratio exceeds this (None: never).
+    ``final_limit``: after optimisation, every triangle whose ratio still
+    exceeds this gets its circumcenter (None: no final pass); 1.3 keeps
+    circumradii within 1.3 x the equilateral's of the target, which the
+    curvature sizing relies on for its chordal bound.
     Raises ValueError/TypeError for bad input (see ``Domain.check``) and
     ``BoundaryRecoveryError`` (a ValueError) for crossing boundary loops.
     """
@@ -153,14 +159,32 @@ def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
         max_points = int(50 * area_w / (0.433 * hmin * hmin)) + 10 * nb + 1000
         max_points = min(max_points, 20_000_000)
     front = FrontalMesher(mesh, inside, domain.size, grid, H, poles=poles,
-                          limit=limit, max_points=max_points, growth=growth)
+                          limit=limit, max_points=max_points, growth=growth,
+                          refine_limit=refine_limit, final_limit=final_limit)
     fstats = front.run()
     t2 = time.perf_counter()
     inside = bytearray(1 if s != 3 else 0 for s in front.ST)
     ostats = {}
-    if optimise and rounds > 0:
+    polish = optimise and rounds > 0
+    if polish:
         opt = Optimizer(mesh, inside, nb + 4, grid, xyz=domain.xyz, poles=poles)
         ostats = opt.run(rounds=rounds)
+    # smoothing moves vertices for shape, not size: catch what grew too large
+    extra = front.refine_all(inside, xyz=domain.xyz)
+    ostats["refined_after"] = extra
+    if extra:
+        inside = bytearray(1 if s != 3 else 0 for s in front.ST)
+        if polish:
+            # one more round for the shapes around the new points
+            opt = Optimizer(mesh, inside, nb + 4, grid, xyz=domain.xyz, poles=poles)
+            more = opt.run(rounds=1)
+            ostats["swaps"] += more["swaps"]
+            ostats["moves"] += more["moves"]
+            # and what that round let grow again, without smoothing after
+            more = front.refine_all(inside, xyz=domain.xyz)
+            if more:
+                ostats["refined_after"] += more
+                inside = bytearray(1 if s != 3 else 0 for s in front.ST)
     t3 = time.perf_counter()
 
     tri = np.asarray(mesh.T, dtype=np.int64).reshape(-1, 3)

@@ -37,6 +37,9 @@ _PREV = (2, 0, 1)
 
 WAIT, ACTIVE, DONE, OUTSIDE = 0, 1, 2, 3
 
+#: Nearest vertex distance (x the size) that refuses a refinement point.
+REFINE_NEAR = 0.5
+
 
 class FrontalMesher:
     """State of one frontal-Delaunay run on a ``TriMesh`` (see module text).
@@ -51,7 +54,8 @@ class FrontalMesher:
 
     def __init__(self, mesh, inside, size, grid, H, poles=(), limit=1.3,
                  min_dist=0.7, min_bnd_dist=0.55, bin_ratio=1.5,
-                 max_points=None, growth=None):
+                 max_points=None, growth=None, refine_limit=1.5,
+                 final_limit=1.3):
         self.m = mesh
         self.size = size
         self.grid = grid
@@ -63,6 +67,8 @@ class FrontalMesher:
         self.inv_log_bin = 1.0 / math.log(bin_ratio)
         self.max_points = max_points
         self.growth = growth
+        self.refine_limit = refine_limit
+        self.final_limit = final_limit
         nt = mesh.ntri
         self.ST = [DONE if inside[t] else OUTSIDE for t in range(nt)]
         self.VER = [0] * nt
@@ -192,6 +198,8 @@ class FrontalMesher:
                 self._mark_done(t)
                 continue
             changed = self._advance(t, i)
+            if changed is None and self.refine_limit is not None:
+                changed = self._refine(t, self.refine_limit)
             if changed is None:
                 self._mark_done(t)
             elif t not in changed and ST[t] == ACTIVE:
@@ -327,10 +335,17 @@ class FrontalMesher:
             if not self._edge_split_ok(s, j, xu, xv):
                 self.stats["rejected_edge"] += 1
                 return None
-        p = m.add_vertex(xu, xv, E, F, G)
         # under the gradation cap the new vertex carries the capped size, so
         # the next layer grows from it by at most ``growth``
-        H.append(min(hx, hcap))
+        return self._insert(s, code, xu, xv, E, F, G, min(hx, hcap))
+
+    def _insert(self, s, code, xu, xv, E, F, G, hx):
+        """Insert (xu, xv) found in triangle s (``code`` 0: inside, k > 0:
+        on edge k - 1), carrying size hx; legalise, reclassify and requeue the
+        changed triangles. Returns the set of triangles changed."""
+        m, H = self.m, self.H
+        p = m.add_vertex(xu, xv, E, F, G)
+        H.append(hx)
         if code == 0:
             tris = m.split(s, p)
         else:
@@ -364,6 +379,173 @@ class FrontalMesher:
                     r = self._ratio(n)
                     self.activate(n, r[0], r[1])
         return changed
+
+    def refine_all(self, inside, xyz=None, passes=3):
+        """After optimisation (which moves vertices for shape, not size):
+        insert the circumcenter of every domain triangle still larger than
+        ``final_limit`` (see :meth:`_refine`), for up to ``passes`` sweeps.
+        With ``xyz`` (the batched uv -> world map) the circumradius is the
+        world triangle's, exact where the metric grid is not (near poles).
+        Vertex sizes are those computed at insertion (smoothing moves
+        vertices by a fraction of an edge). Returns the number inserted."""
+        limit = self.final_limit
+        if limit is None:
+            return 0
+        m = self.m
+        ST, VER = self.ST, self.VER
+        for t, flag in enumerate(inside):
+            if t < len(ST):
+                ST[t] = DONE if flag else OUTSIDE
+        count = 0
+        for _ in range(passes):
+            world = None
+            if xyz is not None:
+                import numpy as np
+                p = np.asarray(xyz(np.column_stack([m.U, m.V])), dtype=float)
+                world = (p[:, 0].tolist(), p[:, 1].tolist(), p[:, 2].tolist())
+            big = []
+            for t in range(m.ntri):
+                if ST[t] == OUTSIDE:
+                    continue
+                r = self._ratio(t) if world is None else self._world_ratio(t, *world)
+                if r[0] > limit:
+                    big.append((t, VER[t], r))
+            done = 0
+            for t, ver, r in big:
+                if (self.max_points is not None and
+                        self.stats["inserted"] >= self.max_points):
+                    break
+                if (ST[t] != OUTSIDE and VER[t] == ver and
+                        self._refine(t, limit, r, world) is not None):
+                    done += 1
+            # insertions queue their changed triangles: nothing more to run
+            self.heap.clear()
+            count += done
+            if not done:
+                break
+        for t in range(m.ntri):
+            if ST[t] != OUTSIDE:
+                ST[t] = DONE
+        return count
+
+    def _world_ratio(self, t, X, Y, Z):
+        """(ratio, h) like :meth:`_ratio` with the world circumradius."""
+        T, H = self.m.T, self.H
+        k = 3 * t
+        a, b, c = T[k], T[k + 1], T[k + 2]
+        ux, uy, uz = X[b] - X[a], Y[b] - Y[a], Z[b] - Z[a]
+        vx, vy, vz = X[c] - X[a], Y[c] - Y[a], Z[c] - Z[a]
+        wx, wy, wz = vx - ux, vy - uy, vz - uz
+        cx, cy, cz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
+        area2 = math.sqrt(cx * cx + cy * cy + cz * cz)
+        h = 3.0 / (1.0 / H[a] + 1.0 / H[b] + 1.0 / H[c])
+        if area2 <= 0.0:
+            return math.inf, h
+        r = math.sqrt((ux * ux + uy * uy + uz * uz) * (vx * vx + vy * vy + vz * vz) *
+                      (wx * wx + wy * wy + wz * wz)) / (2.0 * area2)
+        return _SQRT3 * r / h, h
+
+    def _refine(self, t, limit, ratio_h=None, world=None):
+        """Fallback for a popped triangle whose frontal point was rejected:
+        when it is still much too large (ratio above ``limit``), insert
+        its metric circumcenter (Delaunay refinement). The circumcircle is
+        empty, so the new point is a circumradius (> 0.8 h) from every vertex;
+        it is refused like a frontal point when it falls outside the domain or
+        near a boundary segment. Without it, fronts that meet leave holes
+        with edges up to 1.8 h. ``ratio_h``: (ratio, h) when the caller
+        measured it (world); else :meth:`_ratio`. When the circumcenter is
+        refused (typically next to a pole, where uv circumcenters mean
+        nothing), the longest unconstrained edge (world length with
+        ``world`` = (X, Y, Z) lists, else metric) is split at its uv
+        midpoint instead. Returns the changed set, or None."""
+        ratio, h = self._ratio(t) if ratio_h is None else ratio_h
+        if not ratio > limit or ratio == math.inf:
+            return None
+        m = self.m
+        T, U, V = m.T, m.U, m.V
+        k = 3 * t
+        a, b, c = T[k], T[k + 1], T[k + 2]
+        e = (m.ME[a] + m.ME[b] + m.ME[c]) * (1.0 / 3.0)
+        f = (m.MF[a] + m.MF[b] + m.MF[c]) * (1.0 / 3.0)
+        g = (m.MG[a] + m.MG[b] + m.MG[c]) * (1.0 / 3.0)
+        pu, pv = U[b] - U[a], V[b] - V[a]
+        qu, qv = U[c] - U[a], V[c] - V[a]
+        # x - a = y with p^T M y = |p|_M^2 / 2 and q^T M y = |q|_M^2 / 2
+        a1, b1 = e * pu + f * pv, f * pu + g * pv
+        a2, b2 = e * qu + f * qv, f * qu + g * qv
+        r1 = 0.5 * (pu * a1 + pv * b1)
+        r2 = 0.5 * (qu * a2 + qv * b2)
+        det = a1 * b2 - a2 * b1
+        out = None
+        if det != 0.0:
+            xu = U[a] + (r1 * b2 - r2 * b1) / det
+            xv = V[a] + (a1 * r2 - a2 * r1) / det
+            out = self._try_point(t, xu, xv, ratio, h, limit)
+        if out is None:
+            out = self._split_longest(t, ratio, h, limit, world)
+        return out or None
+
+    def _try_point(self, t, xu, xv, ratio, h, limit, at=None):
+        """Insert the refinement point (xu, xv) of triangle t: the changed
+        set; None when the point is refused (outside, on a boundary segment,
+        too near a vertex); False when t is not too large after all.
+        ``at``: (s, code) when the caller located it."""
+        m = self.m
+        if at is None:
+            s, code = m.locate(xu, xv, t, blocked=self._blocked_view())
+        else:
+            s, code = at
+        if code < 0 or (code > 0 and m.C[3 * s + code - 1]):
+            self.stats["rejected_outside"] += 1
+            return None
+        hx = self._size(xu, xv)
+        # judged against the mean of the vertex sizes (arithmetic) and the
+        # size at the new point: across a steep gradient the harmonic vertex
+        # mean of _ratio calls well-sized triangles too large
+        T, H = m.T, self.H
+        k = 3 * t
+        hm = 0.5 * ((H[T[k]] + H[T[k + 1]] + H[T[k + 2]]) / 3.0 + hx)
+        if not ratio * h / hm > limit:
+            return False
+        E, F, G = self.grid.at(xu, xv)
+        # a refinement point sits a circumradius or half a long edge from
+        # the vertices it serves; only much nearer vertices refuse it
+        if self._too_close(s, xu, xv, E, F, G, hm * REFINE_NEAR / self.min_dist):
+            self.stats["rejected_near"] += 1
+            return None
+        if code > 0 and not self._edge_split_ok(s, code - 1, xu, xv):
+            self.stats["rejected_edge"] += 1
+            return None
+        self.stats["refined"] = self.stats.get("refined", 0) + 1
+        return self._insert(s, code, xu, xv, E, F, G, hx)
+
+    def _split_longest(self, t, ratio, h, limit, world):
+        """Split the longest unconstrained edge of t at its uv midpoint."""
+        m = self.m
+        T, U, V, C = m.T, m.U, m.V, m.C
+        k = 3 * t
+        best, jbest = -1.0, -1
+        for j in range(3):
+            if C[k + j]:
+                continue
+            a, b = T[k + _NEXT[j]], T[k + _PREV[j]]
+            if world is not None:
+                X, Y, Z = world
+                ln = (X[a] - X[b]) ** 2 + (Y[a] - Y[b]) ** 2 + (Z[a] - Z[b]) ** 2
+            else:
+                du, dv = U[b] - U[a], V[b] - V[a]
+                e = 0.5 * (m.ME[a] + m.ME[b])
+                f = 0.5 * (m.MF[a] + m.MF[b])
+                g = 0.5 * (m.MG[a] + m.MG[b])
+                ln = e * du * du + 2.0 * f * du * dv + g * dv * dv
+            if ln > best:
+                best, jbest = ln, j
+        if jbest < 0:
+            return None
+        a, b = T[k + _NEXT[jbest]], T[k + _PREV[jbest]]
+        xu, xv = 0.5 * (U[a] + U[b]), 0.5 * (V[a] + V[b])
+        out = self._try_point(t, xu, xv, ratio, h, limit, at=(t, jbest + 1))
+        return out or None
 
     def _edge_split_ok(self, s, j, xu, xv):
         """True when putting (xu, xv) on edge j of s leaves the four new

@@ -1,7 +1,8 @@
 """Curvature sizing vertices (paper eq. 8-9, quadtree) on analytic surfaces.
 
 The oracle is the surface's true smallest radius of curvature, known in
-closed form for each test surface, and eq. 8: d = 2 r sin(phi / 2).
+closed form for each test surface, and eq. 8: d = 2 r sin(phi / 2), the
+maximum size, of which the sizing function targets TARGET_FRACTION.
 """
 
 import math
@@ -12,7 +13,7 @@ import pytest
 from sizingwb.core.background import BackgroundMesh
 from sizingwb.core.sources import (Surface, add_curvature_vertices, plan_curvature,
                                    radius_from_normals, spanning_angle_size)
-from sizingwb.core.sources.curvature import grid_shape
+from sizingwb.core.sources.curvature import TARGET_FRACTION, curvature_target, grid_shape
 
 import sources_surfaces as ss
 
@@ -43,7 +44,8 @@ def interior_probes(bounds, margin=0.25, n=3000, seed=3):
      20.0, 1.0),
 ])
 def test_size_follows_the_spanning_angle(name, surface, bounds, phi, radius):
-    target = 2.0 * radius * math.sin(math.radians(phi) / 2.0)
+    target = TARGET_FRACTION * 2.0 * radius * math.sin(math.radians(phi) / 2.0)
+    assert curvature_target(radius, phi) == pytest.approx(target)
     bg = background_with_boundary(bounds, 4.0 * target)
     rep = add_curvature_vertices(bg, surface, phi)
     s = bg.sizes_at(interior_probes(bounds))
@@ -66,7 +68,7 @@ def test_fat_torus_inner_equator_uses_the_parallel_radius():
     q = interior_probes(bounds, margin=0.25)
     v = q[:, 1]
     rho = np.minimum(r, np.abs(big_r + r * np.cos(v)) / np.abs(np.cos(v)))
-    target = 2.0 * rho * math.sin(math.radians(phi) / 2.0)
+    target = curvature_target(rho, phi)
     rel = bg.sizes_at(q) / target - 1.0
     print("fat torus: error %.3f..%.3f" % (rel.min(), rel.max()))
     # leaves take the tighter of their corner rows, so sizes err small

@@ -333,3 +333,33 @@ def test_collinear_boundary_nodes_on_grid_lines():
     d = Domain([outer, hole], lambda u, v: 0.1)
     res = triangulate(d)
     assert_valid(res, d.loops)
+
+
+def _world_circumradius_ratio(xyz, tri, h):
+    """sqrt(3) R / h per world triangle (1 for the equilateral of size h)."""
+    p = xyz[tri]
+    a = np.linalg.norm(p[:, 1] - p[:, 2], axis=1)
+    b = np.linalg.norm(p[:, 2] - p[:, 0], axis=1)
+    c = np.linalg.norm(p[:, 0] - p[:, 1], axis=1)
+    area = 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return math.sqrt(3.0) * a * b * c / (4.0 * area) / h
+
+
+@pytest.mark.parametrize("h", [0.12, 0.3])
+def test_final_pass_bounds_circumradii_on_the_sphere(h):
+    """After the front and the smoothing, no world triangle is left with a
+    circumradius above final_limit times the target's equilateral (poles
+    included, where uv circumcenters mean nothing); without the pass the
+    frontal closure and the smoothing leave larger ones."""
+    s, d, _ = cases.sphere_domain(h=lambda u, v: h)
+    ratio = {}
+    for final in (1.3, None):
+        res = triangulate(d, final_limit=final)
+        assert_valid(res, d.loops)
+        pole = pole_triangles(d, res.triangles, len(res.uv))
+        ratio[final] = _world_circumradius_ratio(s.xyz(res.uv), res.triangles[~pole], h)
+    print("sphere h=%g: max circumradius ratio %.3f with the final pass, %.3f without"
+          % (h, ratio[1.3].max(), ratio[None].max()))
+    assert ratio[1.3].max() <= 1.3 * 1.02
+    assert ratio[None].max() > ratio[1.3].max()
