@@ -177,6 +177,9 @@ def test_metric_matters_on_the_cylinder():
 
 
 def test_strongly_graded_boundary_layer():
+    """h = alpha + v doubles per element: the first row sits at alpha and
+    every row above follows the growing target (it is not a copy of the
+    finer row below)."""
     alpha = 0.001
     s, d, _, h = cases.graded_domain(alpha=alpha, hmax=200 * alpha)
     res = triangulate(d)
@@ -185,11 +188,19 @@ def test_strongly_graded_boundary_layer():
     e = Q.unique_edges(tri)
     mid = 0.5 * (uv[e[:, 0]] + uv[e[:, 1]])
     length = np.linalg.norm(uv[e[:, 0]] - uv[e[:, 1]], axis=1)
-    near = mid[:, 1] < 2 * alpha
-    assert near.sum() > 1000
-    med = float(np.median(length[near]))
-    print(f"graded: median edge near the fine boundary {med / alpha:.3f} alpha")
+    ratio = length / np.array([h(a, b) for a, b in mid.tolist()])
+    wall = mid[:, 1] < 0.5 * alpha
+    assert wall.sum() > 500
+    med = float(np.median(length[wall]))
+    print(f"graded: median edge on the fine boundary {med / alpha:.3f} alpha")
     assert abs(med / alpha - 1.0) <= 0.25
+    near = mid[:, 1] < 4 * alpha
+    med = float(np.median(ratio[near]))
+    print(f"graded: median length/target below 4 alpha {med:.3f}")
+    assert abs(med - 1.0) <= 0.25
+    conform = float(np.mean((ratio >= 0.7) & (ratio <= 1.4)))
+    print(f"graded: {conform:.3f} of edges within [0.7, 1.4] of the target")
+    assert conform >= 0.9
     # and the coarse side is reached: sizes grow to the large size
     far = mid[:, 1] > 0.6
     assert np.median(length[far]) > 0.5 * 200 * alpha
@@ -322,3 +333,33 @@ def test_collinear_boundary_nodes_on_grid_lines():
     d = Domain([outer, hole], lambda u, v: 0.1)
     res = triangulate(d)
     assert_valid(res, d.loops)
+
+
+def _world_circumradius_ratio(xyz, tri, h):
+    """sqrt(3) R / h per world triangle (1 for the equilateral of size h)."""
+    p = xyz[tri]
+    a = np.linalg.norm(p[:, 1] - p[:, 2], axis=1)
+    b = np.linalg.norm(p[:, 2] - p[:, 0], axis=1)
+    c = np.linalg.norm(p[:, 0] - p[:, 1], axis=1)
+    area = 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return math.sqrt(3.0) * a * b * c / (4.0 * area) / h
+
+
+@pytest.mark.parametrize("h", [0.12, 0.3])
+def test_final_pass_bounds_circumradii_on_the_sphere(h):
+    """After the front and the smoothing, no world triangle is left with a
+    circumradius above final_limit times the target's equilateral (poles
+    included, where uv circumcenters mean nothing); without the pass the
+    frontal closure and the smoothing leave larger ones."""
+    s, d, _ = cases.sphere_domain(h=lambda u, v: h)
+    ratio = {}
+    for final in (1.3, None):
+        res = triangulate(d, final_limit=final)
+        assert_valid(res, d.loops)
+        pole = pole_triangles(d, res.triangles, len(res.uv))
+        ratio[final] = _world_circumradius_ratio(s.xyz(res.uv), res.triangles[~pole], h)
+    print("sphere h=%g: max circumradius ratio %.3f with the final pass, %.3f without"
+          % (h, ratio[1.3].max(), ratio[None].max()))
+    assert ratio[1.3].max() <= 1.3 * 1.02
+    assert ratio[None].max() > ratio[1.3].max()
