@@ -77,6 +77,9 @@ DEFAULT_TOL = 0.01
 UNBUILT, SPLIT, LEAF, EXACT = 0, 1, 2, 3
 #: Sites within this fraction of a node's larger uv side count as near it.
 NEAR = 0.5
+#: Lattice levels beyond isotropic refinement to min_leaf, for nodes split
+#: along one axis only.
+EXTRA_DEPTH = 3
 _C427 = 4.0 / 27.0
 _NO_LEAF = (1.0, 0.0, 1.0, 0.0)  # an empty box: the fast path never matches
 
@@ -163,6 +166,7 @@ class SizeCache:
         base_w = max(wu / nbu, wv / nbv)
         while base_w / (1 << depth) > 0.5 * self.min_leaf * hmin and depth < max_depth:
             depth += 1
+        depth = min(depth + EXTRA_DEPTH, max_depth)   # room for one-axis splits
         self.nbu, self.nbv, self.depth = nbu, nbv, depth
         self._fu = (umax - umin) / (nbu << depth)   # uv step of the finest lattice
         self._fv = (vmax - vmin) / (nbv << depth)
@@ -174,7 +178,7 @@ class SizeCache:
         self._child = [0] * nb          # first child id (SPLIT) or leaf data (LEAF)
         self._mu = [0.0] * nb
         self._mv = [0.0] * nb
-        self._info = [(i << depth, j << depth, 0) for j in range(nbv) for i in range(nbu)]
+        self._info = [(i << depth, j << depth, 0, 0) for j in range(nbv) for i in range(nbu)]
         self._all_sites = site_list
         self._sites = [None] * nb       # sites near the node (see _near), lazily
         self._eps = (eu, ev)
@@ -242,40 +246,74 @@ class SizeCache:
         out = [s for s in sites if a <= s[0] <= b and c <= s[1] <= d]
         return out or None
 
-    def _split(self, node, I0, J0, lev, n, sites):
+    def _split(self, node, axis, sites):
+        """Split ``node`` in two across ``axis`` (0: at its u midpoint, 1: at
+        its v midpoint).  The children sit at offsets 0 and 1 (u) or 0 and
+        2 (v) from the first child, so that one lookup formula,
+        ``first + (u >= mu) + 2 (v >= mv)``, serves both (the unused split
+        coordinate is +inf); the other two slots are never reached."""
+        I0, J0, lu, lv = self._info[node]
+        depth = self.depth
+        nu, nv = 1 << (depth - lu), 1 << (depth - lv)
         kind = self._kind
         first = len(kind)
-        h = n >> 1
         umin, vmin = self.bounds[0], self.bounds[2]
         fu, fv = self._fu, self._fv
         kind[node] = SPLIT
         self._child[node] = first
-        self._mu[node] = umin + (I0 + h) * fu
-        self._mv[node] = vmin + (J0 + h) * fv
-        for b in (0, 1):
-            for a in (0, 1):
-                I, J = I0 + a * h, J0 + b * h
-                kind.append(UNBUILT)
-                self._child.append(0)
-                self._mu.append(0.0)
-                self._mv.append(0.0)
-                self._info.append((I, J, lev + 1))
-                self._sites.append(
-                    self._near(sites, umin + I * fu, vmin + J * fv, h * fu, h * fv)
-                    if sites else None)
+        if axis == 0:
+            nu >>= 1
+            self._mu[node] = umin + (I0 + nu) * fu
+            self._mv[node] = math.inf
+            kids = ((I0, J0), (I0 + nu, J0), None, None)
+            lu += 1
+        else:
+            nv >>= 1
+            self._mu[node] = math.inf
+            self._mv[node] = vmin + (J0 + nv) * fv
+            kids = ((I0, J0), None, (I0, J0 + nv), None)
+            lv += 1
+        for kid in kids:
+            kind.append(UNBUILT)
+            self._child.append(0)
+            self._mu.append(0.0)
+            self._mv.append(0.0)
+            if kid is None:
+                self._info.append(None)
+                self._sites.append(None)
+                continue
+            I, J = kid
+            self._info.append((I, J, lu, lv))
+            self._sites.append(
+                self._near(sites, umin + I * fu, vmin + J * fv, nu * fu, nv * fv)
+                if sites else None)
 
     def _exact(self, node):
         self._kind[node] = EXACT
         self.n_exact_nodes += 1
 
+    def _refine(self, node, need_u, need_v, sites):
+        """Split across the axis that needs it more (a larger error or world
+        side), or the other one when that axis is at the finest lattice;
+        EXACT when neither can be split."""
+        _, _, lu, lv = self._info[node]
+        can_u, can_v = lu < self.depth, lv < self.depth
+        if can_u and (need_u >= need_v or not can_v):
+            self._split(node, 0, sites)
+        elif can_v:
+            self._split(node, 1, sites)
+        else:
+            self._exact(node)
+
     def _build(self, node):
         """Decide what ``node`` is: a leaf, split, or exact (module text)."""
-        I0, J0, lev = self._info[node]
-        n = 1 << (self.depth - lev)
+        I0, J0, lu, lv = self._info[node]
+        depth = self.depth
+        nu, nv = 1 << (depth - lu), 1 << (depth - lv)
         umin, vmin = self.bounds[0], self.bounds[2]
-        du, dv = n * self._fu, n * self._fv
+        du, dv = nu * self._fu, nv * self._fv
         u0, v0 = umin + I0 * self._fu, vmin + J0 * self._fv
-        if lev == 0:
+        if lu == 0 and lv == 0:
             self._sites[node] = self._near(self._all_sites, u0, v0, du, dv)
         near = self._sites[node]
         sites = None
@@ -284,34 +322,32 @@ class SizeCache:
             u1, v1 = u0 + du, v0 + dv
             sites = [s for s in near
                      if u0 - eu <= s[0] <= u1 + eu and v0 - ev <= s[1] <= v1 + ev]
-        bottom = n < 2
         min_leaf = self.min_leaf
         if sites:
             hs = min(s[2] for s in sites)
-            w = 0.0
+            wu = wv = 0.0
             for u, v in ((u0, v0), (u0 + du, v0), (u0, v0 + dv), (u0 + du, v0 + dv)):
                 se, sg = self._metric_at(u, v)
-                w = max(w, se * du, sg * dv)
-            if w > self.site_leaf * hs:
-                if bottom or w <= min_leaf * hs:
+                wu = max(wu, se * du)
+                wv = max(wv, sg * dv)
+            if max(wu, wv) > self.site_leaf * hs:
+                if wu * wv <= (min_leaf * hs) ** 2:
                     self._exact(node)
                 else:
-                    self._split(node, I0, J0, lev, n, near)
+                    self._refine(node, wu, wv, near)
                 return
         corner = self._corner
         c00 = corner(I0, J0)
-        c10 = corner(I0 + n, J0)
-        c01 = corner(I0, J0 + n)
-        c11 = corner(I0 + n, J0 + n)
+        c10 = corner(I0 + nu, J0)
+        c01 = corner(I0, J0 + nv)
+        c11 = corner(I0 + nu, J0 + nv)
         if c00 is None or c10 is None or c01 is None or c11 is None:
-            if bottom:
-                self._exact(node)
-            else:
-                self._split(node, I0, J0, lev, n, near)
+            self._refine(node, du * max(1.0, self._metric_at(u0, v0)[0]),
+                         dv * max(1.0, self._metric_at(u0, v0)[1]), near)
             return
         f00, f10, f01, f11 = c00[0], c10[0], c01[0], c11[0]
-        w = max(c00[3] * du, c10[3] * du, c01[3] * du, c11[3] * du,
-                c00[4] * dv, c10[4] * dv, c01[4] * dv, c11[4] * dv)
+        wu = max(c00[3], c10[3], c01[3], c11[3]) * du
+        wv = max(c00[4], c10[4], c01[4], c11[4]) * dv
         hmin = math.exp(min(f00, f10, f01, f11))
         a, b, c, d = f00, f10 - f00, f01 - f00, f11 - f10 - f01 + f00
         ltol = self._ltol
@@ -343,25 +379,38 @@ class SizeCache:
         el = _edge_error(c00[2] * dv - m, m - c01[2] * dv, kinked)
         m = f11 - f10
         er = _edge_error(c10[2] * dv - m, m - c11[2] * dv, kinked)
-        err = max(eb, et) + max(el, er)
+        e_u = eb if eb > et else et
+        e_v = el if el > er else er
+        err = e_u + e_v
         if esite > err:
             err = esite
-        if err <= ltol and w <= self.max_leaf * hmin:
+        cap = self.max_leaf * hmin
+        if err <= ltol and wu <= cap and wv <= cap:
             self._kind[node] = LEAF
             self._child[node] = (u0, u0 + du, v0, v0 + dv, 1.0 / du, 1.0 / dv, a, b, c, d)
             self.n_leaves += 1
             return
-        if bottom or w <= min_leaf * hmin:
+        side = math.sqrt(wu * wv)
+        if side <= min_leaf * hmin:
             self._exact(node)
             return
         if err > ltol:
-            # the estimate shrinks about 4x per level: if the leaves would
-            # end up below min_leaf x size, answer this node exactly now
-            levels = math.ceil(0.5 * math.log2(err / ltol))
-            if w < min_leaf * hmin * (1 << min(levels, 60)):
+            # each split across an axis cuts that axis' estimate about 4x:
+            # if the leaves would end up below min_leaf x size (geometric
+            # mean of the sides), answer this node exactly now
+            levels = min(math.ceil(0.5 * math.log2(err / ltol)), 60)
+            one_axis = esite <= e_u + e_v and (e_u > 3.0 * e_v or e_v > 3.0 * e_u)
+            shrink = 2.0 ** (0.5 * levels if one_axis else levels)
+            if side < min_leaf * hmin * shrink:
                 self._exact(node)
                 return
-        self._split(node, I0, J0, lev, n, near)
+        if esite > e_u + e_v:
+            # a site that does not fit: close in on it across the longer side
+            need_u, need_v = wu, wv
+        else:
+            need_u = max(e_u / ltol, wu / cap)
+            need_v = max(e_v / ltol, wv / cap)
+        self._refine(node, need_u, need_v, near)
 
     # ------------------------------------------------------------ queries
     def __call__(self, u, v):
