@@ -44,7 +44,7 @@ from .kernel import TriMesh, BoundaryRecoveryError
 from .metricfield import MetricGrid
 from .frontal import FrontalMesher
 from .optimize import Optimizer
-from .sizecache import DEFAULT_TOL, SizeCache
+from .sizecache import DEFAULT_TOL, OutsideRaster, SizeCache
 
 __all__ = ["Domain", "TriangulationResult", "triangulate",
            "BoundaryRecoveryError", "signed_area"]
@@ -166,11 +166,11 @@ def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
         hs = list(H)
         if domain.size_sites is not None and len(domain.size_sites):
             hs += domain.size_sites[:, 2].tolist()
-        cache = SizeCache(domain.size, domain.size_grad,
-                          (u0 - pad, u1 + pad, v0 - pad, v1 + pad),
+        box = (u0 - pad, u1 + pad, v0 - pad, v1 + pad)
+        cache = SizeCache(domain.size, domain.size_grad, box,
                           metric=None if grid.constant else grid.at,
                           sites=domain.size_sites, tol=size_tol,
-                          hmax=max(hs), hmin=min(hs))
+                          hmax=max(hs), hmin=min(hs), outside=OutsideRaster(loops, box))
         size = cache
     H += [1.0] * 4  # box corners (outside the domain, never used)
     if max_points is None:

@@ -69,7 +69,9 @@ levels it may jump by up to about ``tol`` (hanging corners).
 
 import math
 
-__all__ = ["SizeCache", "DEFAULT_TOL"]
+import numpy as np
+
+__all__ = ["SizeCache", "DEFAULT_TOL", "OutsideRaster"]
 
 #: Default relative tolerance of the cached sizes (see the module text).
 DEFAULT_TOL = 0.01
@@ -80,6 +82,9 @@ NEAR = 0.5
 #: Lattice levels beyond isotropic refinement to min_leaf, for nodes split
 #: along one axis only.
 EXTRA_DEPTH = 3
+#: A node with a corner outside the domain answers exactly once its longer
+#: world side is at most this times the smallest size of the sites near it.
+OUTSIDE_LEAF = 1.0
 _C427 = 4.0 / 27.0
 _NO_LEAF = (1.0, 0.0, 1.0, 0.0)  # an empty box: the fast path never matches
 
@@ -123,7 +128,7 @@ class SizeCache:
 
     def __init__(self, size, size_grad, bounds, *, metric=None, sites=None,
                  tol=DEFAULT_TOL, max_leaf=8.0, min_leaf=0.5, site_leaf=2.0,
-                 hmax=None, hmin=None, max_base=64, max_depth=24):
+                 hmax=None, hmin=None, max_base=64, max_depth=24, outside=None):
         umin, umax, vmin, vmax = (float(b) for b in bounds)
         if not (umax > umin and vmax > vmin):
             raise ValueError(f"degenerate uv bounds {bounds!r}")
@@ -133,6 +138,7 @@ class SizeCache:
             raise ValueError("need 0 < min_leaf < max_leaf")
         self.size = size
         self.size_grad = size_grad
+        self.outside = outside
         self.bounds = (umin, umax, vmin, vmax)
         self.metric = metric
         self.tol = tol
@@ -140,6 +146,7 @@ class SizeCache:
         self.max_leaf = float(max_leaf)
         self.min_leaf = float(min_leaf)
         self.site_leaf = float(site_leaf)
+        self.outside_leaf = OUTSIDE_LEAF
         eu, ev = 1e-9 * (umax - umin), 1e-9 * (vmax - vmin)
         site_list = []
         if sites is not None:
@@ -184,6 +191,7 @@ class SizeCache:
         self._eps = (eu, ev)
         self._lattice = {}
         self._last = _NO_LEAF
+        self._hmin = hmin
         self.n_grad = 0        # exact value + gradient evaluations (corners)
         self.n_fallback = 0    # queries answered by the exact function
         self.n_leaves = 0
@@ -336,6 +344,26 @@ class SizeCache:
                 else:
                     self._refine(node, wu, wv, near)
                 return
+        if self.outside is not None:
+            # a corner outside the domain: no query comes from there, and
+            # its exact evaluation may be the most expensive of all (a hole
+            # is an empty region of the background mesh, crossed by huge
+            # circumcircles).  Split without evaluating anything while the
+            # node is larger than the sizes nearby, then answer exactly.
+            out = self.outside
+            if (out(u0, v0) or out(u0 + du, v0) or out(u0, v0 + dv)
+                    or out(u0 + du, v0 + dv)):
+                href = min(s[2] for s in near) if near else self._hmin
+                wu = wv = 0.0
+                for u, v in ((u0, v0), (u0 + du, v0), (u0, v0 + dv), (u0 + du, v0 + dv)):
+                    se, sg = self._metric_at(u, v)
+                    wu = max(wu, se * du)
+                    wv = max(wv, sg * dv)
+                if max(wu, wv) <= self.outside_leaf * href:
+                    self._exact(node)
+                else:
+                    self._refine(node, wu, wv, near)
+                return
         corner = self._corner
         c00 = corner(I0, J0)
         c10 = corner(I0 + nu, J0)
@@ -451,3 +479,114 @@ class SizeCache:
         return dict(cache_exact_grad=self.n_grad, cache_fallback=self.n_fallback,
                     cache_leaves=self.n_leaves, cache_exact_nodes=self.n_exact_nodes,
                     cache_nodes=len(self._kind))
+
+
+class OutsideRaster:
+    """``raster(u, v)`` is True where the uv point is outside the domain
+    bounded by ``loops`` (list of (k, 2) closed uv polygons: the outer loop
+    and its holes, even-odd rule) by more than ``1e-6`` of the box extent;
+    points on or next to the boundary are inside.
+
+    A grid of at most ``max_cells`` per axis over ``bounds`` classifies
+    cells by their centres (one numpy scanline per row); the cells a
+    boundary segment passes through, and their neighbors, are decided per
+    point: distance to the segments listed for the cell, then a ray cast
+    over the segments of the row.
+    """
+
+    def __init__(self, loops, bounds, max_cells=1024):
+        umin, umax, vmin, vmax = (float(b) for b in bounds)
+        segs = []
+        for lp in loops:
+            a = np.asarray(lp, dtype=float)
+            segs.append(np.column_stack([a, np.roll(a, -1, axis=0)]))
+        seg = np.concatenate(segs)
+        x0, y0, x1, y1 = seg.T
+        length = np.hypot(x1 - x0, y1 - y0)
+        cell = max(0.5 * float(np.min(length[length > 0])) if np.any(length > 0) else 0.0,
+                   (umax - umin) / max_cells, (vmax - vmin) / max_cells)
+        nu = max(1, min(max_cells, int(math.ceil((umax - umin) / cell))))
+        nv = max(1, min(max_cells, int(math.ceil((vmax - vmin) / cell))))
+        self.bounds = (umin, umax, vmin, vmax)
+        self.nu, self.nv = nu, nv
+        self._iu, self._iv = nu / (umax - umin), nv / (vmax - vmin)
+        self._eps = 1e-6 * max(umax - umin, vmax - vmin)
+        uc = umin + (np.arange(nu) + 0.5) / self._iu
+        vc = vmin + (np.arange(nv) + 0.5) / self._iv
+        inside = np.zeros((nv, nu), dtype=bool)
+        lo, hi = np.minimum(y0, y1), np.maximum(y0, y1)
+        for j, y in enumerate(vc):
+            m = (lo <= y) & (y < hi)
+            if not m.any():
+                continue
+            xs = np.sort(x0[m] + (y - y0[m]) * (x1[m] - x0[m]) / (y1[m] - y0[m]))
+            # even-odd: centres with an odd number of crossings to their left
+            inside[j] = (np.searchsorted(xs, uc, side="right") % 2) == 1
+        # boundary band: cells touched by a segment (sampled at half a cell)
+        # and their neighbors, each with the segments that touched it
+        n = np.maximum(1, np.ceil(length / (0.5 * cell)).astype(int))
+        sid = np.repeat(np.arange(len(seg)), n + 1)
+        start = np.repeat(np.cumsum(n + 1) - (n + 1), n + 1)
+        t = (np.arange(len(sid)) - start) / n[sid]
+        iu = np.clip(((x0[sid] + t * (x1 - x0)[sid] - umin) * self._iu).astype(int), 0, nu - 1)
+        iv = np.clip(((y0[sid] + t * (y1 - y0)[sid] - vmin) * self._iv).astype(int), 0, nv - 1)
+        cu, cv, cs = [], [], []
+        for di in (-1, 0, 1):
+            for dj in (-1, 0, 1):
+                cu.append(iu + di)
+                cv.append(iv + dj)
+                cs.append(sid)
+        cu, cv, cs = np.concatenate(cu), np.concatenate(cv), np.concatenate(cs)
+        ok = (cu >= 0) & (cu < nu) & (cv >= 0) & (cv < nv)
+        key = np.unique((cv[ok] * nu + cu[ok]).astype(np.int64) * len(seg) + cs[ok])
+        cells, segids = key // len(seg), key % len(seg)
+        first = np.flatnonzero(np.r_[True, cells[1:] != cells[:-1]])
+        ids = segids.tolist()
+        ends = first[1:].tolist() + [len(ids)]
+        near = {c: ids[a:b] for c, a, b in zip(cells[first].tolist(), first.tolist(), ends)}
+        state = np.where(inside, 0, 1).ravel()            # 0 inside, 1 outside
+        state[cells[first]] = 2                            # decide per point
+        state = state.tolist()
+        self._state = state
+        self._near = near
+        self._seg = seg.tolist()
+        rows = [[] for _ in range(nv)]
+        j0 = np.clip(((lo - vmin) * self._iv).astype(int), 0, nv - 1)
+        j1 = np.clip(((hi - vmin) * self._iv).astype(int), 0, nv - 1)
+        for k, (a, b) in enumerate(zip(j0.tolist(), j1.tolist())):
+            if lo[k] < hi[k]:
+                for j in range(a, b + 1):
+                    rows[j].append(k)
+        self._rows = rows
+
+    def __call__(self, u, v):
+        umin, umax, vmin, vmax = self.bounds
+        if not (umin <= u <= umax and vmin <= v <= vmax):
+            return True
+        i = int((u - umin) * self._iu)
+        j = int((v - vmin) * self._iv)
+        if i >= self.nu:
+            i = self.nu - 1
+        if j >= self.nv:
+            j = self.nv - 1
+        c = j * self.nu + i
+        st = self._state[c]
+        if st < 2:
+            return st == 1
+        seg, eps2 = self._seg, self._eps * self._eps
+        for k in self._near[c]:
+            x0, y0, x1, y1 = seg[k]
+            ex, ey = x1 - x0, y1 - y0
+            ll = ex * ex + ey * ey
+            t = ((u - x0) * ex + (v - y0) * ey) / ll if ll > 0.0 else 0.0
+            t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
+            dx, dy = x0 + t * ex - u, y0 + t * ey - v
+            if dx * dx + dy * dy <= eps2:
+                return False                  # on the boundary
+        crossings = 0
+        for k in self._rows[j]:
+            x0, y0, x1, y1 = seg[k]
+            if (y0 <= v < y1) or (y1 <= v < y0):
+                if x0 + (v - y0) * (x1 - x0) / (y1 - y0) > u:
+                    crossings += 1
+        return crossings % 2 == 0

@@ -23,7 +23,8 @@ from sizingwb.core.sources._geometry import Surface, insert_boundary_vertices  #
 from sizingwb.core.sources.curvature import add_curvature_vertices  # noqa: E402
 from sizingwb.core.triangulate.metricfield import MetricGrid  # noqa: E402
 from sizingwb.core.triangulate import Domain, triangulate  # noqa: E402
-from sizingwb.core.triangulate.sizecache import DEFAULT_TOL, SizeCache  # noqa: E402
+from sizingwb.core.triangulate.sizecache import (  # noqa: E402
+    DEFAULT_TOL, OutsideRaster, SizeCache)
 
 
 # ------------------------------------------------------------ background meshes
@@ -255,6 +256,50 @@ def test_exact_fallback_and_outside_queries_return_the_exact_function():
     assert seen > 100
     small = SizeCache(bm.size_at, bm.size_and_gradient, (1.0, 2.0, 1.0, 2.0))
     assert small(3.0, 1.5) == bm.size_at(3.0, 1.5)
+
+
+def test_outside_raster_classifies_the_domain_and_keeps_its_boundary_inside():
+    """Even-odd over the outer loop and a hole: outside is the hole and
+    beyond the box, never a point on a loop (on a vertical, a horizontal
+    or a slanted segment), exact a cell or less from the boundary too."""
+    outer = np.array([(0.0, 0.0), (40.0, 0.0), (40.0, 20.0), (0.0, 20.0)])
+    a = np.linspace(0.0, -2 * np.pi, 161)[:-1]
+    hole = np.column_stack([14.0 + 4.0 * np.cos(a), 10.0 + 4.0 * np.sin(a)])
+    raster = OutsideRaster([outer, hole], (0.0, 40.0, 0.0, 20.0))
+    rng = np.random.default_rng(4)
+    p = rng.random((5000, 2)) * [40.0, 20.0]
+    r = np.hypot(p[:, 0] - 14.0, p[:, 1] - 10.0)
+    clear = np.abs(r - 4.0) > 0.01            # the polygon is within 0.002 of the circle
+    got = np.array([raster(u, v) for u, v in p])
+    np.testing.assert_array_equal(got[clear], (r < 4.0)[clear])
+    for q in list(outer) + list(hole) + [(7.0, 0.0), (7.0, 20.0), (0.0, 3.0), (40.0, 3.0),
+                                         0.5 * (hole[0] + hole[1])]:
+        assert not raster(*q), q
+    assert raster(14.0, 10.0) and raster(-1.0, 5.0)
+    assert raster(14.0 + 3.99, 10.0) and not raster(14.0 + 4.01, 10.0)
+
+
+def test_no_exact_evaluation_outside_the_domain():
+    """With the domain's outside test, the cache never evaluates a corner
+    inside the hole (where a background mesh has no sites, so cavities are
+    at their largest) and still matches the exact function inside."""
+    bm, outer, inner = plate_background()
+    where = []
+
+    def grad(u, v):
+        where.append((u, v))
+        return bm.size_and_gradient(u, v)
+
+    sites = np.column_stack([bm.points[4:], bm.sizes[4:]])
+    cache = SizeCache(bm.size_at, grad, bm.bounds, sites=sites,
+                      outside=OutsideRaster([outer, inner], bm.bounds))
+    uv = _random_inside(bm, 4000, seed=8)
+    keep = np.hypot(uv[:, 0] - 30.0, uv[:, 1] - 25.0) > 10.0
+    uv = uv[keep]
+    got = np.array([cache(u, v) for u, v in uv])
+    assert np.abs(got / bm.sizes_at(uv) - 1.0).max() <= DEFAULT_TOL
+    w = np.array(where)
+    assert np.hypot(w[:, 0] - 30.0, w[:, 1] - 25.0).min() >= 10.0 - 0.05   # polygon vs circle
 
 
 # ------------------------------------------------------------ triangulator level
