@@ -294,16 +294,19 @@ class SibsonGradient:
                 return None
         values = self.values
         qs, qv, rec, circ = self._qs, self._qv, self._rec, self._circ
+        # the cavity: triangles whose circumcircle holds p (flood fill),
+        # and its boundary edges e0 -> e1 (cavity on the left)
         inside = {t0}
         stack = [t0]
-        pop, push, add = stack.pop, stack.append, inside.add
+        edges = []
+        pop, push, add, edge = stack.pop, stack.append, inside.add, edges.append
         total = acc = 0.0
-        gtx = gty = gax = gay = 0.0
         while stack:
             t = pop()
             total += qs[t]
             acc += qv[t]
-            for nb, e0, e1 in rec[t]:
+            for r in rec[t]:
+                nb = r[0]
                 if nb in inside:
                     continue
                 ox, oy, r2 = circ[nb]
@@ -312,44 +315,46 @@ class SibsonGradient:
                 if dx * dx + dy * dy < r2:
                     add(nb)
                     push(nb)
-                    continue
-                # boundary edge e0 -> e1: new fan triangle (e0, e1, p), all
-                # relative to p, c its circumcenter: c = e0/2 + t0 perp(e0)
-                # = e1/2 + t1 perp(e1).  The fan terms of _subtract_new_fan
-                # are w0 = e1 x c + d/2 and w1 = e0 x c - d/2, with
-                # e0 x c = t0 |e0|^2 and e1 x c = t1 |e1|^2.
-                e0x = x[e0] - px
-                e0y = y[e0] - py
-                e1x = x[e1] - px
-                e1y = y[e1] - py
-                cr = e0x * e1y - e0y * e1x
-                if cr == 0.0:
-                    return None
-                l0 = e0x * e0x + e0y * e0y
-                l1 = e1x * e1x + e1y * e1y
-                dot = e0x * e1x + e0y * e1y
-                ih = 0.5 / cr
-                t0 = (l1 - dot) * ih
-                t1 = (dot - l0) * ih
-                cx = (e1y * l0 - e0y * l1) * ih
-                cy = (e0x * l1 - e1x * l0) * ih
-                s0 = l0 * t0
-                s1 = l1 * t1
-                f0 = values[e0]
-                f1 = values[e1]
-                total += s0 - s1 - 2.0 * cr
-                acc += (s0 - cr) * f1 - (s1 + cr) * f0
-                # The Voronoi edge of e0 with p starts at c (counter-
-                # clockwise), that of e1 ends there; the end point term of
-                # l_i (m_i - p) / |x_i - p| is (t_i / 2) (c + x_i / 2).
-                a0 = 0.5 * t0
-                a1 = 0.5 * t1
-                b0 = f0 * a0
-                b1 = f1 * a1
-                gtx += (a0 - a1) * cx + 0.5 * (a0 * e0x - a1 * e1x)
-                gty += (a0 - a1) * cy + 0.5 * (a0 * e0y - a1 * e1y)
-                gax += (b0 - b1) * cx + 0.5 * (b0 * e0x - b1 * e1x)
-                gay += (b0 - b1) * cy + 0.5 * (b0 * e0y - b1 * e1y)
+                else:
+                    edge(r)
+        gtx = gty = gax = gay = 0.0
+        for _, e0, e1 in edges:
+            # new fan triangle (e0, e1, p), all relative to p, c its
+            # circumcenter: c = e0/2 + t0 perp(e0) = e1/2 + t1 perp(e1).
+            # The fan terms of _subtract_new_fan are w0 = e1 x c + d/2 and
+            # w1 = e0 x c - d/2, with e0 x c = t0 |e0|^2, e1 x c = t1 |e1|^2.
+            e0x = x[e0] - px
+            e0y = y[e0] - py
+            e1x = x[e1] - px
+            e1y = y[e1] - py
+            cr = e0x * e1y - e0y * e1x
+            if cr == 0.0:
+                return None
+            l0 = e0x * e0x + e0y * e0y
+            l1 = e1x * e1x + e1y * e1y
+            dot = e0x * e1x + e0y * e1y
+            ih = 0.5 / cr
+            t0 = (l1 - dot) * ih
+            t1 = (dot - l0) * ih
+            cx = (e1y * l0 - e0y * l1) * ih
+            cy = (e0x * l1 - e1x * l0) * ih
+            s0 = l0 * t0
+            s1 = l1 * t1
+            f0 = values[e0]
+            f1 = values[e1]
+            total += s0 - s1 - 2.0 * cr
+            acc += (s0 - cr) * f1 - (s1 + cr) * f0
+            # The Voronoi edge of e0 with p starts at c (counter-clockwise),
+            # that of e1 ends there; the end point term of
+            # l_i (m_i - p) / |x_i - p| is (t_i / 2) (c + x_i / 2).
+            a0 = 0.5 * t0
+            a1 = 0.5 * t1
+            b0 = f0 * a0
+            b1 = f1 * a1
+            gtx += (a0 - a1) * cx + 0.5 * (a0 * e0x - a1 * e1x)
+            gty += (a0 - a1) * cy + 0.5 * (a0 * e0y - a1 * e1y)
+            gax += (b0 - b1) * cx + 0.5 * (b0 * e0x - b1 * e1x)
+            gay += (b0 - b1) * cy + 0.5 * (b0 * e0y - b1 * e1y)
         f = acc / total
         # total and acc carry 4x the areas (see _StaticSibson), the end
         # point terms 1x: scale T accordingly
