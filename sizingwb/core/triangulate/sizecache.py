@@ -190,6 +190,7 @@ class SizeCache:
         self._sites = [None] * nb       # sites near the node (see _near), lazily
         self._eps = (eu, ev)
         self._lattice = {}
+        self._geo = {}
         self._last = _NO_LEAF
         self._hmin = hmin
         self.n_grad = 0        # exact value + gradient evaluations (corners)
@@ -219,28 +220,39 @@ class SizeCache:
                  for i in range(n))
         return wu, wv
 
+    def _point(self, I, J):
+        """(u, v, sqrt E, sqrt G, outside) at lattice point (I, J), kept:
+        the geometry a node needs before any exact evaluation."""
+        key = I * self._kstride + J
+        p = self._geo.get(key)
+        if p is None:
+            umin, umax, vmin, vmax = self.bounds
+            u = umin + I * self._fu
+            v = vmin + J * self._fv
+            if u > umax:
+                u = umax
+            if v > vmax:
+                v = vmax
+            se, sg = self._metric_at(u, v)
+            out = self.outside is not None and bool(self.outside(u, v))
+            p = self._geo[key] = (u, v, se, sg, out)
+        return p
+
     def _corner(self, I, J):
-        """(log h, dlog h/du, dlog h/dv, sqrt E, sqrt G) at lattice point
-        (I, J), or None where the exact function has no gradient."""
+        """(log h, dlog h/du, dlog h/dv) at lattice point (I, J), or None
+        where the exact function has no gradient."""
         key = I * self._kstride + J
         lat = self._lattice
         if key in lat:
             return lat[key]
-        umin, umax, vmin, vmax = self.bounds
-        u = umin + I * self._fu
-        v = vmin + J * self._fv
-        if u > umax:
-            u = umax
-        if v > vmax:
-            v = vmax
+        u, v = self._point(I, J)[:2]
         self.n_grad += 1
         r = self.size_grad(u, v)
         out = None
         if r is not None:
             h, hu, hv = r
             if h > 0.0 and math.isfinite(h) and math.isfinite(hu) and math.isfinite(hv):
-                se, sg = self._metric_at(u, v)
-                out = (math.log(h), hu / h, hv / h, se, sg)
+                out = (math.log(h), hu / h, hv / h)
         lat[key] = out
         return out
 
@@ -331,51 +343,40 @@ class SizeCache:
             sites = [s for s in near
                      if u0 - eu <= s[0] <= u1 + eu and v0 - ev <= s[1] <= v1 + ev]
         min_leaf = self.min_leaf
+        pt = self._point
+        p00, p10 = pt(I0, J0), pt(I0 + nu, J0)
+        p01, p11 = pt(I0, J0 + nv), pt(I0 + nu, J0 + nv)
+        wu = max(p00[2], p10[2], p01[2], p11[2]) * du     # world sides
+        wv = max(p00[3], p10[3], p01[3], p11[3]) * dv
         if sites:
             hs = min(s[2] for s in sites)
-            wu = wv = 0.0
-            for u, v in ((u0, v0), (u0 + du, v0), (u0, v0 + dv), (u0 + du, v0 + dv)):
-                se, sg = self._metric_at(u, v)
-                wu = max(wu, se * du)
-                wv = max(wv, sg * dv)
             if max(wu, wv) > self.site_leaf * hs:
                 if wu * wv <= (min_leaf * hs) ** 2:
                     self._exact(node)
                 else:
                     self._refine(node, wu, wv, near)
                 return
-        if self.outside is not None:
+        if p00[4] or p10[4] or p01[4] or p11[4]:
             # a corner outside the domain: no query comes from there, and
             # its exact evaluation may be the most expensive of all (a hole
             # is an empty region of the background mesh, crossed by huge
             # circumcircles).  Split without evaluating anything while the
             # node is larger than the sizes nearby, then answer exactly.
-            out = self.outside
-            if (out(u0, v0) or out(u0 + du, v0) or out(u0, v0 + dv)
-                    or out(u0 + du, v0 + dv)):
-                href = min(s[2] for s in near) if near else self._hmin
-                wu = wv = 0.0
-                for u, v in ((u0, v0), (u0 + du, v0), (u0, v0 + dv), (u0 + du, v0 + dv)):
-                    se, sg = self._metric_at(u, v)
-                    wu = max(wu, se * du)
-                    wv = max(wv, sg * dv)
-                if max(wu, wv) <= self.outside_leaf * href:
-                    self._exact(node)
-                else:
-                    self._refine(node, wu, wv, near)
-                return
+            href = min(s[2] for s in near) if near else self._hmin
+            if max(wu, wv) <= self.outside_leaf * href:
+                self._exact(node)
+            else:
+                self._refine(node, wu, wv, near)
+            return
         corner = self._corner
         c00 = corner(I0, J0)
         c10 = corner(I0 + nu, J0)
         c01 = corner(I0, J0 + nv)
         c11 = corner(I0 + nu, J0 + nv)
         if c00 is None or c10 is None or c01 is None or c11 is None:
-            self._refine(node, du * max(1.0, self._metric_at(u0, v0)[0]),
-                         dv * max(1.0, self._metric_at(u0, v0)[1]), near)
+            self._refine(node, wu, wv, near)
             return
         f00, f10, f01, f11 = c00[0], c10[0], c01[0], c11[0]
-        wu = max(c00[3], c10[3], c01[3], c11[3]) * du
-        wv = max(c00[4], c10[4], c01[4], c11[4]) * dv
         hmin = math.exp(min(f00, f10, f01, f11))
         a, b, c, d = f00, f10 - f00, f01 - f00, f11 - f10 - f01 + f00
         ltol = self._ltol
