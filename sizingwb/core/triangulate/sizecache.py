@@ -5,63 +5,76 @@ uv points per inserted point.  An exact natural-neighbor query walks the
 background mesh and sums over its cavity, which on a background mesh made of
 boundary sites only (long, skinny triangles) costs about 100 us in Python:
 the sizing function then dominates the meshing time.  This cache answers
-most queries from a quadtree over the uv box instead, in a couple of
-microseconds, and sends the others to the exact function.
+most queries from a tree over the uv box instead, in a couple of
+microseconds, and sends the others to the exact function.  Positions are
+uv; sizes, and every length compared with a size, are world lengths.
 
 Leaves and error control
     A leaf is a uv rectangle whose four corners hold the exact size and its
-    exact gradient (``size_grad``); inside it the cache returns
-    ``exp(bilinear(log h))``.  A node becomes a leaf only when
+    exact gradient (``size_grad``).  It is accepted only when
 
-    * the estimated error of that interpolant is at most ``tol`` (relative,
-      i.e. ``|log h_cache - log h| <= log(1 + tol)``).  The estimate compares
-      the exact directional derivatives at the corners with the slopes of
-      the bilinear interpolant: along an edge of the rectangle, the cubic
-      Hermite curve through the two end values and derivatives differs from
-      the straight line by at most ``4/27 (|a - m| + |b - m|)`` (``a``, ``b``
-      the end derivatives and ``m`` the slope, all times the edge length);
-      the estimate is the worst u edge plus the worst v edge.  A kink or a
-      steep change near a corner shows up as a derivative that disagrees
-      with the secant, which value checks at midpoints can miss;
-    * its longest side, measured in WORLD length with the surface metric
+    * the estimated error of ``exp(bilinear(log h))`` is at most ``tol``
+      (relative: ``|log h_cache - log h| <= log(1 + tol)``).  The estimate
+      compares the exact derivatives at the corners with the secants of the
+      bilinear interpolant: along an edge, the cubic Hermite curve through
+      the end values and derivatives leaves the secant by at most
+      ``4/27 (|p| + |q|)`` (``p``, ``q`` the end derivatives minus the
+      secant's slope, times the edge length); the estimate is the worst u
+      edge plus the worst v edge.  A kink or a steep change near a corner
+      shows up as a derivative that disagrees with the secant, which value
+      checks at midpoints miss.  Near a sizing site that does not fit the
+      corners (below), a profile may bend at one point: each edge is then
+      bounded by where its two end tangents meet, up to 1.7x more;
+    * its longer side, in WORLD length with the surface metric
       (``sqrt(E) du`` and ``sqrt(G) dv`` at the corners), is at most
       ``max_leaf`` times the smallest corner size;
-    * for every sizing site (background vertex) in its closed box: the
-      bilinear interpolant reproduces the site's own size within ``tol`` and
-      the rectangle is at most ``site_leaf`` times that size (world).  The
-      natural-neighbor interpolant is smooth except at the sites (only C0
-      there), so a site is where a small feature hides; it is never smoothed
-      over by a rectangle large compared with its size (see "Sites" below).
+    * every sizing site (background vertex) in its closed box is reproduced
+      within ``tol`` by the bilinear interpolant, and caps the rectangle at
+      ``site_leaf`` times its size; sites within half the larger uv side
+      around the box must fit the nearest corner's first-order Taylor model
+      within ``tol`` (a cone there could hide a bend between the corners).
 
-    Otherwise the node is split into four.  The corners are shared through
-    one table of exact values keyed by integer lattice coordinates, so a
-    refinement costs about one new exact evaluation per new rectangle.
+    Inside an accepted leaf the cache returns the Coons patch of the four
+    Hermite edge curves (the bilinear interpolant plus each edge's Hermite
+    deviation, blended across), in log h, kept within the corners' range
+    like the bilinear interpolant (so a plateau of equal sizes stays exact).
+    Its error is normally several times below the estimate: the plate's
+    mean error is 2e-4, the 1:200 layer's 3e-5.
+
+    A node that fails is split in two across the axis that needs it more
+    (the larger error or world side): a four-way split costs the same five
+    new corners as two such splits, and one axis often suffices (radial
+    grading, a layer along a wall).  Corners are shared through one table of
+    exact values keyed by integer lattice coordinates, so a refinement costs
+    about one new exact evaluation per new rectangle.
 
 Exact fallback
     A node becomes EXACT (every query inside goes to ``size``, the exact
-    function) when it fails the checks although it is already at most
+    function) when it fails the checks although its sides are already about
     ``min_leaf`` times its size (a steep boundary layer), when the error
-    estimate predicts that the leaves would have to be that small, when a
-    corner has no gradient and the node cannot be split further, or at the
-    maximum depth.  Queries outside the box go to ``size`` too.
+    estimate predicts leaves that small, when a corner has no gradient and
+    it cannot be split further, and when a corner lies outside the domain
+    (``outside``) once it is no larger than the sizes nearby (no query comes
+    from outside, and inside a hole, an empty region of the background mesh
+    crossed by huge circumcircles, exact evaluations are the most
+    expensive).  Queries outside the box go to ``size`` too.
 
 Laziness
     Nothing is evaluated up front: a node is examined the first time a query
     lands in it, and only the node holding the query is refined (its
-    siblings wait for their own queries).  The root is a grid of cells of
+    sibling waits for its own queries).  The root is a grid of cells of
     about ``max_leaf * hmax`` (world), so the tree is shallow.
 
-Sites
-    With ``sites`` (uv and size of the points where the sizing function is
-    not smooth), a site inside a rectangle is a check point (its exact size
-    is known for free) and it caps the rectangle at ``site_leaf`` times its
-    size.  A size-0.01 site in a size-1 region therefore lives in a leaf of
-    at most 0.02 (world) that must reproduce 0.01 at the site, and its cone
-    is refined by the gradient test around it; far from it, leaves grow to
-    ``max_leaf`` times the local size.  Leaving sites out of interpolated
-    leaves altogether would refine every boundary site (where the sizing
-    vertices sit) down to the exact fallback; a plate with 550 boundary
-    sites would need several thousand more exact evaluations.
+Sites and small features
+    Sibson's interpolant is smooth except at the sites (only C0 there), so a
+    site is where a small feature hides.  A site inside a rectangle is a
+    check point (its exact size is known for free) and caps the rectangle at
+    ``site_leaf`` times its size: a size-0.01 site in a size-1 region lives
+    in a leaf of at most 0.02 that must reproduce 0.01 at the site, and its
+    cone is refined by the gradient test around it.  Leaving sites out of
+    interpolated leaves altogether would refine every boundary site (where
+    the sizing vertices sit) down to the exact fallback: on the benchmark
+    plate, 550 boundary sites, several thousand more exact evaluations.
 
 The interpolant is continuous inside a leaf; across leaves of different
 levels it may jump by up to about ``tol`` (hanging corners).
@@ -401,13 +414,17 @@ class SizeCache:
         # derivatives against the secant, times the edge length
         kinked = esite > 0.25 * ltol
         m = f10 - f00
-        eb = _edge_error(c00[1] * du - m, m - c10[1] * du, kinked)
+        pb, qb = c00[1] * du - m, m - c10[1] * du
         m = f11 - f01
-        et = _edge_error(c01[1] * du - m, m - c11[1] * du, kinked)
+        pt, qt = c01[1] * du - m, m - c11[1] * du
         m = f01 - f00
-        el = _edge_error(c00[2] * dv - m, m - c01[2] * dv, kinked)
+        pl, ql = c00[2] * dv - m, m - c01[2] * dv
         m = f11 - f10
-        er = _edge_error(c10[2] * dv - m, m - c11[2] * dv, kinked)
+        pr, qr = c10[2] * dv - m, m - c11[2] * dv
+        eb = _edge_error(pb, qb, kinked)
+        et = _edge_error(pt, qt, kinked)
+        el = _edge_error(pl, ql, kinked)
+        er = _edge_error(pr, qr, kinked)
         e_u = eb if eb > et else et
         e_v = el if el > er else er
         err = e_u + e_v
@@ -415,8 +432,14 @@ class SizeCache:
             err = esite
         cap = self.max_leaf * hmin
         if err <= ltol and wu <= cap and wv <= cap:
+            # Coons patch of the four cubic Hermite edge curves: the bilinear
+            # interpolant plus, along each edge x in [0, 1], its Hermite
+            # deviation x (1 - x) (p (1 - x) + q x), blended across
             self._kind[node] = LEAF
-            self._child[node] = (u0, u0 + du, v0, v0 + dv, 1.0 / du, 1.0 / dv, a, b, c, d)
+            self._child[node] = (u0, u0 + du, v0, v0 + dv, 1.0 / du, 1.0 / dv, a, b, c, d,
+                                 pb, qb - pb, pt - pb, qt - pt - qb + pb,
+                                 pl, ql - pl, pr - pl, qr - pr - ql + pl,
+                                 min(f00, f10, f01, f11), max(f00, f10, f01, f11))
             self.n_leaves += 1
             return
         side = math.sqrt(wu * wv)
@@ -447,7 +470,12 @@ class SizeCache:
         L = self._last
         if L[0] <= u <= L[1] and L[2] <= v <= L[3]:
             s = (u - L[0]) * L[4]
-            return math.exp(L[6] + s * L[7] + (v - L[2]) * L[5] * (L[8] + s * L[9]))
+            t = (v - L[2]) * L[5]
+            x = (L[6] + s * L[7] + t * (L[8] + s * L[9])
+                 + s * (1.0 - s) * (L[10] + s * L[11] + t * (L[12] + s * L[13]))
+                 + t * (1.0 - t) * (L[14] + t * L[15] + s * (L[16] + t * L[17])))
+            # within the corners' range, like the bilinear interpolant
+            return math.exp(L[18] if x < L[18] else (L[19] if x > L[19] else x))
         umin, umax, vmin, vmax = self.bounds
         if not (umin <= u <= umax and vmin <= v <= vmax):
             self.n_fallback += 1
@@ -467,7 +495,12 @@ class SizeCache:
             elif k == LEAF:
                 L = self._last = child[node]
                 s = (u - L[0]) * L[4]
-                return math.exp(L[6] + s * L[7] + (v - L[2]) * L[5] * (L[8] + s * L[9]))
+                t = (v - L[2]) * L[5]
+                x = (L[6] + s * L[7] + t * (L[8] + s * L[9])
+                     + s * (1.0 - s) * (L[10] + s * L[11] + t * (L[12] + s * L[13]))
+                     + t * (1.0 - t) * (L[14] + t * L[15] + s * (L[16] + t * L[17])))
+                # within the corners' range, like the bilinear interpolant
+                return math.exp(L[18] if x < L[18] else (L[19] if x > L[19] else x))
             elif k == EXACT:
                 self.n_fallback += 1
                 return self.size(u, v)
