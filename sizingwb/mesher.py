@@ -250,7 +250,7 @@ def _mesh_face(fs, **options):
     loops = [lp.uv for lp in fs.boundary.loops]
     poles = [lp.pole for lp in fs.boundary.loops]
     domain = Domain(loops, size=size, metric=fs.domain.metric, sizes=sizes,
-                    xyz=fs.domain.xyz, pole_segments=poles)
+                    xyz=fs.domain.xyz, pole_segments=poles, d1=fs.domain.d1_at)
     return triangulate(domain, **options)
 
 

@@ -122,6 +122,41 @@ def test_bspline_patch_open_face():
     assert (counts == 1).sum() == len(field.face(0).boundary.uv)
 
 
+def ruled_bspline():
+    """A curved ruled BSpline face (degrees 1 x 3, unevenly parametrised,
+    nearly developable: |K| < 0.01 against curvatures up to 0.3)."""
+    from FreeCAD import Vector as V
+    a = [V(0, 0, 0), V(0.5, 2, 1.5), V(0, 5, 2.5), V(-0.5, 7, 1.0), V(0, 9, 0)]
+    b = [V(3, 0, 0.5), V(3.5, 1.5, 2.5), V(3, 4, 3.5), V(2.5, 7.5, 1.5), V(3, 9, 0.2)]
+    s = Part.BSplineSurface()
+    s.buildFromPolesMultsKnots([a, b], [2, 2], [4, 1, 4], [0, 1], [0, 0.4, 1],
+                               False, False, 1, 3)
+    return s.toShape()
+
+
+def test_curved_bspline_interior_is_one_lattice():
+    """Uniform size on a nearly developable curved BSpline: away from the
+    boundary the triangles are (nearly) equilateral in world, one lattice,
+    not patches out of step where the fronts met (front points are placed
+    in world, not only in the edge's metric)."""
+    face = ruled_bspline()
+    field = sizingwb.SizingField(face, global_size=face.BoundBox.DiagonalLength / 60,
+                                 max_spanning_angle=10).build()
+    result = sizingwb.mesh(field)
+    check_faces_valid(result)
+    check_quality(result, "ruled_bspline")
+    gamma = q.radius_ratio(result.points, result.triangles)
+    uv = result.face_uv[0][result.stats["faces"][0]["local_triangles"]].mean(axis=1)
+    u0, u1, v0, v1 = field.face(0).domain.bounds
+    su, sv = (uv[:, 0] - u0) / (u1 - u0), (uv[:, 1] - v0) / (v1 - v0)
+    inner = (np.minimum(su, sv) > 0.15) & (np.maximum(su, sv) < 0.85)
+    assert inner.sum() > 500
+    good = float(np.mean(gamma[inner] > 0.99))
+    print("ruled BSpline: %.3f of %d interior triangles with gamma > 0.99"
+          % (good, inner.sum()))
+    assert good >= 0.95
+
+
 def shared_solids(shared_models_dir):
     out = []
     for name in sorted(os.listdir(shared_models_dir)):

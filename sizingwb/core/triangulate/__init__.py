@@ -17,8 +17,10 @@ Riemannian parametric-space meshing of Tristano, Owen & Canann 1998):
    queries at the edge ends, the new point and the new element's centroid.
    Points go in by splitting and Lawson flips with the metric empty-circle
    test. Points outside the domain or too close (metric) to a vertex or a
-   boundary segment are rejected. The mesh is valid after every step, so
-   there is no leftover polygon; the loop terminates (see ``frontal``).
+   boundary segment are rejected. With the surface map (``Domain.d1``) each
+   point is first moved onto its intended world position. The mesh is
+   valid after every step, so there is no leftover polygon; the loop
+   terminates (see ``frontal``).
 4. Optimisation (``optimize``): quality-driven edge swaps and metric
    ideal-point smoothing, measured on world triangles when ``xyz`` is given;
    boundary nodes never move.
@@ -63,7 +65,7 @@ class TriangulationResult:
 
 def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
                 max_points=None, metric_grid=65, growth=2.0,
-                boundary_factor=1.2):
+                boundary_factor=1.2, world_apex=True):
     """Mesh ``domain`` (a :class:`Domain`); returns a TriangulationResult.
 
     ``limit``: a triangle whose metric circumradius is below ``limit`` times
@@ -74,6 +76,9 @@ def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
     to the front edge length (a gradation limit), None for none.
     ``boundary_factor``: the size used at a boundary node is capped at this
     multiple of the mean metric length of its segments (None: no cap).
+    ``world_apex``: when the domain gives ``d1`` and the metric is not
+    constant, correct each front point onto its world position (see
+    ``FrontalMesher._world_apex``).
     Raises ValueError/TypeError for bad input (see ``Domain.check``) and
     ``BoundaryRecoveryError`` (a ValueError) for crossing boundary loops.
     """
@@ -152,8 +157,10 @@ def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
         area_w = _world_area_estimate(grid, nodes_uv, domain.area())
         max_points = int(50 * area_w / (0.433 * hmin * hmin)) + 10 * nb + 1000
         max_points = min(max_points, 20_000_000)
+    d1 = domain.d1 if world_apex and not grid.uniform else None
     front = FrontalMesher(mesh, inside, domain.size, grid, H, poles=poles,
-                          limit=limit, max_points=max_points, growth=growth)
+                          limit=limit, max_points=max_points, growth=growth,
+                          d1=d1)
     fstats = front.run()
     t2 = time.perf_counter()
     inside = bytearray(1 if s != 3 else 0 for s in front.ST)

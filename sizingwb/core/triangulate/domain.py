@@ -48,6 +48,10 @@ class Domain:
     xyz
         optional ``xyz(uv (m, 2)) -> (m, 3)`` world points; when given, the
         optimisation measures element quality on the world triangles.
+    d1
+        optional scalar ``d1(u, v) -> (xyz, xu, xv)``: the world point and
+        the two tangents as 3-tuples. When given (and the metric is not
+        constant) each front point is corrected onto its world position.
     pole_segments
         optional, one sequence of booleans per loop; ``pole_segments[i][j]``
         marks the segment from node j to node j + 1 of loop i as a pole (all
@@ -62,6 +66,7 @@ class Domain:
     sizes: Optional[Callable] = None
     xyz: Optional[Callable] = None
     pole_segments: Optional[Sequence] = None
+    d1: Optional[Callable] = None
     _checked: bool = field(default=False, init=False, repr=False)
 
     def check(self):
@@ -72,7 +77,7 @@ class Domain:
         """
         if not callable(self.size):
             raise TypeError("Domain.size must be a callable size(u, v) -> float")
-        for name in ("metric", "sizes", "xyz"):
+        for name in ("metric", "sizes", "xyz", "d1"):
             f = getattr(self, name)
             if f is not None and not callable(f):
                 raise TypeError(f"Domain.{name} must be callable or None")

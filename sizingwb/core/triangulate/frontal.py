@@ -17,6 +17,10 @@ centroid, so small regions are not missed under large elements. The point is
 inserted (split + Lawson flips with the metric empty-circle test) unless it
 falls outside the domain or too near an existing vertex or a boundary segment
 (measured in the metric); then the popped triangle is marked done instead.
+When the caller gives the surface map, each point is first moved (two Newton
+steps) to where its world point has the height over the world front edge that
+the metric placement meant, so the lattice does not drift where the metric
+varies.
 
 Termination: each pop either inserts a point (at most ``max_points``) or
 marks one triangle done for good; a triangle only returns to the queue when an
@@ -46,13 +50,17 @@ class FrontalMesher:
     triangle 1 inside the domain. ``size``: scalar sizing function (world
     length). ``grid``: MetricGrid. ``H``: list of sizes at the existing
     vertices. ``poles``: set of (min, max) vertex pairs that are pole
-    segments.
+    segments. ``d1``: optional scalar surface map ``d1(u, v) -> (xyz, xu,
+    xv)``; when given, front points are corrected onto their world position
+    (see ``_world_apex``).
     """
 
     def __init__(self, mesh, inside, size, grid, H, poles=(), limit=1.3,
                  min_dist=0.7, min_bnd_dist=0.55, bin_ratio=1.5,
-                 max_points=None, growth=None):
+                 max_points=None, growth=None, d1=None):
         self.m = mesh
+        self.d1 = d1
+        self._world = {}
         self.size = size
         self.grid = grid
         self.H = H
@@ -303,6 +311,8 @@ class FrontalMesher:
             if x is None:
                 return None
             hx = self._size(x[0], x[1])
+        if self.d1 is not None:
+            x = self._world_apex(a, b, x)
         xu, xv = x
         s, code = m.locate(xu, xv, t, blocked=self._blocked_view())
         if code < 0:
@@ -358,6 +368,67 @@ class FrontalMesher:
                     r = self._ratio(n)
                     self.activate(n, r[0], r[1])
         return changed
+
+    # ------------------------------------------------ world apex correction
+    def _xyz(self, v):
+        """World point of vertex v (cached)."""
+        p = self._world.get(v)
+        if p is None:
+            p = self._world[v] = self.d1(self.m.U[v], self.m.V[v])[0]
+        return p
+
+    def _world_apex(self, a, b, x):
+        """Move the uv point x placed for front edge (a, b) so that its world
+        point lies exactly where the placement meant it: on the plane through
+        the world midpoint of a-b normal to a-b, at the world distance from
+        that midpoint that x has in the edge's metric. Returns x unchanged
+        for pole segments or when Newton's method does not settle nearby.
+
+        The placement measures in the metric of the edge's ends; where the
+        metric varies (curved or unevenly parametrised surfaces) that is off
+        by O(h |grad M|), a small but systematic error that lets the ideal
+        lattice drift, so fronts from different places meet out of step and
+        leave lines of poor elements. Two Newton steps on the world
+        conditions remove it.
+        """
+        if (min(a, b), max(a, b)) in self.poles:
+            return x
+        m = self.m
+        U, V, ME, MF, MG = m.U, m.V, m.ME, m.MF, m.MG
+        e = 0.5 * (ME[a] + ME[b])
+        f = 0.5 * (MF[a] + MF[b])
+        g = 0.5 * (MG[a] + MG[b])
+        x0, y0 = x
+        du = x0 - 0.5 * (U[a] + U[b])
+        dv = y0 - 0.5 * (V[a] + V[b])
+        d2 = e * du * du + 2.0 * f * du * dv + g * dv * dv
+        if not d2 > 0.0:
+            return x
+        pa, pb = self._xyz(a), self._xyz(b)
+        mx, my, mz = (0.5 * (pa[0] + pb[0]), 0.5 * (pa[1] + pb[1]),
+                      0.5 * (pa[2] + pb[2]))
+        ex, ey, ez = pb[0] - pa[0], pb[1] - pa[1], pb[2] - pa[2]
+        u, v = x0, y0
+        d1 = self.d1
+        for _ in range(2):
+            p, su, sv = d1(u, v)
+            rx, ry, rz = p[0] - mx, p[1] - my, p[2] - mz
+            f1 = rx * ex + ry * ey + rz * ez  # along the edge: 0 wanted
+            f2 = rx * rx + ry * ry + rz * rz - d2  # squared height: d2 wanted
+            j11 = su[0] * ex + su[1] * ey + su[2] * ez
+            j12 = sv[0] * ex + sv[1] * ey + sv[2] * ez
+            j21 = 2.0 * (rx * su[0] + ry * su[1] + rz * su[2])
+            j22 = 2.0 * (rx * sv[0] + ry * sv[1] + rz * sv[2])
+            det = j11 * j22 - j12 * j21
+            if not (det != 0.0 and math.isfinite(det)):
+                return x
+            u -= (f1 * j22 - f2 * j12) / det
+            v -= (j11 * f2 - j21 * f1) / det
+        cu, cv = u - x0, v - y0
+        # the correction is second order: a large one means Newton wandered
+        if not (e * cu * cu + 2.0 * f * cu * cv + g * cv * cv <= 0.01 * d2):
+            return x
+        return u, v
 
     def _edge_split_ok(self, s, j, xu, xv):
         """True when putting (xu, xv) on edge j of s leaves the four new

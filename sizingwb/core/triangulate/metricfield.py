@@ -23,7 +23,8 @@ class MetricGrid:
     bounds are clamped to the border cells (the triangulator never asks far
     outside). ``regularise`` is the fraction of the largest eigenvalue added
     to both diagonal terms where the form is (nearly) singular, so that the
-    uv -> metric map stays invertible at poles.
+    uv -> metric map stays invertible at poles. ``uniform`` is True when the
+    sampled form is constant (planes, cylinders).
     """
 
     def __init__(self, metric, bounds, n=65, regularise=1e-4):
@@ -66,6 +67,10 @@ class MetricGrid:
         self.F = efg[:, 1].tolist()
         self.G = efg[:, 2].tolist()
         self.scale = float(np.sqrt(np.max(efg[:, 0] + efg[:, 2])))
+        # constant form (planes, cylinders): straight uv segments are then
+        # geodesics and uv placement in the metric is exact
+        spread = float(np.max(np.ptp(efg, axis=0)))
+        self.uniform = spread <= 1e-9 * float(np.max(np.abs(efg)))
 
     def at(self, u, v):
         """(E, F, G) at uv point (u, v) as three Python floats."""

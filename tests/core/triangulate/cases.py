@@ -80,6 +80,12 @@ class Surface:
                                 np.einsum("ij,ij->i", a, b),
                                 np.einsum("ij,ij->i", b, b)])
 
+    def d1_at(self, u, v):
+        """Scalar (xyz, xu, xv) as 3-tuples (the triangulator's Domain.d1)."""
+        uv = np.array([[u, v]], float)
+        return (tuple(self.xyz(uv)[0].tolist()), tuple(self._du(uv)[0].tolist()),
+                tuple(self._dv(uv)[0].tolist()))
+
 
 def plane():
     z = lambda uv: np.zeros(len(uv))
@@ -151,6 +157,27 @@ def warped():
     return Surface(xyz, du, dv)
 
 
+def uneven_plane():
+    """The plane z = 0 with an uneven, non-orthogonal parametrisation on
+    [0, 1]^2: x = u + 0.8 u^2, y = v + 0.4 sin(2u) + 0.5 v^2 (the metric
+    varies by about 3x, the surface is flat: an exact equilateral lattice
+    exists in world)."""
+    def xyz(uv):
+        u, v = uv[:, 0], uv[:, 1]
+        return np.column_stack([u + 0.8 * u * u, v + 0.4 * np.sin(2 * u) + 0.5 * v * v,
+                                0 * u])
+
+    def du(uv):
+        u = uv[:, 0]
+        return np.column_stack([1 + 1.6 * u, 0.8 * np.cos(2 * u), 0 * u])
+
+    def dv(uv):
+        v = uv[:, 1]
+        return np.column_stack([0 * v, 1 + v, 0 * v])
+
+    return Surface(xyz, du, dv)
+
+
 # ------------------------------------------------------------------ domains
 def plate_with_holes(h=lambda u, v: 0.03 + 0.04 * u):
     """Plane [0, 2] x [0, 1] with a round and a square hole; graded size."""
@@ -209,3 +236,12 @@ def graded_domain(alpha=0.001, hmax=0.2):
     s = plane()
     outer = polygon_loop([(0, 0), (1, 0), (1, 1), (0, 1)], h, s.xyz, n=20000)
     return s, Domain([outer], h, xyz=s.xyz), 1.0, h
+
+
+def uneven_plane_domain(h=0.04):
+    """The unit uv square on ``uneven_plane`` with a uniform world size and
+    the scalar surface map, so that front points can be placed in world."""
+    s = uneven_plane()
+    size = lambda u, v: h
+    outer = polygon_loop([(0, 0), (1, 0), (1, 1), (0, 1)], size, s.xyz)
+    return s, Domain([outer], size, metric=s.metric, xyz=s.xyz, d1=s.d1_at), 1.0

@@ -166,6 +166,33 @@ def test_warped_metric():
     assert_targets(rep, "warped")
 
 
+def test_uniform_size_on_an_unevenly_parametrised_plane_gives_one_lattice():
+    """A uniform size on a flat face: away from the boundary the elements
+    are (nearly) equilateral in world everywhere, not a patchwork of
+    lattices out of step (which placement in the edge's metric alone leaves
+    where the metric varies)."""
+    s, d, _ = cases.uneven_plane_domain(h=0.04)
+    res = triangulate(d, optimise=False)
+    assert_valid(res, d.loops)
+    xyz = s.xyz(res.uv)
+    g = Q.radius_ratio(xyz, res.triangles)
+    c = res.uv[res.triangles].mean(axis=1)
+    inner = (c.min(axis=1) > 0.15) & (c.max(axis=1) < 0.85)
+    assert inner.sum() > 1000
+    good = float(np.mean(g[inner] > 0.99))
+    print(f"uneven plane: {good:.3f} of the interior elements with gamma > 0.99")
+    assert good >= 0.98
+    # the same with the optimiser and without the world correction
+    res = triangulate(d)
+    assert_valid(res, d.loops)
+    assert_targets(world_quality(s, d, res), "uneven plane")
+    old = triangulate(d, world_apex=False, optimise=False)
+    g0 = Q.radius_ratio(s.xyz(old.uv), old.triangles)
+    c0 = old.uv[old.triangles].mean(axis=1)
+    inner0 = (c0.min(axis=1) > 0.15) & (c0.max(axis=1) < 0.85)
+    assert float(np.mean(g0[inner0] > 0.99)) < good
+
+
 def test_metric_matters_on_the_cylinder():
     """Oracle for the metric: meshing the same cylinder with the identity
     metric (wrong) gives world triangles stretched by r = 2."""
