@@ -166,7 +166,8 @@ def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
     inside = bytearray(1 if s != 3 else 0 for s in front.ST)
     ostats = {}
     if optimise and rounds > 0:
-        opt = Optimizer(mesh, inside, nb + 4, grid, xyz=domain.xyz, poles=poles)
+        opt = Optimizer(mesh, inside, nb + 4, grid, xyz=domain.xyz, poles=poles,
+                        sizes=front.H)
         ostats = opt.run(rounds=rounds)
     t3 = time.perf_counter()
 

@@ -13,6 +13,16 @@ surface metric averaged over the triangle's vertices.
   in the local metric). Under a locally constant metric this is the metric
   analogue of Laplacian smoothing that respects grading. A move is kept only
   when the worst element of the ring does not get worse.
+
+With the sizes at the vertices (``sizes``), neither operation may push an
+edge further out of the size band [SIZE_LO, SIZE_HI] x the target (the mean
+of its ends' sizes), lengths measured like the shape: a swap's new edge must
+be no further out of the band than the edge it replaces, and a move may not
+take a ring edge further out than it was. Shape comes first for elements
+worse than Q_SHAPE_FIRST, and where the sizes at an edge's ends differ by
+more than SIZE_STEP (a fast grading) the edge is not held to a band. Shape-only smoothing otherwise
+shortens edges next to the boundary band to about 0.63 of the size (the
+cylinder bench case) to gain a little shape elsewhere.
 """
 
 import math
@@ -25,17 +35,28 @@ _NEXT = (1, 2, 0)
 _PREV = (2, 0, 1)
 _Q = 4.0 * math.sqrt(3.0)
 
+#: Edge length band (times the target size) that the optimiser keeps edges
+#: in when it knows the sizes: the bench's size conformance band, a little
+#: inside it since the target here is the mean of the end sizes.
+SIZE_LO, SIZE_HI = 0.72, 1.38
+#: The size guard is off for edges whose end sizes differ by more than this
+#: factor, and for elements worse than Q_SHAPE_FIRST (shape comes first).
+SIZE_STEP = 1.25
+Q_SHAPE_FIRST = 0.6
+
 
 class Optimizer:
     """Swaps and smoothing on a TriMesh (see module text).
 
     ``inside``: per triangle truthy for triangles in the domain; ``fixed``:
     number of leading vertices that never move (boundary nodes and box
-    corners); ``grid``: MetricGrid; ``xyz``: optional batched world map.
+    corners); ``grid``: MetricGrid; ``xyz``: optional batched world map;
+    ``sizes``: optional list of target sizes per vertex (see module text).
     """
 
-    def __init__(self, mesh, inside, fixed, grid, xyz=None, poles=()):
+    def __init__(self, mesh, inside, fixed, grid, xyz=None, poles=(), sizes=None):
         self.m = mesh
+        self.H = sizes
         self.inside = inside
         self.fixed = fixed
         self.grid = grid
@@ -97,6 +118,36 @@ class Optimizer:
         k = 3 * t
         return self.q3(T[k], T[k + 1], T[k + 2])
 
+    # -------------------------------------------------------------- sizes
+    def size_dev(self, a, b):
+        """How far edge a-b lies outside the size band (0 inside it), as a
+        relative length; measured in world when world points are known.
+        0 where the sizes at its ends differ by more than SIZE_STEP (a fast
+        grading: the target along the edge is no single number)."""
+        H = self.H
+        ha, hb = H[a], H[b]
+        if ha > SIZE_STEP * hb or hb > SIZE_STEP * ha:
+            return 0.0
+        h = 0.5 * (ha + hb)
+        X = self.X
+        if X is not None:
+            Y, Z = self.Y, self.Z
+            dx, dy, dz = X[b] - X[a], Y[b] - Y[a], Z[b] - Z[a]
+            ln = math.sqrt(dx * dx + dy * dy + dz * dz)
+        else:
+            m = self.m
+            du, dv = m.U[b] - m.U[a], m.V[b] - m.V[a]
+            e = 0.5 * (m.ME[a] + m.ME[b])
+            f = 0.5 * (m.MF[a] + m.MF[b])
+            g = 0.5 * (m.MG[a] + m.MG[b])
+            ln = math.sqrt(max(e * du * du + 2.0 * f * du * dv + g * dv * dv, 0.0))
+        r = ln / h
+        if r < SIZE_LO:
+            return SIZE_LO - r
+        if r > SIZE_HI:
+            return r / SIZE_HI - 1.0
+        return 0.0
+
     # -------------------------------------------------------------- swaps
     def _qcache(self):
         m = self.m
@@ -129,6 +180,9 @@ class Optimizer:
                 new_lo, new_hi = min(na, nb), max(na, nb)
                 if new_lo > old_lo + 1e-6 or (new_lo > old_lo - 1e-9 and
                                               new_hi > old_hi + 1e-6):
+                    if (self.H is not None and old_lo >= Q_SHAPE_FIRST and
+                            self.size_dev(p0, q0) > self.size_dev(p1, p2) + 1e-9):
+                        continue
                     if m.flip_is_valid(t, i):
                         m.flip(t, i)
                         Q[t], Q[u] = na, nb
@@ -209,6 +263,13 @@ class Optimizer:
         for idx, v in enumerate(verts):
             tris = rings[v]
             old = min([Q[t] for t in tris])
+            guard = self.H is not None and old >= Q_SHAPE_FIRST
+            if guard:
+                nbrs = set()
+                for t in tris:
+                    nbrs.update(T[3 * t:3 * t + 3])
+                nbrs.discard(v)
+                dev0 = [self.size_dev(v, w) for w in nbrs]
             ou, ov = U[v], V[v]
             oe, of, og = ME[v], MF[v], MG[v]
             nu, nv = cand[v]
@@ -230,6 +291,11 @@ class Optimizer:
                 qs.append(q)
                 if q < new:
                     new = q
+            if ok and new >= old and guard:
+                for w, d0 in zip(nbrs, dev0):
+                    if self.size_dev(v, w) > d0 + 1e-9:
+                        ok = False
+                        break
             if ok and new >= old:
                 moved += 1
                 for t, q in zip(tris, qs):

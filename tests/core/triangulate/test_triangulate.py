@@ -193,6 +193,31 @@ def test_uniform_size_on_an_unevenly_parametrised_plane_gives_one_lattice():
     assert float(np.mean(g0[inner0] > 0.99)) < good
 
 
+def edge_ratios(surface, domain, res):
+    """World length / size at the uv midpoint, per unique edge."""
+    xyz = surface.xyz(res.uv)
+    e = Q.unique_edges(res.triangles)
+    mid = 0.5 * (res.uv[e[:, 0]] + res.uv[e[:, 1]])
+    target = np.array([domain.size(float(u), float(v)) for u, v in mid])
+    return np.linalg.norm(xyz[e[:, 0]] - xyz[e[:, 1]], axis=1) / target
+
+
+@pytest.mark.parametrize("name", ["plate_with_holes", "warped_domain"])
+def test_optimiser_keeps_edges_in_the_size_band(name):
+    """Swaps and smoothing improve shape without pushing edges out of
+    [0.7, 1.4] x the size: no more short edges than the front left, and
+    fewer long ones."""
+    s, d = getattr(cases, name)()[:2]
+    raw = edge_ratios(s, d, triangulate(d, optimise=False))
+    res = triangulate(d)
+    assert_valid(res, d.loops)
+    opt = edge_ratios(s, d, res)
+    print(f"{name}: short {np.sum(raw < 0.7)} -> {np.sum(opt < 0.7)}, "
+          f"long {np.sum(raw > 1.4)} -> {np.sum(opt > 1.4)}")
+    assert np.sum(opt < 0.7) <= np.sum(raw < 0.7)
+    assert np.sum(opt > 1.4) <= np.sum(raw > 1.4)
+
+
 def test_metric_matters_on_the_cylinder():
     """Oracle for the metric: meshing the same cylinder with the identity
     metric (wrong) gives world triangles stretched by r = 2."""
