@@ -167,7 +167,7 @@ def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
     ostats = {}
     if optimise and rounds > 0:
         opt = Optimizer(mesh, inside, nb + 4, grid, xyz=domain.xyz, poles=poles,
-                        sizes=front.H)
+                        sizes=front.H, size=domain.size)
         ostats = opt.run(rounds=rounds)
     t3 = time.perf_counter()
 

@@ -43,6 +43,10 @@ SIZE_LO, SIZE_HI = 0.72, 1.38
 #: factor, and for elements worse than Q_SHAPE_FIRST (shape comes first).
 SIZE_STEP = 1.25
 Q_SHAPE_FIRST = 0.6
+#: An interior edge longer than SIZE_SPLIT x the size at its midpoint is split
+#: when no new edge gets shorter than SPLIT_MIN_EDGE x that size.
+SIZE_SPLIT = 1.4
+SPLIT_MIN_EDGE = 0.6
 
 
 class Optimizer:
@@ -51,12 +55,15 @@ class Optimizer:
     ``inside``: per triangle truthy for triangles in the domain; ``fixed``:
     number of leading vertices that never move (boundary nodes and box
     corners); ``grid``: MetricGrid; ``xyz``: optional batched world map;
-    ``sizes``: optional list of target sizes per vertex (see module text).
+    ``sizes``: optional list of target sizes per vertex (see module text);
+    ``size``: optional sizing function size(u, v), for splitting long edges.
     """
 
-    def __init__(self, mesh, inside, fixed, grid, xyz=None, poles=(), sizes=None):
+    def __init__(self, mesh, inside, fixed, grid, xyz=None, poles=(), sizes=None,
+                 size=None):
         self.m = mesh
         self.H = sizes
+        self.size = size
         self.inside = inside
         self.fixed = fixed
         self.grid = grid
@@ -128,20 +135,7 @@ class Optimizer:
         ha, hb = H[a], H[b]
         if ha > SIZE_STEP * hb or hb > SIZE_STEP * ha:
             return 0.0
-        h = 0.5 * (ha + hb)
-        X = self.X
-        if X is not None:
-            Y, Z = self.Y, self.Z
-            dx, dy, dz = X[b] - X[a], Y[b] - Y[a], Z[b] - Z[a]
-            ln = math.sqrt(dx * dx + dy * dy + dz * dz)
-        else:
-            m = self.m
-            du, dv = m.U[b] - m.U[a], m.V[b] - m.V[a]
-            e = 0.5 * (m.ME[a] + m.ME[b])
-            f = 0.5 * (m.MF[a] + m.MF[b])
-            g = 0.5 * (m.MG[a] + m.MG[b])
-            ln = math.sqrt(max(e * du * du + 2.0 * f * du * dv + g * dv * dv, 0.0))
-        r = ln / h
+        r = self._length(a, b) / (0.5 * (ha + hb))
         if r < SIZE_LO:
             return SIZE_LO - r
         if r > SIZE_HI:
@@ -307,12 +301,101 @@ class Optimizer:
                     X[v], Y[v], Z[v] = ox, oy, oz
         return moved
 
+    # -------------------------------------------------------------- splits
+    def split_pass(self):
+        """Split at its uv midpoint each interior edge longer than SIZE_SPLIT
+        x the size at that midpoint (``size``), where the sizes at its ends
+        agree within SIZE_STEP, when the four new elements keep q >=
+        Q_SHAPE_FIRST and the new edges are not shorter than SPLIT_MIN_EDGE
+        x the size (smoothing then spaces the new vertex). Typical case: the
+        one element in a right-angled corner of the boundary, whose long
+        edge is sqrt(2) x the segments. Returns the split count."""
+        m = self.m
+        T, N, C, U, V = m.T, m.N, m.C, m.U, m.V
+        inside, H, Q = self.inside, self.H, self.Q
+        size = self.size
+        cand = []
+        for t in range(m.ntri):
+            if not inside[t]:
+                continue
+            k = 3 * t
+            for i in range(3):
+                u = N[k + i]
+                if u < t or C[k + i] or not inside[u]:
+                    continue  # each interior edge once
+                a, b = T[k + _NEXT[i]], T[k + _PREV[i]]
+                ha, hb = H[a], H[b]
+                if ha > SIZE_STEP * hb or hb > SIZE_STEP * ha:
+                    continue
+                # the mean of the end sizes preselects; the midpoint decides
+                if self._length(a, b) > 0.95 * SIZE_SPLIT * 0.5 * (ha + hb):
+                    cand.append((t, a, b))
+        done = 0
+        for t, a, b in cand:
+            i = m.edge_index(t, a, b)
+            if i < 0:
+                continue  # the edge went with an earlier split
+            k = 3 * t
+            u = N[k + i]
+            ku = 3 * u
+            j = 0 if N[ku] == t else (1 if N[ku + 1] == t else 2)
+            c, d = T[k + i], T[ku + j]
+            mu, mv = 0.5 * (U[a] + U[b]), 0.5 * (V[a] + V[b])
+            hm = float(size(mu, mv))
+            if not self._length(a, b) > SIZE_SPLIT * hm:
+                continue
+            p = m.add_vertex(mu, mv, *self.grid.at(mu, mv))
+            H.append(hm)
+            if self.X is not None:
+                import numpy as np
+                x = np.asarray(self.xyz(np.array([[mu, mv]])), dtype=float)[0]
+                self.X.append(float(x[0]))
+                self.Y.append(float(x[1]))
+                self.Z.append(float(x[2]))
+            ok = all(self._length(p, w) >= SPLIT_MIN_EDGE * hm for w in (a, b, c, d))
+            qs = [self.q3(a, p, c), self.q3(p, b, c), self.q3(b, p, d), self.q3(p, a, d)]
+            if not (ok and min(qs) >= Q_SHAPE_FIRST):
+                # drop the unused vertex again (it is the last one)
+                for lst in (U, V, m.VT, m.ME, m.MF, m.MG, H):
+                    lst.pop()
+                if self.X is not None:
+                    self.X.pop()
+                    self.Y.pop()
+                    self.Z.pop()
+                continue
+            tris = m.split_edge(t, i, p)
+            for tt in tris:
+                if tt >= len(inside):
+                    inside.append(1)
+                    Q.append(0.0)
+            for tt in tris:
+                Q[tt] = self.qt(tt)
+            done += 1
+        return done
+
+    def _length(self, a, b):
+        """Length of edge a-b (world when known, else metric)."""
+        X = self.X
+        if X is not None:
+            Y, Z = self.Y, self.Z
+            dx, dy, dz = X[b] - X[a], Y[b] - Y[a], Z[b] - Z[a]
+            return math.sqrt(dx * dx + dy * dy + dz * dz)
+        m = self.m
+        du, dv = m.U[b] - m.U[a], m.V[b] - m.V[a]
+        e = 0.5 * (m.ME[a] + m.ME[b])
+        f = 0.5 * (m.MF[a] + m.MF[b])
+        g = 0.5 * (m.MG[a] + m.MG[b])
+        return math.sqrt(max(e * du * du + 2.0 * f * du * dv + g * dv * dv, 0.0))
+
     def run(self, rounds=3):
-        """Alternate swaps and smoothing; returns a small stats dict."""
-        stats = dict(swaps=0, moves=0)
+        """Alternate swaps and smoothing, with one split pass after the
+        first round when sizes are known; returns a small stats dict."""
+        stats = dict(swaps=0, moves=0, splits=0)
         self._qcache()
-        for _ in range(rounds):
+        for r in range(rounds):
             stats["swaps"] += self.swap_pass()
             stats["moves"] += self.smooth_pass()
+            if r == 0 and self.H is not None and self.size is not None:
+                stats["splits"] += self.split_pass()
         stats["swaps"] += self.swap_pass()
         return stats

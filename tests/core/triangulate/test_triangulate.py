@@ -218,6 +218,24 @@ def test_optimiser_keeps_edges_in_the_size_band(name):
     assert np.sum(opt > 1.4) <= np.sum(raw > 1.4)
 
 
+@pytest.mark.parametrize("h", [0.07, 0.05])
+def test_no_long_edges_on_a_square(h):
+    """Uniform size on a square: no edge longer than 1.4 x the size, in
+    particular none across a corner (an element spanning two corner
+    segments has a sqrt(2) x longer third edge: it is split)."""
+    s = cases.plane()
+    size = lambda u, v: h
+    outer = cases.polygon_loop([(0, 0), (1, 0), (1, 1), (0, 1)], size, s.xyz)
+    d = Domain([outer], size, xyz=s.xyz)
+    res = triangulate(d)
+    assert_valid(res, d.loops)
+    r = edge_ratios(s, d, res)
+    print(f"square h={h}: edge/size in [{r.min():.3f}, {r.max():.3f}], "
+          f"{res.stats['splits']} splits")
+    assert r.max() <= 1.4 and r.min() >= 0.7
+    assert_targets(world_quality(s, d, res), f"square h={h}")
+
+
 def test_metric_matters_on_the_cylinder():
     """Oracle for the metric: meshing the same cylinder with the identity
     metric (wrong) gives world triangles stretched by r = 2."""
