@@ -44,9 +44,9 @@ SIZE_LO, SIZE_HI = 0.72, 1.38
 SIZE_STEP = 1.25
 Q_SHAPE_FIRST = 0.6
 #: An interior edge longer than SIZE_SPLIT x the size at its midpoint is split
-#: when no new edge gets shorter than SPLIT_MIN_EDGE x that size.
+#: when no new edge gets shorter than SPLIT_MIN_EDGE x the mean size of its ends.
 SIZE_SPLIT = 1.4
-SPLIT_MIN_EDGE = 0.6
+SPLIT_MIN_EDGE = 0.7
 
 
 class Optimizer:
@@ -307,7 +307,8 @@ class Optimizer:
         x the size at that midpoint (``size``), where the sizes at its ends
         agree within SIZE_STEP, when the four new elements keep q >=
         Q_SHAPE_FIRST and the new edges are not shorter than SPLIT_MIN_EDGE
-        x the size (smoothing then spaces the new vertex). Typical case: the
+        x the mean size of their ends (smoothing then spaces the new
+        vertex). Typical case: the
         one element in a right-angled corner of the boundary, whose long
         edge is sqrt(2) x the segments. Returns the split count."""
         m = self.m
@@ -352,7 +353,8 @@ class Optimizer:
                 self.X.append(float(x[0]))
                 self.Y.append(float(x[1]))
                 self.Z.append(float(x[2]))
-            ok = all(self._length(p, w) >= SPLIT_MIN_EDGE * hm for w in (a, b, c, d))
+            ok = all(self._length(p, w) >= SPLIT_MIN_EDGE * 0.5 * (hm + H[w])
+                     for w in (a, b, c, d))
             qs = [self.q3(a, p, c), self.q3(p, b, c), self.q3(b, p, d), self.q3(p, a, d)]
             if not (ok and min(qs) >= Q_SHAPE_FIRST):
                 # drop the unused vertex again (it is the last one)
