@@ -9,10 +9,9 @@ ratio below ``limit`` are *done*; the others *wait*. A waiting triangle with a
 *active*. Active triangles sit in a priority queue ordered first by size bin
 (smallest sizes first, the paper's advice for large transitions) and within a
 bin by ratio (worst first). The front edge of the popped triangle gets a new
-point on its metric bisector (Rebay's Voronoi segment) at the equilateral
-height of the target size, but not beyond the popped triangle's
-circumcentre, so every row is spaced alike and the point stays inside the
-circumcircle. The target size is a weighted harmonic mean of the sizing function
+point on its metric bisector, placed like Rebay's point so that the new
+element has the target size but stays inside the circumcircle of the popped
+triangle. The target size is a weighted harmonic mean of the sizing function
 at the front edge's end points, at the new point and at the new element's
 centroid, so small regions are not missed under large elements. The point is
 inserted (split + Lawson flips with the metric empty-circle test) unless it
@@ -253,16 +252,28 @@ class FrontalMesher:
         cu, cv = U[c] - mu, V[c] - mv
         yc = (e * cu + f * cv) * nu + (f * cu + g * cv) * nv
         xc = (cu * al + cv * be) / math.sqrt(l2)
-        # Height of the new point over the edge: the equilateral height of
-        # the target size whatever the edge's length, so that rows are
-        # spaced alike and the fronts from different places stay in step;
-        # but not beyond the circumcentre of t (Rebay's Voronoi segment),
-        # so that the point stays inside t's circumcircle.
-        d = 0.5 * _SQRT3 * h
+        rho = h / _SQRT3
+        if p > h:
+            # A front edge much longer than the target (a coarse fixed
+            # boundary): step in by the target height so that the interior
+            # still gets refined; the element on the long edge is the best
+            # the fixed boundary allows.
+            d = 0.5 * _SQRT3 * h
+            if yc > 0.0:
+                q = (xc * xc + yc * yc - p * p) / (2.0 * yc)
+                top = q + math.sqrt(p * p + q * q)  # far side of t's circumcircle
+                if d > 0.9 * top:
+                    d = 0.9 * top
+            return mu + d * nu, mv + d * nv
+        if rho < p:
+            rho = p
         if yc > 0.0:
-            q = (xc * xc + yc * yc - p * p) / (2.0 * yc)  # to t's circumcentre
-            if 0.0 < q < d:
-                d = q
+            q = (xc * xc + yc * yc - p * p) / (2.0 * yc)
+            if q > 0.0:
+                lim = (p * p + q * q) / (2.0 * q)
+                if rho > lim:
+                    rho = lim
+        d = rho + math.sqrt(max(rho * rho - p * p, 0.0))
         return mu + d * nu, mv + d * nv
 
     def _advance(self, t, i):
