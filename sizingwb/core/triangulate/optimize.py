@@ -47,6 +47,9 @@ Q_SHAPE_FIRST = 0.6
 #: when no new edge gets shorter than SPLIT_MIN_EDGE x the mean size of its ends.
 SIZE_SPLIT = 1.4
 SPLIT_MIN_EDGE = 0.7
+#: Smoothing leaves a vertex alone when its ideal point is nearer than this
+#: fraction of its size (metric).
+STILL = 0.01
 
 
 class Optimizer:
@@ -131,11 +134,15 @@ class Optimizer:
         relative length; measured in world when world points are known.
         0 where the sizes at its ends differ by more than SIZE_STEP (a fast
         grading: the target along the edge is no single number)."""
+        return self._dev(self._length(a, b), a, b)
+
+    def _dev(self, ln, a, b):
+        """size_dev of an edge a-b of length ln."""
         H = self.H
         ha, hb = H[a], H[b]
         if ha > SIZE_STEP * hb or hb > SIZE_STEP * ha:
             return 0.0
-        r = self._length(a, b) / (0.5 * (ha + hb))
+        r = ln / (0.5 * (ha + hb))
         if r < SIZE_LO:
             return SIZE_LO - r
         if r > SIZE_HI:
@@ -203,7 +210,7 @@ class Optimizer:
                     rings.setdefault(v, []).append(t)
         return rings
 
-    def smooth_pass(self, relax=1.0, good=0.97):
+    def smooth_pass(self, relax=1.0, good=0.995):
         """One sweep of ideal-point smoothing of the vertices whose ring has
         an element with shape measure below ``good``; returns the number of
         moves."""
@@ -212,6 +219,8 @@ class Optimizer:
         ME, MF, MG = m.ME, m.MF, m.MG
         rings = self._rings()
         half_s3 = 0.5 * math.sqrt(3.0)
+        H = self.H
+        still = STILL * STILL
         cand = {}
         Q = self.Q
         for v, tris in rings.items():
@@ -239,8 +248,12 @@ class Optimizer:
                 sv += V[b] + 0.5 * ev + al * s
                 n += 1
             if n:
-                cu, cv = su / n, sv / n
-                cand[v] = (U[v] + relax * (cu - U[v]), V[v] + relax * (cv - V[v]))
+                du = relax * (su / n - U[v])
+                dv = relax * (sv / n - V[v])
+                if H is not None and (e * du * du + 2.0 * f * du * dv + g * dv * dv
+                                      < still * H[v] * H[v]):
+                    continue  # already (nearly) at its ideal point
+                cand[v] = (U[v] + du, V[v] + dv)
         if not cand:
             return 0
         verts = list(cand)
@@ -258,17 +271,12 @@ class Optimizer:
             tris = rings[v]
             old = min([Q[t] for t in tris])
             guard = self.H is not None and old >= Q_SHAPE_FIRST
-            if guard:
-                nbrs = set()
-                for t in tris:
-                    nbrs.update(T[3 * t:3 * t + 3])
-                nbrs.discard(v)
-                dev0 = [self.size_dev(v, w) for w in nbrs]
             ou, ov = U[v], V[v]
             oe, of, og = ME[v], MF[v], MG[v]
             nu, nv = cand[v]
             U[v], V[v] = nu, nv
             ME[v], MF[v], MG[v] = grid.at(nu, nv)
+            ox = oy = oz = None
             if X is not None:
                 ox, oy, oz = X[v], Y[v], Z[v]
                 X[v], Y[v], Z[v] = xyz_new[idx]
@@ -286,8 +294,14 @@ class Optimizer:
                 if q < new:
                     new = q
             if ok and new >= old and guard:
-                for w, d0 in zip(nbrs, dev0):
-                    if self.size_dev(v, w) > d0 + 1e-9:
+                nbrs = set()
+                for t in tris:
+                    nbrs.update(T[3 * t:3 * t + 3])
+                nbrs.discard(v)
+                for w in nbrs:
+                    d1 = self.size_dev(v, w)
+                    if d1 > 1e-9 and d1 > self._dev_before(v, w, ou, ov, oe, of, og,
+                                                           ox, oy, oz) + 1e-9:
                         ok = False
                         break
             if ok and new >= old:
@@ -388,6 +402,20 @@ class Optimizer:
         f = 0.5 * (m.MF[a] + m.MF[b])
         g = 0.5 * (m.MG[a] + m.MG[b])
         return math.sqrt(max(e * du * du + 2.0 * f * du * dv + g * dv * dv, 0.0))
+
+    def _dev_before(self, v, w, ou, ov, oe, of, og, ox, oy, oz):
+        """size_dev of edge v-w with v at its old position."""
+        if ox is not None:
+            dx, dy, dz = self.X[w] - ox, self.Y[w] - oy, self.Z[w] - oz
+            ln = math.sqrt(dx * dx + dy * dy + dz * dz)
+        else:
+            m = self.m
+            du, dv = m.U[w] - ou, m.V[w] - ov
+            e = 0.5 * (m.ME[w] + oe)
+            f = 0.5 * (m.MF[w] + of)
+            g = 0.5 * (m.MG[w] + og)
+            ln = math.sqrt(max(e * du * du + 2.0 * f * du * dv + g * dv * dv, 0.0))
+        return self._dev(ln, v, w)
 
     def run(self, rounds=3):
         """Alternate swaps and smoothing, with one split pass after the
