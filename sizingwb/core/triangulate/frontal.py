@@ -382,7 +382,7 @@ class FrontalMesher:
         point lies exactly where the placement meant it: on the plane through
         the world midpoint of a-b normal to a-b, at the world distance from
         that midpoint that x has in the edge's metric. Returns x unchanged
-        for pole segments or when Newton's method does not settle nearby.
+        for pole segments and when the move would exceed 2 % of the height.
 
         The placement measures in the metric of the edge's ends; where the
         metric varies (curved or unevenly parametrised surfaces) that is off
@@ -425,8 +425,11 @@ class FrontalMesher:
             u -= (f1 * j22 - f2 * j12) / det
             v -= (j11 * f2 - j21 * f1) / det
         cu, cv = u - x0, v - y0
-        # the correction is second order: a large one means Newton wandered
-        if not (e * cu * cu + 2.0 * f * cu * cv + g * cv * cv <= 0.01 * d2):
+        # The correction is second order (about 0.3 % of the height on the
+        # splinecage face). More than 2 % means the metric varies too much
+        # across the element for the metric height to mean anything (near a
+        # sphere's poles) or that Newton wandered: keep the metric point.
+        if not (e * cu * cu + 2.0 * f * cu * cv + g * cv * cv <= 4e-4 * d2):
             return x
         return u, v
 
