@@ -210,6 +210,8 @@ def test_boundary_layer_on_the_paper_1_200_model():
     check_faces_valid(result)
     rep = result.quality()
     assert rep["frac_min_angle_ok"] >= MIN_ANGLE_OK
+    # no sliver where the layer's rows meet coarser ones
+    assert rep["min_angle"]["min"] >= 20.0, rep["min_angle"]
     # edges whose midpoint lies within beta of a layer edge (world distance)
     e = q.unique_edges(result.triangles)
     mid = 0.5 * (result.points[e[:, 0]] + result.points[e[:, 1]])

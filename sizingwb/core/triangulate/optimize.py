@@ -34,6 +34,8 @@ __all__ = ["Optimizer"]
 _NEXT = (1, 2, 0)
 _PREV = (2, 0, 1)
 _Q = 4.0 * math.sqrt(3.0)
+_COMPASS = ((1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0),
+            (0.7071, 0.7071), (-0.7071, 0.7071), (0.7071, -0.7071), (-0.7071, -0.7071))
 
 #: Edge length band (times the target size) that the optimiser keeps edges
 #: in when it knows the sizes: the bench's size conformance band, a little
@@ -403,6 +405,81 @@ class Optimizer:
         g = 0.5 * (m.MG[a] + m.MG[b])
         return math.sqrt(max(e * du * du + 2.0 * f * du * dv + g * dv * dv, 0.0))
 
+    # ------------------------------------------------------- worst elements
+    def worst_pass(self, iters=12):
+        """Pattern search for the free vertices of elements worse than
+        Q_SHAPE_FIRST: each is moved (8 directions, the step halved when no
+        direction helps) to raise the worst shape measure of its ring.
+        Ideal-point smoothing cannot lift such an element when the ideal
+        points of the ring disagree (a row of a fast grading meeting a row
+        twice as fine: 19.6 deg on the 1:200 model). Returns the number of
+        vertices moved."""
+        m = self.m
+        T, U, V = m.T, m.U, m.V
+        ME, MF, MG = m.ME, m.MF, m.MG
+        Q, inside, fixed = self.Q, self.inside, self.fixed
+        verts = []
+        for t in range(m.ntri):
+            if inside[t] and Q[t] < Q_SHAPE_FIRST:
+                verts.extend(v for v in T[3 * t:3 * t + 3] if v >= fixed)
+        if not verts:
+            return 0
+        rings = self._rings()
+        X, Y, Z = self.X, self.Y, self.Z
+        grid = self.grid
+        moved = 0
+        for v in dict.fromkeys(verts):
+            tris = rings.get(v)
+            if not tris:
+                continue
+            best = min([Q[t] for t in tris])
+            step = 0.2 * min(math.hypot(U[w] - U[v], V[w] - V[v])
+                             for t in tris for w in T[3 * t:3 * t + 3] if w != v)
+            gained = False
+            for _ in range(iters):
+                found = False
+                for du, dv in _COMPASS:
+                    ou, ov = U[v], V[v]
+                    old = (ME[v], MF[v], MG[v])
+                    U[v], V[v] = ou + step * du, ov + step * dv
+                    ME[v], MF[v], MG[v] = grid.at(U[v], V[v])
+                    if X is not None:
+                        oxyz = (X[v], Y[v], Z[v])
+                        X[v], Y[v], Z[v] = self._xyz_one(U[v], V[v])
+                    qs = self._ring_q(tris)
+                    if qs is not None and min(qs) > best + 1e-9:
+                        best = min(qs)
+                        for t, q in zip(tris, qs):
+                            Q[t] = q
+                        found = gained = True
+                        break
+                    U[v], V[v] = ou, ov
+                    ME[v], MF[v], MG[v] = old
+                    if X is not None:
+                        X[v], Y[v], Z[v] = oxyz
+                if not found:
+                    step *= 0.5
+            moved += gained
+        return moved
+
+    def _ring_q(self, tris):
+        """Shape measures of tris, or None when one is not clearly ccw."""
+        m = self.m
+        T, U, V = m.T, m.U, m.V
+        qs = []
+        for t in tris:
+            k = 3 * t
+            a, b, c = T[k], T[k + 1], T[k + 2]
+            if not clearly_ccw(U[a], V[a], U[b], V[b], U[c], V[c]):
+                return None
+            qs.append(self.q3(a, b, c))
+        return qs
+
+    def _xyz_one(self, u, v):
+        import numpy as np
+        p = np.asarray(self.xyz(np.array([[u, v]])), dtype=float)[0]
+        return float(p[0]), float(p[1]), float(p[2])
+
     def _dev_before(self, v, w, ou, ov, oe, of, og, ox, oy, oz):
         """size_dev of edge v-w with v at its old position."""
         if ox is not None:
@@ -419,7 +496,8 @@ class Optimizer:
 
     def run(self, rounds=3):
         """Alternate swaps and smoothing, with one split pass after the
-        first round when sizes are known; returns a small stats dict."""
+        first round when sizes are known, then a pattern search on the worst
+        elements and a last swap pass; returns a small stats dict."""
         stats = dict(swaps=0, moves=0, splits=0)
         self._qcache()
         for r in range(rounds):
@@ -427,5 +505,6 @@ class Optimizer:
             stats["moves"] += self.smooth_pass()
             if r == 0 and self.H is not None and self.size is not None:
                 stats["splits"] += self.split_pass()
+        stats["worst_moves"] = self.worst_pass()
         stats["swaps"] += self.swap_pass()
         return stats

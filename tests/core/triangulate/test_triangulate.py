@@ -265,6 +265,20 @@ def test_strongly_graded_boundary_layer():
     assert np.median(length[far]) > 0.5 * 200 * alpha
 
 
+def test_graded_boundary_layer_has_no_angle_under_20():
+    """Size alpha + v (growth 2 per element) from 0.001 to 0.2: every
+    element keeps its smallest angle at 20 degrees or more, also where a row
+    meets one twice as fine (the optimiser's pattern search on the worst
+    elements lifts what ideal-point smoothing cannot)."""
+    s, d, _, _ = cases.graded_domain(alpha=0.001, hmax=0.2)
+    res = triangulate(d)
+    assert_valid(res, d.loops)
+    rep = Q.report(s.xyz(res.uv), res.triangles)
+    print(f"graded: min angle {rep['min_angle']['min']:.2f} deg, "
+          f"{res.stats['worst_moves']} worst-element moves")
+    assert rep["min_angle"]["min"] >= 20.0
+
+
 def test_interior_point_source_is_not_missed():
     """A small size around an interior point, far from the coarse boundary,
     is found and resolved (sizes are queried at the new point and the
