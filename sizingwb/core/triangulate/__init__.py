@@ -169,6 +169,10 @@ def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
         opt = Optimizer(mesh, inside, nb + 4, grid, xyz=domain.xyz, poles=poles,
                         sizes=front.H, size=domain.size)
         ostats = opt.run(rounds=rounds)
+        # the optimiser's edge splits made triangles the front never saw:
+        # give them a state so that the front stays usable on this mesh
+        for t in range(len(front.ST), mesh.ntri):
+            front._touch(t)
     t3 = time.perf_counter()
 
     tri = np.asarray(mesh.T, dtype=np.int64).reshape(-1, 3)
