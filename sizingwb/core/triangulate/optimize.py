@@ -412,15 +412,16 @@ class Optimizer:
         direction helps) to raise the worst shape measure of its ring.
         Ideal-point smoothing cannot lift such an element when the ideal
         points of the ring disagree (a row of a fast grading meeting a row
-        twice as fine: 19.6 deg on the 1:200 model). Returns the number of
-        vertices moved."""
+        twice as fine: 19.6 deg on the 1:200 model). Elements on a pole
+        segment (zero world area by construction) are neither targets nor
+        counted in a ring. Returns the number of vertices moved."""
         m = self.m
         T, U, V = m.T, m.U, m.V
         ME, MF, MG = m.ME, m.MF, m.MG
         Q, inside, fixed = self.Q, self.inside, self.fixed
         verts = []
         for t in range(m.ntri):
-            if inside[t] and Q[t] < Q_SHAPE_FIRST:
+            if inside[t] and Q[t] < Q_SHAPE_FIRST and not self._on_pole(t):
                 verts.extend(v for v in T[3 * t:3 * t + 3] if v >= fixed)
         if not verts:
             return 0
@@ -432,7 +433,12 @@ class Optimizer:
             tris = rings.get(v)
             if not tris:
                 continue
-            best = min([Q[t] for t in tris])
+            # a pole's element has no world shape: it must stay valid in uv
+            # but does not count
+            counted = [j for j, t in enumerate(tris) if not self._on_pole(t)]
+            if not counted:
+                continue
+            best = min([Q[tris[j]] for j in counted])
             step = 0.2 * min(math.hypot(U[w] - U[v], V[w] - V[v])
                              for t in tris for w in T[3 * t:3 * t + 3] if w != v)
             gained = False
@@ -447,8 +453,8 @@ class Optimizer:
                         oxyz = (X[v], Y[v], Z[v])
                         X[v], Y[v], Z[v] = self._xyz_one(U[v], V[v])
                     qs = self._ring_q(tris)
-                    if qs is not None and min(qs) > best + 1e-9:
-                        best = min(qs)
+                    if qs is not None and min([qs[j] for j in counted]) > best + 1e-9:
+                        best = min([qs[j] for j in counted])
                         for t, q in zip(tris, qs):
                             Q[t] = q
                         found = gained = True
@@ -461,6 +467,16 @@ class Optimizer:
                     step *= 0.5
             moved += gained
         return moved
+
+    def _on_pole(self, t):
+        """True when triangle t has a pole segment as an edge."""
+        poles = self.poles
+        if not poles:
+            return False
+        T = self.m.T
+        a, b, c = T[3 * t], T[3 * t + 1], T[3 * t + 2]
+        return ((min(a, b), max(a, b)) in poles or (min(b, c), max(b, c)) in poles
+                or (min(c, a), max(c, a)) in poles)
 
     def _ring_q(self, tris):
         """Shape measures of tris, or None when one is not clearly ccw."""
