@@ -261,7 +261,7 @@ def _mesh_face(fs, **options):
     poles = [lp.pole for lp in fs.boundary.loops]
     domain = Domain(loops, size=size, metric=fs.domain.metric, sizes=sizes,
                     xyz=fs.domain.xyz, pole_segments=poles, size_grad=size_grad,
-                    size_sites=sites)
+                    size_sites=sites, d1=fs.domain.d1_at)
     return triangulate(domain, **options)
 
 

@@ -22,6 +22,10 @@ Riemannian parametric-space meshing of Tristano, Owen & Canann 1998):
    Size queries go through a lazily built, error-controlled cache of the
    sizing function (``sizecache``) when the domain offers the gradient
    (``Domain.size_grad``); ``size_cache=False`` asks the exact function.
+   boundary segment are rejected. With the surface map (``Domain.d1``) each
+   point is first moved onto its intended world position. The mesh is
+   valid after every step, so there is no leftover polygon; the loop
+   terminates (see ``frontal``).
 4. Optimisation (``optimize``): quality-driven edge swaps and metric
    ideal-point smoothing, measured on world triangles when ``xyz`` is given;
    boundary nodes never move.
@@ -68,7 +72,7 @@ class TriangulationResult:
 def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
                 max_points=None, metric_grid=65, growth=2.0,
                 boundary_factor=1.2, refine_limit=None, final_limit=1.3,
-                size_cache=True, size_tol=DEFAULT_TOL):
+                size_cache=True, size_tol=DEFAULT_TOL, world_apex=True):
     """Mesh ``domain`` (a :class:`Domain`); returns a TriangulationResult.
 
     ``limit``: a triangle whose metric circumradius is below ``limit`` times
@@ -89,6 +93,9 @@ def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
     :class:`~.sizecache.SizeCache` (relative tolerance ``size_tol``) when
     the domain gives ``size_grad``; False queries ``domain.size`` exactly
     (boundary node sizes are always exact).
+    ``world_apex``: when the domain gives ``d1`` and the metric is not
+    constant, correct each front point onto its world position (see
+    ``FrontalMesher._world_apex``).
     Raises ValueError/TypeError for bad input (see ``Domain.check``) and
     ``BoundaryRecoveryError`` (a ValueError) for crossing boundary loops.
     """
@@ -179,17 +186,29 @@ def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
         area_w = _world_area_estimate(grid, nodes_uv, domain.area())
         max_points = int(50 * area_w / (0.433 * hmin * hmin)) + 10 * nb + 1000
         max_points = min(max_points, 20_000_000)
+    d1 = domain.d1 if world_apex and not grid.uniform else None
     front = FrontalMesher(mesh, inside, size, grid, H, poles=poles,
                           limit=limit, max_points=max_points, growth=growth,
-                          refine_limit=refine_limit, final_limit=final_limit)
+                          refine_limit=refine_limit, final_limit=final_limit, d1=d1)
     fstats = front.run()
     t2 = time.perf_counter()
     inside = bytearray(1 if s != 3 else 0 for s in front.ST)
     ostats = {}
     polish = optimise and rounds > 0
+
+    def optimiser():
+        return Optimizer(mesh, inside, nb + 4, grid, xyz=domain.xyz, poles=poles,
+                         sizes=front.H, size=size)
+
+    def settle():
+        # the optimiser's edge splits made triangles the front never saw:
+        # give them a state so that the front stays usable on this mesh
+        for t in range(len(front.ST), mesh.ntri):
+            front._touch(t)
+
     if polish:
-        opt = Optimizer(mesh, inside, nb + 4, grid, xyz=domain.xyz, poles=poles)
-        ostats = opt.run(rounds=rounds)
+        ostats = optimiser().run(rounds=rounds)
+        settle()
     # smoothing moves vertices for shape, not size: catch what grew too large
     extra = front.refine_all(inside, xyz=domain.xyz)
     ostats["refined_after"] = extra
@@ -197,15 +216,14 @@ def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
         inside = bytearray(1 if s != 3 else 0 for s in front.ST)
         if polish:
             # one more round for the shapes around the new points
-            opt = Optimizer(mesh, inside, nb + 4, grid, xyz=domain.xyz, poles=poles)
-            more = opt.run(rounds=1)
-            ostats["swaps"] += more["swaps"]
-            ostats["moves"] += more["moves"]
+            more = optimiser().run(rounds=1)
+            settle()
+            for key, n in more.items():
+                ostats[key] = ostats.get(key, 0) + n
             # and what that round let grow again, without smoothing after
             more = front.refine_all(inside, xyz=domain.xyz)
-            if more:
-                ostats["refined_after"] += more
-                inside = bytearray(1 if s != 3 else 0 for s in front.ST)
+            ostats["refined_after"] += more
+            inside = bytearray(1 if s != 3 else 0 for s in front.ST)
     t3 = time.perf_counter()
 
     tri = np.asarray(mesh.T, dtype=np.int64).reshape(-1, 3)

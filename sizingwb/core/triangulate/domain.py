@@ -58,6 +58,10 @@ class Domain:
         optional (k, 3) array of (u, v, h): the points where the sizing
         function is not smooth (the sizing vertices of a background mesh) and
         their sizes; the cache never smooths over them (see ``sizecache``).
+    d1
+        optional scalar ``d1(u, v) -> (xyz, xu, xv)``: the world point and
+        the two tangents as 3-tuples. When given (and the metric is not
+        constant) each front point is corrected onto its world position.
     pole_segments
         optional, one sequence of booleans per loop; ``pole_segments[i][j]``
         marks the segment from node j to node j + 1 of loop i as a pole (all
@@ -74,6 +78,7 @@ class Domain:
     pole_segments: Optional[Sequence] = None
     size_grad: Optional[Callable] = None
     size_sites: Optional[object] = None
+    d1: Optional[Callable] = None
     _checked: bool = field(default=False, init=False, repr=False)
 
     def check(self):
@@ -84,7 +89,7 @@ class Domain:
         """
         if not callable(self.size):
             raise TypeError("Domain.size must be a callable size(u, v) -> float")
-        for name in ("metric", "sizes", "xyz", "size_grad"):
+        for name in ("metric", "sizes", "xyz", "size_grad", "d1"):
             f = getattr(self, name)
             if f is not None and not callable(f):
                 raise TypeError(f"Domain.{name} must be callable or None")

@@ -13,6 +13,16 @@ surface metric averaged over the triangle's vertices.
   in the local metric). Under a locally constant metric this is the metric
   analogue of Laplacian smoothing that respects grading. A move is kept only
   when the worst element of the ring does not get worse.
+
+With the sizes at the vertices (``sizes``), neither operation may push an
+edge further out of the size band [SIZE_LO, SIZE_HI] x the target (the mean
+of its ends' sizes), lengths measured like the shape: a swap's new edge must
+be no further out of the band than the edge it replaces, and a move may not
+take a ring edge further out than it was. Shape comes first for elements
+worse than Q_SHAPE_FIRST, and where the sizes at an edge's ends differ by
+more than SIZE_STEP (a fast grading) the edge is not held to a band. Shape-only smoothing otherwise
+shortens edges next to the boundary band to about 0.63 of the size (the
+cylinder bench case) to gain a little shape elsewhere.
 """
 
 import math
@@ -24,6 +34,24 @@ __all__ = ["Optimizer"]
 _NEXT = (1, 2, 0)
 _PREV = (2, 0, 1)
 _Q = 4.0 * math.sqrt(3.0)
+_COMPASS = ((1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0),
+            (0.7071, 0.7071), (-0.7071, 0.7071), (0.7071, -0.7071), (-0.7071, -0.7071))
+
+#: Edge length band (times the target size) that the optimiser keeps edges
+#: in when it knows the sizes: the bench's size conformance band, a little
+#: inside it since the target here is the mean of the end sizes.
+SIZE_LO, SIZE_HI = 0.72, 1.38
+#: The size guard is off for edges whose end sizes differ by more than this
+#: factor, and for elements worse than Q_SHAPE_FIRST (shape comes first).
+SIZE_STEP = 1.25
+Q_SHAPE_FIRST = 0.6
+#: An interior edge longer than SIZE_SPLIT x the size at its midpoint is split
+#: when no new edge gets shorter than SPLIT_MIN_EDGE x the mean size of its ends.
+SIZE_SPLIT = 1.4
+SPLIT_MIN_EDGE = 0.7
+#: Smoothing leaves a vertex alone when its ideal point is nearer than this
+#: fraction of its size (metric).
+STILL = 0.01
 
 
 class Optimizer:
@@ -31,11 +59,16 @@ class Optimizer:
 
     ``inside``: per triangle truthy for triangles in the domain; ``fixed``:
     number of leading vertices that never move (boundary nodes and box
-    corners); ``grid``: MetricGrid; ``xyz``: optional batched world map.
+    corners); ``grid``: MetricGrid; ``xyz``: optional batched world map;
+    ``sizes``: optional list of target sizes per vertex (see module text);
+    ``size``: optional sizing function size(u, v), for splitting long edges.
     """
 
-    def __init__(self, mesh, inside, fixed, grid, xyz=None, poles=()):
+    def __init__(self, mesh, inside, fixed, grid, xyz=None, poles=(), sizes=None,
+                 size=None):
         self.m = mesh
+        self.H = sizes
+        self.size = size
         self.inside = inside
         self.fixed = fixed
         self.grid = grid
@@ -97,6 +130,27 @@ class Optimizer:
         k = 3 * t
         return self.q3(T[k], T[k + 1], T[k + 2])
 
+    # -------------------------------------------------------------- sizes
+    def size_dev(self, a, b):
+        """How far edge a-b lies outside the size band (0 inside it), as a
+        relative length; measured in world when world points are known.
+        0 where the sizes at its ends differ by more than SIZE_STEP (a fast
+        grading: the target along the edge is no single number)."""
+        return self._dev(self._length(a, b), a, b)
+
+    def _dev(self, ln, a, b):
+        """size_dev of an edge a-b of length ln."""
+        H = self.H
+        ha, hb = H[a], H[b]
+        if ha > SIZE_STEP * hb or hb > SIZE_STEP * ha:
+            return 0.0
+        r = ln / (0.5 * (ha + hb))
+        if r < SIZE_LO:
+            return SIZE_LO - r
+        if r > SIZE_HI:
+            return r / SIZE_HI - 1.0
+        return 0.0
+
     # -------------------------------------------------------------- swaps
     def _qcache(self):
         m = self.m
@@ -129,6 +183,9 @@ class Optimizer:
                 new_lo, new_hi = min(na, nb), max(na, nb)
                 if new_lo > old_lo + 1e-6 or (new_lo > old_lo - 1e-9 and
                                               new_hi > old_hi + 1e-6):
+                    if (self.H is not None and old_lo >= Q_SHAPE_FIRST and
+                            self.size_dev(p0, q0) > self.size_dev(p1, p2) + 1e-9):
+                        continue
                     if m.flip_is_valid(t, i):
                         m.flip(t, i)
                         Q[t], Q[u] = na, nb
@@ -155,7 +212,7 @@ class Optimizer:
                     rings.setdefault(v, []).append(t)
         return rings
 
-    def smooth_pass(self, relax=1.0, good=0.97):
+    def smooth_pass(self, relax=1.0, good=0.995):
         """One sweep of ideal-point smoothing of the vertices whose ring has
         an element with shape measure below ``good``; returns the number of
         moves."""
@@ -164,6 +221,8 @@ class Optimizer:
         ME, MF, MG = m.ME, m.MF, m.MG
         rings = self._rings()
         half_s3 = 0.5 * math.sqrt(3.0)
+        H = self.H
+        still = STILL * STILL
         cand = {}
         Q = self.Q
         for v, tris in rings.items():
@@ -191,8 +250,12 @@ class Optimizer:
                 sv += V[b] + 0.5 * ev + al * s
                 n += 1
             if n:
-                cu, cv = su / n, sv / n
-                cand[v] = (U[v] + relax * (cu - U[v]), V[v] + relax * (cv - V[v]))
+                du = relax * (su / n - U[v])
+                dv = relax * (sv / n - V[v])
+                if H is not None and (e * du * du + 2.0 * f * du * dv + g * dv * dv
+                                      < still * H[v] * H[v]):
+                    continue  # already (nearly) at its ideal point
+                cand[v] = (U[v] + du, V[v] + dv)
         if not cand:
             return 0
         verts = list(cand)
@@ -209,11 +272,13 @@ class Optimizer:
         for idx, v in enumerate(verts):
             tris = rings[v]
             old = min([Q[t] for t in tris])
+            guard = self.H is not None and old >= Q_SHAPE_FIRST
             ou, ov = U[v], V[v]
             oe, of, og = ME[v], MF[v], MG[v]
             nu, nv = cand[v]
             U[v], V[v] = nu, nv
             ME[v], MF[v], MG[v] = grid.at(nu, nv)
+            ox = oy = oz = None
             if X is not None:
                 ox, oy, oz = X[v], Y[v], Z[v]
                 X[v], Y[v], Z[v] = xyz_new[idx]
@@ -230,6 +295,17 @@ class Optimizer:
                 qs.append(q)
                 if q < new:
                     new = q
+            if ok and new >= old and guard:
+                nbrs = set()
+                for t in tris:
+                    nbrs.update(T[3 * t:3 * t + 3])
+                nbrs.discard(v)
+                for w in nbrs:
+                    d1 = self.size_dev(v, w)
+                    if d1 > 1e-9 and d1 > self._dev_before(v, w, ou, ov, oe, of, og,
+                                                           ox, oy, oz) + 1e-9:
+                        ok = False
+                        break
             if ok and new >= old:
                 moved += 1
                 for t, q in zip(tris, qs):
@@ -241,12 +317,210 @@ class Optimizer:
                     X[v], Y[v], Z[v] = ox, oy, oz
         return moved
 
+    # -------------------------------------------------------------- splits
+    def split_pass(self):
+        """Split at its uv midpoint each interior edge longer than SIZE_SPLIT
+        x the size at that midpoint (``size``), where the sizes at its ends
+        agree within SIZE_STEP, when the four new elements keep q >=
+        Q_SHAPE_FIRST and the new edges are not shorter than SPLIT_MIN_EDGE
+        x the mean size of their ends (smoothing then spaces the new
+        vertex). Typical case: the
+        one element in a right-angled corner of the boundary, whose long
+        edge is sqrt(2) x the segments. Returns the split count."""
+        m = self.m
+        T, N, C, U, V = m.T, m.N, m.C, m.U, m.V
+        inside, H, Q = self.inside, self.H, self.Q
+        size = self.size
+        cand = []
+        for t in range(m.ntri):
+            if not inside[t]:
+                continue
+            k = 3 * t
+            for i in range(3):
+                u = N[k + i]
+                if u < t or C[k + i] or not inside[u]:
+                    continue  # each interior edge once
+                a, b = T[k + _NEXT[i]], T[k + _PREV[i]]
+                ha, hb = H[a], H[b]
+                if ha > SIZE_STEP * hb or hb > SIZE_STEP * ha:
+                    continue
+                # the mean of the end sizes preselects; the midpoint decides
+                if self._length(a, b) > 0.95 * SIZE_SPLIT * 0.5 * (ha + hb):
+                    cand.append((t, a, b))
+        done = 0
+        for t, a, b in cand:
+            i = m.edge_index(t, a, b)
+            if i < 0:
+                continue  # the edge went with an earlier split
+            k = 3 * t
+            u = N[k + i]
+            ku = 3 * u
+            j = 0 if N[ku] == t else (1 if N[ku + 1] == t else 2)
+            c, d = T[k + i], T[ku + j]
+            mu, mv = 0.5 * (U[a] + U[b]), 0.5 * (V[a] + V[b])
+            hm = float(size(mu, mv))
+            if not self._length(a, b) > SIZE_SPLIT * hm:
+                continue
+            p = m.add_vertex(mu, mv, *self.grid.at(mu, mv))
+            H.append(hm)
+            if self.X is not None:
+                import numpy as np
+                x = np.asarray(self.xyz(np.array([[mu, mv]])), dtype=float)[0]
+                self.X.append(float(x[0]))
+                self.Y.append(float(x[1]))
+                self.Z.append(float(x[2]))
+            ok = all(self._length(p, w) >= SPLIT_MIN_EDGE * 0.5 * (hm + H[w])
+                     for w in (a, b, c, d))
+            qs = [self.q3(a, p, c), self.q3(p, b, c), self.q3(b, p, d), self.q3(p, a, d)]
+            if not (ok and min(qs) >= Q_SHAPE_FIRST):
+                # drop the unused vertex again (it is the last one)
+                for lst in (U, V, m.VT, m.ME, m.MF, m.MG, H):
+                    lst.pop()
+                if self.X is not None:
+                    self.X.pop()
+                    self.Y.pop()
+                    self.Z.pop()
+                continue
+            tris = m.split_edge(t, i, p)
+            for tt in tris:
+                if tt >= len(inside):
+                    inside.append(1)
+                    Q.append(0.0)
+            for tt in tris:
+                Q[tt] = self.qt(tt)
+            done += 1
+        return done
+
+    def _length(self, a, b):
+        """Length of edge a-b (world when known, else metric)."""
+        X = self.X
+        if X is not None:
+            Y, Z = self.Y, self.Z
+            dx, dy, dz = X[b] - X[a], Y[b] - Y[a], Z[b] - Z[a]
+            return math.sqrt(dx * dx + dy * dy + dz * dz)
+        m = self.m
+        du, dv = m.U[b] - m.U[a], m.V[b] - m.V[a]
+        e = 0.5 * (m.ME[a] + m.ME[b])
+        f = 0.5 * (m.MF[a] + m.MF[b])
+        g = 0.5 * (m.MG[a] + m.MG[b])
+        return math.sqrt(max(e * du * du + 2.0 * f * du * dv + g * dv * dv, 0.0))
+
+    # ------------------------------------------------------- worst elements
+    def worst_pass(self, iters=12):
+        """Pattern search for the free vertices of elements worse than
+        Q_SHAPE_FIRST: each is moved (8 directions, the step halved when no
+        direction helps) to raise the worst shape measure of its ring.
+        Ideal-point smoothing cannot lift such an element when the ideal
+        points of the ring disagree (a row of a fast grading meeting a row
+        twice as fine: 19.6 deg on the 1:200 model). Elements on a pole
+        segment (zero world area by construction) are neither targets nor
+        counted in a ring. Returns the number of vertices moved."""
+        m = self.m
+        T, U, V = m.T, m.U, m.V
+        ME, MF, MG = m.ME, m.MF, m.MG
+        Q, inside, fixed = self.Q, self.inside, self.fixed
+        verts = []
+        for t in range(m.ntri):
+            if inside[t] and Q[t] < Q_SHAPE_FIRST and not self._on_pole(t):
+                verts.extend(v for v in T[3 * t:3 * t + 3] if v >= fixed)
+        if not verts:
+            return 0
+        rings = self._rings()
+        X, Y, Z = self.X, self.Y, self.Z
+        grid = self.grid
+        moved = 0
+        for v in dict.fromkeys(verts):
+            tris = rings.get(v)
+            if not tris:
+                continue
+            # a pole's element has no world shape: it must stay valid in uv
+            # but does not count
+            counted = [j for j, t in enumerate(tris) if not self._on_pole(t)]
+            if not counted:
+                continue
+            best = min([Q[tris[j]] for j in counted])
+            step = 0.2 * min(math.hypot(U[w] - U[v], V[w] - V[v])
+                             for t in tris for w in T[3 * t:3 * t + 3] if w != v)
+            gained = False
+            for _ in range(iters):
+                found = False
+                for du, dv in _COMPASS:
+                    ou, ov = U[v], V[v]
+                    old = (ME[v], MF[v], MG[v])
+                    U[v], V[v] = ou + step * du, ov + step * dv
+                    ME[v], MF[v], MG[v] = grid.at(U[v], V[v])
+                    if X is not None:
+                        oxyz = (X[v], Y[v], Z[v])
+                        X[v], Y[v], Z[v] = self._xyz_one(U[v], V[v])
+                    qs = self._ring_q(tris)
+                    if qs is not None and min([qs[j] for j in counted]) > best + 1e-9:
+                        best = min([qs[j] for j in counted])
+                        for t, q in zip(tris, qs):
+                            Q[t] = q
+                        found = gained = True
+                        break
+                    U[v], V[v] = ou, ov
+                    ME[v], MF[v], MG[v] = old
+                    if X is not None:
+                        X[v], Y[v], Z[v] = oxyz
+                if not found:
+                    step *= 0.5
+            moved += gained
+        return moved
+
+    def _on_pole(self, t):
+        """True when triangle t has a pole segment as an edge."""
+        poles = self.poles
+        if not poles:
+            return False
+        T = self.m.T
+        a, b, c = T[3 * t], T[3 * t + 1], T[3 * t + 2]
+        return ((min(a, b), max(a, b)) in poles or (min(b, c), max(b, c)) in poles
+                or (min(c, a), max(c, a)) in poles)
+
+    def _ring_q(self, tris):
+        """Shape measures of tris, or None when one is not clearly ccw."""
+        m = self.m
+        T, U, V = m.T, m.U, m.V
+        qs = []
+        for t in tris:
+            k = 3 * t
+            a, b, c = T[k], T[k + 1], T[k + 2]
+            if not clearly_ccw(U[a], V[a], U[b], V[b], U[c], V[c]):
+                return None
+            qs.append(self.q3(a, b, c))
+        return qs
+
+    def _xyz_one(self, u, v):
+        import numpy as np
+        p = np.asarray(self.xyz(np.array([[u, v]])), dtype=float)[0]
+        return float(p[0]), float(p[1]), float(p[2])
+
+    def _dev_before(self, v, w, ou, ov, oe, of, og, ox, oy, oz):
+        """size_dev of edge v-w with v at its old position."""
+        if ox is not None:
+            dx, dy, dz = self.X[w] - ox, self.Y[w] - oy, self.Z[w] - oz
+            ln = math.sqrt(dx * dx + dy * dy + dz * dz)
+        else:
+            m = self.m
+            du, dv = m.U[w] - ou, m.V[w] - ov
+            e = 0.5 * (m.ME[w] + oe)
+            f = 0.5 * (m.MF[w] + of)
+            g = 0.5 * (m.MG[w] + og)
+            ln = math.sqrt(max(e * du * du + 2.0 * f * du * dv + g * dv * dv, 0.0))
+        return self._dev(ln, v, w)
+
     def run(self, rounds=3):
-        """Alternate swaps and smoothing; returns a small stats dict."""
-        stats = dict(swaps=0, moves=0)
+        """Alternate swaps and smoothing, with one split pass after the
+        first round when sizes are known, then a pattern search on the worst
+        elements and a last swap pass; returns a small stats dict."""
+        stats = dict(swaps=0, moves=0, splits=0)
         self._qcache()
-        for _ in range(rounds):
+        for r in range(rounds):
             stats["swaps"] += self.swap_pass()
             stats["moves"] += self.smooth_pass()
+            if r == 0 and self.H is not None and self.size is not None:
+                stats["splits"] += self.split_pass()
+        stats["worst_moves"] = self.worst_pass()
         stats["swaps"] += self.swap_pass()
         return stats

@@ -166,6 +166,76 @@ def test_warped_metric():
     assert_targets(rep, "warped")
 
 
+def test_uniform_size_on_an_unevenly_parametrised_plane_gives_one_lattice():
+    """A uniform size on a flat face: away from the boundary the elements
+    are (nearly) equilateral in world everywhere, not a patchwork of
+    lattices out of step (which placement in the edge's metric alone leaves
+    where the metric varies)."""
+    s, d, _ = cases.uneven_plane_domain(h=0.04)
+    res = triangulate(d, optimise=False)
+    assert_valid(res, d.loops)
+    xyz = s.xyz(res.uv)
+    g = Q.radius_ratio(xyz, res.triangles)
+    c = res.uv[res.triangles].mean(axis=1)
+    inner = (c.min(axis=1) > 0.15) & (c.max(axis=1) < 0.85)
+    assert inner.sum() > 1000
+    good = float(np.mean(g[inner] > 0.99))
+    print(f"uneven plane: {good:.3f} of the interior elements with gamma > 0.99")
+    assert good >= 0.98
+    # the same with the optimiser and without the world correction
+    res = triangulate(d)
+    assert_valid(res, d.loops)
+    assert_targets(world_quality(s, d, res), "uneven plane")
+    old = triangulate(d, world_apex=False, optimise=False)
+    g0 = Q.radius_ratio(s.xyz(old.uv), old.triangles)
+    c0 = old.uv[old.triangles].mean(axis=1)
+    inner0 = (c0.min(axis=1) > 0.15) & (c0.max(axis=1) < 0.85)
+    assert float(np.mean(g0[inner0] > 0.99)) < good
+
+
+def edge_ratios(surface, domain, res):
+    """World length / size at the uv midpoint, per unique edge."""
+    xyz = surface.xyz(res.uv)
+    e = Q.unique_edges(res.triangles)
+    mid = 0.5 * (res.uv[e[:, 0]] + res.uv[e[:, 1]])
+    target = np.array([domain.size(float(u), float(v)) for u, v in mid])
+    return np.linalg.norm(xyz[e[:, 0]] - xyz[e[:, 1]], axis=1) / target
+
+
+@pytest.mark.parametrize("name", ["plate_with_holes", "warped_domain"])
+def test_optimiser_keeps_edges_in_the_size_band(name):
+    """Swaps and smoothing improve shape without pushing edges out of
+    [0.7, 1.4] x the size: no more short edges than the front left, and
+    fewer long ones."""
+    s, d = getattr(cases, name)()[:2]
+    raw = edge_ratios(s, d, triangulate(d, optimise=False))
+    res = triangulate(d)
+    assert_valid(res, d.loops)
+    opt = edge_ratios(s, d, res)
+    print(f"{name}: short {np.sum(raw < 0.7)} -> {np.sum(opt < 0.7)}, "
+          f"long {np.sum(raw > 1.4)} -> {np.sum(opt > 1.4)}")
+    assert np.sum(opt < 0.7) <= np.sum(raw < 0.7)
+    assert np.sum(opt > 1.4) <= np.sum(raw > 1.4)
+
+
+@pytest.mark.parametrize("h", [0.07, 0.05])
+def test_no_long_edges_on_a_square(h):
+    """Uniform size on a square: no edge longer than 1.4 x the size, in
+    particular none across a corner (an element spanning two corner
+    segments has a sqrt(2) x longer third edge: it is split)."""
+    s = cases.plane()
+    size = lambda u, v: h
+    outer = cases.polygon_loop([(0, 0), (1, 0), (1, 1), (0, 1)], size, s.xyz)
+    d = Domain([outer], size, xyz=s.xyz)
+    res = triangulate(d)
+    assert_valid(res, d.loops)
+    r = edge_ratios(s, d, res)
+    print(f"square h={h}: edge/size in [{r.min():.3f}, {r.max():.3f}], "
+          f"{res.stats['splits']} splits")
+    assert r.max() <= 1.4 and r.min() >= 0.7
+    assert_targets(world_quality(s, d, res), f"square h={h}")
+
+
 def test_metric_matters_on_the_cylinder():
     """Oracle for the metric: meshing the same cylinder with the identity
     metric (wrong) gives world triangles stretched by r = 2."""
@@ -204,6 +274,20 @@ def test_strongly_graded_boundary_layer():
     # and the coarse side is reached: sizes grow to the large size
     far = mid[:, 1] > 0.6
     assert np.median(length[far]) > 0.5 * 200 * alpha
+
+
+def test_graded_boundary_layer_has_no_angle_under_20():
+    """Size alpha + v (growth 2 per element) from 0.001 to 0.2: every
+    element keeps its smallest angle at 20 degrees or more, also where a row
+    meets one twice as fine (the optimiser's pattern search on the worst
+    elements lifts what ideal-point smoothing cannot)."""
+    s, d, _, _ = cases.graded_domain(alpha=0.001, hmax=0.2)
+    res = triangulate(d)
+    assert_valid(res, d.loops)
+    rep = Q.report(s.xyz(res.uv), res.triangles)
+    print(f"graded: min angle {rep['min_angle']['min']:.2f} deg, "
+          f"{res.stats['worst_moves']} worst-element moves")
+    assert rep["min_angle"]["min"] >= 20.0
 
 
 def test_interior_point_source_is_not_missed():
