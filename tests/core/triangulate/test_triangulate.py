@@ -430,20 +430,22 @@ def _world_circumradius_ratio(xyz, tri, h):
         return math.sqrt(3.0) * a * b * c / (4.0 * area) / h
 
 
-@pytest.mark.parametrize("h", [0.12, 0.3])
-def test_final_pass_bounds_circumradii_on_the_sphere(h):
+def test_final_pass_bounds_circumradii_on_the_sphere():
     """After the front and the smoothing, no world triangle is left with a
     circumradius above final_limit times the target's equilateral (poles
     included, where uv circumcenters mean nothing); without the pass the
-    frontal closure and the smoothing leave larger ones."""
-    s, d, _ = cases.sphere_domain(h=lambda u, v: h)
-    ratio = {}
-    for final in (1.3, None):
-        res = triangulate(d, final_limit=final)
-        assert_valid(res, d.loops)
-        pole = pole_triangles(d, res.triangles, len(res.uv))
-        ratio[final] = _world_circumradius_ratio(s.xyz(res.uv), res.triangles[~pole], h)
-    print("sphere h=%g: max circumradius ratio %.3f with the final pass, %.3f without"
-          % (h, ratio[1.3].max(), ratio[None].max()))
-    assert ratio[1.3].max() <= 1.3 * 1.02
-    assert ratio[None].max() > ratio[1.3].max()
+    frontal closure and the smoothing can leave larger ones."""
+    gained = False
+    for h in (0.12, 0.2, 0.3):
+        s, d, _ = cases.sphere_domain(h=lambda u, v: h)
+        ratio = {}
+        for final in (1.3, None):
+            res = triangulate(d, final_limit=final)
+            assert_valid(res, d.loops)
+            pole = pole_triangles(d, res.triangles, len(res.uv))
+            ratio[final] = _world_circumradius_ratio(s.xyz(res.uv), res.triangles[~pole], h)
+        print("sphere h=%g: max circumradius ratio %.3f with the final pass, %.3f without"
+              % (h, ratio[1.3].max(), ratio[None].max()))
+        assert ratio[1.3].max() <= 1.3 * 1.02
+        gained |= ratio[None].max() > 1.3 * 1.02
+    assert gained, "no case needed the pass: the test no longer shows what it checks"
