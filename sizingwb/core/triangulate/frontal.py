@@ -414,7 +414,10 @@ class FrontalMesher:
                 p = np.asarray(xyz(np.column_stack([m.U, m.V])), dtype=float)
                 world = (p[:, 0].tolist(), p[:, 1].tolist(), p[:, 2].tolist())
             big = []
-            for t in range(m.ntri):
+            look = range(m.ntri)
+            if world is not None:
+                look = _world_ratios_over(m, self.H, p, limit)
+            for t in look:
                 if ST[t] == OUTSIDE:
                     continue
                 r = self._ratio(t) if world is None else self._world_ratio(t, *world)
@@ -668,6 +671,23 @@ class FrontalMesher:
                     if _seg_dist2(U[a], V[a], U[b], V[b], xu, xv, E, F, G) < b2min:
                         return True
         return False
+
+
+def _world_ratios_over(m, H, p, limit):
+    """Triangles of TriMesh m whose world ratio (see ``_world_ratio``, world
+    points p (n, 3)) exceeds 0.99 x limit: a vectorised prefilter."""
+    import numpy as np
+    T = np.asarray(m.T, dtype=np.int64).reshape(-1, 3)
+    a, b, c = p[T[:, 0]], p[T[:, 1]], p[T[:, 2]]
+    u, v = b - a, c - a
+    w = v - u
+    area2 = np.linalg.norm(np.cross(u, v), axis=1)
+    hv = np.asarray(H, dtype=float)[T]
+    h = 3.0 / (1.0 / hv).sum(axis=1)
+    prod = np.sqrt((u * u).sum(1) * (v * v).sum(1) * (w * w).sum(1))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = _SQRT3 * prod / (2.0 * area2) / h
+    return np.nonzero(~(ratio <= 0.99 * limit))[0].tolist()
 
 
 class _Outside:
