@@ -206,23 +206,26 @@ def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
         for t in range(len(front.ST), mesh.ntri):
             front._touch(t)
 
+    # Smoothing moves vertices for shape, not size: the final pass catches
+    # what grew too large. It runs before the last round, so that round
+    # polishes around its points; what that round lets grow again is split
+    # once more, without smoothing after.
     if polish:
-        ostats = optimiser().run(rounds=rounds)
+        ostats = optimiser().run(rounds=max(rounds - 1, 1))
         settle()
-    # smoothing moves vertices for shape, not size: catch what grew too large
     extra = front.refine_all(inside, xyz=domain.xyz)
     ostats["refined_after"] = extra
     if extra:
         inside = bytearray(1 if s != 3 else 0 for s in front.ST)
-        if polish:
-            # one more round for the shapes around the new points
-            more = optimiser().run(rounds=1)
-            settle()
-            for key, n in more.items():
-                ostats[key] = ostats.get(key, 0) + n
-            # and what that round let grow again, without smoothing after
-            more = front.refine_all(inside, xyz=domain.xyz)
-            ostats["refined_after"] += more
+    if polish and rounds > 1:
+        # the first run split the long edges already
+        more = optimiser().run(rounds=1, split=False)
+        settle()
+        for key, n in more.items():
+            ostats[key] = ostats.get(key, 0) + n
+        more = front.refine_all(inside, xyz=domain.xyz)
+        ostats["refined_after"] += more
+        if more:
             inside = bytearray(1 if s != 3 else 0 for s in front.ST)
     t3 = time.perf_counter()
 

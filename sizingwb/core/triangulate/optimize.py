@@ -510,16 +510,17 @@ class Optimizer:
             ln = math.sqrt(max(e * du * du + 2.0 * f * du * dv + g * dv * dv, 0.0))
         return self._dev(ln, v, w)
 
-    def run(self, rounds=3):
+    def run(self, rounds=3, split=True):
         """Alternate swaps and smoothing, with one split pass after the
-        first round when sizes are known, then a pattern search on the worst
-        elements and a last swap pass; returns a small stats dict."""
+        first round when sizes are known (and ``split``), then a pattern
+        search on the worst elements and a last swap pass; returns a small
+        stats dict."""
         stats = dict(swaps=0, moves=0, splits=0)
         self._qcache()
         for r in range(rounds):
             stats["swaps"] += self.swap_pass()
             stats["moves"] += self.smooth_pass()
-            if r == 0 and self.H is not None and self.size is not None:
+            if r == 0 and split and self.H is not None and self.size is not None:
                 stats["splits"] += self.split_pass()
         stats["worst_moves"] = self.worst_pass()
         stats["swaps"] += self.swap_pass()
