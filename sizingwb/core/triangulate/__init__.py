@@ -192,7 +192,7 @@ def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
                           refine_limit=refine_limit, final_limit=final_limit, d1=d1)
     fstats = front.run()
     t2 = time.perf_counter()
-    inside = bytearray(1 if s != 3 else 0 for s in front.ST)
+    inside = front.inside_flags()
     ostats = {}
     polish = optimise and rounds > 0
 
@@ -216,7 +216,7 @@ def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
     extra = front.refine_all(inside, xyz=domain.xyz)
     ostats["refined_after"] = extra
     if extra:
-        inside = bytearray(1 if s != 3 else 0 for s in front.ST)
+        inside = front.inside_flags()
     if polish and rounds > 1:
         # the first run split the long edges already
         more = optimiser().run(rounds=1, split=False)
@@ -226,7 +226,7 @@ def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
         more = front.refine_all(inside, xyz=domain.xyz)
         ostats["refined_after"] += more
         if more:
-            inside = bytearray(1 if s != 3 else 0 for s in front.ST)
+            inside = front.inside_flags()
     t3 = time.perf_counter()
 
     tri = np.asarray(mesh.T, dtype=np.int64).reshape(-1, 3)

@@ -31,6 +31,8 @@ never a leftover polygon to close.
 import heapq
 import math
 
+import numpy as np
+
 from .kernel import clearly_ccw
 
 __all__ = ["FrontalMesher"]
@@ -390,6 +392,10 @@ class FrontalMesher:
                     self.activate(n, r[0], r[1])
         return changed
 
+    def inside_flags(self):
+        """bytearray: 1 for each triangle in the domain, 0 outside."""
+        return bytearray(0 if s == OUTSIDE else 1 for s in self.ST)
+
     def refine_all(self, inside, xyz=None, passes=3):
         """After optimisation (which moves vertices for shape, not size):
         insert the circumcenter of every domain triangle still larger than
@@ -409,20 +415,20 @@ class FrontalMesher:
         count = 0
         for _ in range(passes):
             world = None
-            if xyz is not None:
-                import numpy as np
+            big = []
+            if xyz is None:
+                for t in range(m.ntri):
+                    if ST[t] != OUTSIDE:
+                        r = self._ratio(t)
+                        if r[0] > limit:
+                            big.append((t, VER[t], r))
+            else:
                 p = np.asarray(xyz(np.column_stack([m.U, m.V])), dtype=float)
                 world = (p[:, 0].tolist(), p[:, 1].tolist(), p[:, 2].tolist())
-            big = []
-            look = range(m.ntri)
-            if world is not None:
-                look = _world_ratios_over(m, self.H, p, limit)
-            for t in look:
-                if ST[t] == OUTSIDE:
-                    continue
-                r = self._ratio(t) if world is None else self._world_ratio(t, *world)
-                if r[0] > limit:
-                    big.append((t, VER[t], r))
+                ratio, h = _world_ratios(m, self.H, p)
+                for t in np.nonzero(ratio > limit)[0].tolist():
+                    if ST[t] != OUTSIDE:
+                        big.append((t, VER[t], (float(ratio[t]), float(h[t]))))
             done = 0
             for t, ver, r in big:
                 if (self.max_points is not None and
@@ -440,23 +446,6 @@ class FrontalMesher:
             if ST[t] != OUTSIDE:
                 ST[t] = DONE
         return count
-
-    def _world_ratio(self, t, X, Y, Z):
-        """(ratio, h) like :meth:`_ratio` with the world circumradius."""
-        T, H = self.m.T, self.H
-        k = 3 * t
-        a, b, c = T[k], T[k + 1], T[k + 2]
-        ux, uy, uz = X[b] - X[a], Y[b] - Y[a], Z[b] - Z[a]
-        vx, vy, vz = X[c] - X[a], Y[c] - Y[a], Z[c] - Z[a]
-        wx, wy, wz = vx - ux, vy - uy, vz - uz
-        cx, cy, cz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
-        area2 = math.sqrt(cx * cx + cy * cy + cz * cz)
-        h = 3.0 / (1.0 / H[a] + 1.0 / H[b] + 1.0 / H[c])
-        if area2 <= 0.0:
-            return math.inf, h
-        r = math.sqrt((ux * ux + uy * uy + uz * uz) * (vx * vx + vy * vy + vz * vz) *
-                      (wx * wx + wy * wy + wz * wz)) / (2.0 * area2)
-        return _SQRT3 * r / h, h
 
     def _refine(self, t, limit, ratio_h=None, world=None):
         """Fallback for a popped triangle whose frontal point was rejected:
@@ -559,6 +548,7 @@ class FrontalMesher:
         xu, xv = 0.5 * (U[a] + U[b]), 0.5 * (V[a] + V[b])
         out = self._try_point(t, xu, xv, ratio, h, limit, at=(t, jbest + 1))
         return out or None
+
     # ------------------------------------------------ world apex correction
     def _xyz(self, v):
         """World point of vertex v (cached)."""
@@ -673,21 +663,21 @@ class FrontalMesher:
         return False
 
 
-def _world_ratios_over(m, H, p, limit):
-    """Triangles of TriMesh m whose world ratio (see ``_world_ratio``, world
-    points p (n, 3)) exceeds 0.99 x limit: a vectorised prefilter."""
-    import numpy as np
+def _world_ratios(m, H, p):
+    """(ratio, h) arrays over the triangles of TriMesh m like
+    ``FrontalMesher._ratio``, with the world circumradius from the world
+    points p (n, 3): exact where the metric grid is not (near poles). A
+    degenerate world triangle gets ratio inf."""
     T = np.asarray(m.T, dtype=np.int64).reshape(-1, 3)
     a, b, c = p[T[:, 0]], p[T[:, 1]], p[T[:, 2]]
     u, v = b - a, c - a
     w = v - u
     area2 = np.linalg.norm(np.cross(u, v), axis=1)
-    hv = np.asarray(H, dtype=float)[T]
-    h = 3.0 / (1.0 / hv).sum(axis=1)
+    h = 3.0 / (1.0 / np.asarray(H, dtype=float)[T]).sum(axis=1)
     prod = np.sqrt((u * u).sum(1) * (v * v).sum(1) * (w * w).sum(1))
     with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = _SQRT3 * prod / (2.0 * area2) / h
-    return np.nonzero(~(ratio <= 0.99 * limit))[0].tolist()
+        ratio = np.where(area2 > 0.0, _SQRT3 * prod / (2.0 * area2) / h, np.inf)
+    return ratio, h
 
 
 class _Outside:
