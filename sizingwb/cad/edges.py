@@ -40,7 +40,7 @@ import math
 
 import numpy as np
 
-from ..core.sources.curvature import TARGET_FRACTION
+from ..core.sources.curvature import curvature_target
 
 #: Segments may exceed the local size by this fraction (see module docstring).
 EPS_LENGTH = 0.05
@@ -246,19 +246,18 @@ class EdgeMesh:
         if s[-1] > 0:
             s *= length / s[-1]
         h = np.full(len(t), self.global_size)
-        if self.max_spanning_angle is not None and curve_type not in ("Line", "LineSegment"):
-            fac = TARGET_FRACTION * 2.0 * math.sin(math.radians(self.max_spanning_angle) / 2.0)
+        phi = self.max_spanning_angle
+        if phi is not None and curve_type not in ("Line", "LineSegment"):
             for j, x in enumerate(t):
                 try:
                     kappa = abs(float(e.curvatureAt(float(x))))
                 except Exception:
                     kappa = 0.0
                 if kappa > 0:
-                    h[j] = min(h[j], fac / kappa)  # eq. 8 with r = 1/kappa
-        if self.max_spanning_angle is not None:
-            fac = TARGET_FRACTION * 2.0 * math.sin(math.radians(self.max_spanning_angle) / 2.0)
+                    h[j] = min(h[j], float(curvature_target(1.0 / kappa, phi)))
+        if phi is not None:
             for f in self._edge_faces.get(self._edges.find(e), ()):
-                h = np.minimum(h, fac * self._surface_radius(f, e, t))
+                h = np.minimum(h, curvature_target(self._surface_radius(f, e, t), phi))
         return t, s, h, curve_type
 
     @staticmethod
