@@ -259,8 +259,10 @@ def _mesh_face(fs, **options):
 
     loops = [lp.uv for lp in fs.boundary.loops]
     poles = [lp.pole for lp in fs.boundary.loops]
+    seams = [lp.seam for lp in fs.boundary.loops]
     domain = Domain(loops, size=size, metric=fs.domain.metric, sizes=sizes,
-                    xyz=fs.domain.xyz, pole_segments=poles, size_grad=size_grad,
+                    xyz=fs.domain.xyz, pole_segments=poles, seam_segments=seams,
+                    size_grad=size_grad,
                     size_sites=sites, d1=fs.domain.d1_at)
     return triangulate(domain, **options)
 

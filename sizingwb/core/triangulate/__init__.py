@@ -17,15 +17,14 @@ Riemannian parametric-space meshing of Tristano, Owen & Canann 1998):
    queries at the edge ends, the new point and the new element's centroid.
    Points go in by splitting and Lawson flips with the metric empty-circle
    test. Points outside the domain or too close (metric) to a vertex or a
-   boundary segment are rejected. The mesh is valid after every step, so
-   there is no leftover polygon; the loop terminates (see ``frontal``).
+   boundary segment are rejected. On a periodic face the front starts at
+   the seam (``Domain.seam_segments``).
    Size queries go through a lazily built, error-controlled cache of the
    sizing function (``sizecache``) when the domain offers the gradient
    (``Domain.size_grad``); ``size_cache=False`` asks the exact function.
-   boundary segment are rejected. With the surface map (``Domain.d1``) each
-   point is first moved onto its intended world position. The mesh is
-   valid after every step, so there is no leftover polygon; the loop
-   terminates (see ``frontal``).
+   With the surface map (``Domain.d1``) each point is first moved onto
+   its intended world position. The mesh is valid after every step, so
+   there is no leftover polygon; the loop terminates (see ``frontal``).
 4. Optimisation (``optimize``): quality-driven edge swaps and metric
    ideal-point smoothing, measured on world triangles when ``xyz`` is given;
    boundary nodes never move.
@@ -72,7 +71,8 @@ class TriangulationResult:
 def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
                 max_points=None, metric_grid=65, growth=2.0,
                 boundary_factor=1.2, refine_limit=None, final_limit=1.3,
-                size_cache=True, size_tol=DEFAULT_TOL, world_apex=True):
+                size_cache=True, size_tol=DEFAULT_TOL, world_apex=True,
+                seam_first=True):
     """Mesh ``domain`` (a :class:`Domain`); returns a TriangulationResult.
 
     ``limit``: a triangle whose metric circumradius is below ``limit`` times
@@ -96,6 +96,9 @@ def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
     ``world_apex``: when the domain gives ``d1`` and the metric is not
     constant, correct each front point onto its world position (see
     ``FrontalMesher._world_apex``).
+    ``seam_first``: when the domain marks seam segments, the other boundary
+    segments start fronts only after all else in their size bin, so the
+    lattice grows from the seam and meets itself across it.
     Raises ValueError/TypeError for bad input (see ``Domain.check``) and
     ``BoundaryRecoveryError`` (a ValueError) for crossing boundary loops.
     """
@@ -119,14 +122,17 @@ def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
         nodes.append((u, v) + tuple(grid.at(u, v)))
     segments = []
     poles = set()
+    seams = set()
     off = 0
-    for loop, pmask in zip(loops, domain.pole_segments):
+    for loop, pmask, smask in zip(loops, domain.pole_segments, domain.seam_segments):
         k = len(loop)
         for j in range(k):
             a, b = off + j, off + (j + 1) % k
             segments.append((a, b))
             if pmask[j]:
                 poles.add((min(a, b), max(a, b)))
+            elif smask[j]:
+                seams.add((min(a, b), max(a, b)))
         off += k
     mesh = TriMesh()
     mesh.build_cdt(nodes, segments)
@@ -189,7 +195,8 @@ def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
     d1 = domain.d1 if world_apex and not grid.uniform else None
     front = FrontalMesher(mesh, inside, size, grid, H, poles=poles,
                           limit=limit, max_points=max_points, growth=growth,
-                          refine_limit=refine_limit, final_limit=final_limit, d1=d1)
+                          refine_limit=refine_limit, final_limit=final_limit, d1=d1,
+                          seams=seams if seam_first else ())
     fstats = front.run()
     t2 = time.perf_counter()
     inside = front.inside_flags()
@@ -200,19 +207,13 @@ def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
         return Optimizer(mesh, inside, nb + 4, grid, xyz=domain.xyz, poles=poles,
                          sizes=front.H, size=size)
 
-    def settle():
-        # the optimiser's edge splits made triangles the front never saw:
-        # give them a state so that the front stays usable on this mesh
-        for t in range(len(front.ST), mesh.ntri):
-            front._touch(t)
-
     # Smoothing moves vertices for shape, not size: the final pass catches
     # what grew too large. It runs before the last round, so that round
     # polishes around its points; what that round lets grow again is split
     # once more, without smoothing after.
     if polish:
         ostats = optimiser().run(rounds=max(rounds - 1, 1))
-        settle()
+        front.adopt()
     extra = front.refine_all(inside, xyz=domain.xyz)
     ostats["refined_after"] = extra
     if extra:
@@ -220,7 +221,7 @@ def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
     if polish and rounds > 1:
         # the first run split the long edges already
         more = optimiser().run(rounds=1, split=False)
-        settle()
+        front.adopt()
         for key, n in more.items():
             ostats[key] = ostats.get(key, 0) + n
         more = front.refine_all(inside, xyz=domain.xyz)

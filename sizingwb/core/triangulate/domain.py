@@ -68,6 +68,11 @@ class Domain:
         of its uv nodes map to one world point). Such segments are meshed with
         exactly one (necessarily zero-area in world) triangle each and never
         measured as degenerate in uv.
+    seam_segments
+        optional, like ``pole_segments``: marks the segments that lie on a
+        seam (the two uv copies of one world edge of a periodic face). The
+        front starts from them first, so the element lattice is aligned with
+        the seam and continues across it in world (see ``frontal``).
     """
 
     loops: Sequence
@@ -76,6 +81,7 @@ class Domain:
     sizes: Optional[Callable] = None
     xyz: Optional[Callable] = None
     pole_segments: Optional[Sequence] = None
+    seam_segments: Optional[Sequence] = None
     size_grad: Optional[Callable] = None
     size_sites: Optional[object] = None
     d1: Optional[Callable] = None
@@ -85,7 +91,8 @@ class Domain:
         """Validate and normalise the input; raise ValueError/TypeError.
 
         After the call ``self.loops`` is a list of float (k, 2) arrays and
-        ``self.pole_segments`` a list of bool arrays (one per loop).
+        ``self.pole_segments`` and ``self.seam_segments`` lists of bool
+        arrays (one per loop).
         """
         if not callable(self.size):
             raise TypeError("Domain.size must be a callable size(u, v) -> float")
@@ -129,19 +136,8 @@ class Domain:
                 raise ValueError("Domain.size_sites must be a finite (k, 3) array "
                                  "of (u, v, size)")
             self.size_sites = sites
-        if self.pole_segments is None:
-            self.pole_segments = [np.zeros(len(a), dtype=bool) for a in loops]
-        else:
-            if len(self.pole_segments) != len(loops):
-                raise ValueError("pole_segments needs one entry per loop")
-            ps = []
-            for i, (m, a) in enumerate(zip(self.pole_segments, loops)):
-                m = np.asarray(m, dtype=bool).reshape(-1)
-                if len(m) != len(a):
-                    raise ValueError(f"pole_segments[{i}] must have one flag "
-                                     f"per segment ({len(a)}), got {len(m)}")
-                ps.append(m)
-            self.pole_segments = ps
+        self.pole_segments = _segment_flags(self.pole_segments, loops, "pole_segments")
+        self.seam_segments = _segment_flags(self.seam_segments, loops, "seam_segments")
         u0, v0 = allpts.min(axis=0)
         u1, v1 = allpts.max(axis=0)
         s = self.size(float(0.5 * (u0 + u1)), float(0.5 * (v0 + v1)))
@@ -162,6 +158,22 @@ class Domain:
     def area(self):
         """Area in uv of the domain (outer loop minus the holes)."""
         return float(sum(signed_area(a) for a in self.loops))
+
+
+def _segment_flags(flags, loops, name):
+    """One bool array per loop (all False when ``flags`` is None)."""
+    if flags is None:
+        return [np.zeros(len(a), dtype=bool) for a in loops]
+    if len(flags) != len(loops):
+        raise ValueError(f"{name} needs one entry per loop")
+    out = []
+    for i, (m, a) in enumerate(zip(flags, loops)):
+        m = np.asarray(m, dtype=bool).reshape(-1)
+        if len(m) != len(a):
+            raise ValueError(f"{name}[{i}] must have one flag "
+                             f"per segment ({len(a)}), got {len(m)}")
+        out.append(m)
+    return out
 
 
 def check_size_value(h, u, v):

@@ -17,6 +17,17 @@ centroid, so small regions are not missed under large elements. The point is
 inserted (split + Lawson flips with the metric empty-circle test) unless it
 falls outside the domain or too near an existing vertex or a boundary segment
 (measured in the metric); then the popped triangle is marked done instead.
+Periodic faces (``seams`` given): the lattice should grow from the seam, so
+that it meets itself across the seam in world; grown from the other
+boundaries as well, its rows reach the seam's fixed nodes out of step and
+leave a line of poor elements on both sides of it. So every vertex carries a
+lineage: 1 for the nodes of the other boundary segments and for the points
+inserted from their fronts, 0 otherwise. The other segments still give their
+first row in the normal order (the elements on a boundary are best made from
+it), but a front edge between two lineage-1 vertices is *late*: it waits
+behind every other front of its size bin (the queue key is size bin, late,
+ratio). The seam's lattice then sweeps the face and the mismatch is confined
+to two rows along the other boundaries, as in Gmsh's mesh of a cylinder.
 When the caller gives the surface map, each point is first moved (two Newton
 steps) to where its world point has the height over the world front edge that
 the metric placement meant, so the lattice does not drift where the metric
@@ -55,7 +66,9 @@ class FrontalMesher:
     triangle 1 inside the domain. ``size``: scalar sizing function (world
     length). ``grid``: MetricGrid. ``H``: list of sizes at the existing
     vertices. ``poles``: set of (min, max) vertex pairs that are pole
-    segments. ``d1``: optional scalar surface map ``d1(u, v) -> (xyz, xu,
+    segments. ``seams``: set of (min, max) vertex pairs that are seam
+    segments (a periodic face cut open): when given, fronts grown from the
+    other boundary segments wait (see the module text). ``d1``: optional scalar surface map ``d1(u, v) -> (xyz, xu,
     xv)``; when given, front points are corrected onto their world position
     (see ``_world_apex``).
     """
@@ -63,14 +76,25 @@ class FrontalMesher:
     def __init__(self, mesh, inside, size, grid, H, poles=(), limit=1.3,
                  min_dist=0.7, min_bnd_dist=0.55, bin_ratio=1.5,
                  max_points=None, growth=None, refine_limit=1.5,
-                 final_limit=1.3, d1=None):
+                 final_limit=1.3, d1=None, seams=()):
         self.m = mesh
+        self.H = H
+        self.poles = set(poles)
+        # Lineage per vertex (None without seams): 1 for the nodes of the
+        # boundary segments that are not seams or poles and for the points
+        # inserted from fronts with a lineage-1 end (see the module text).
+        self.L = None
+        seams = set(seams)
+        if seams:
+            L = [1] * len(H)
+            for a, b in list(seams) + list(self.poles):
+                L[a] = L[b] = 0
+            self.L = L
+        self.seams_and_poles = seams | self.poles
         self.d1 = d1
         self._world = {}
         self.size = size
         self.grid = grid
-        self.H = H
-        self.poles = set(poles)
         self.limit = limit
         self.min_dist = min_dist
         self.min_bnd_dist = min_bnd_dist
@@ -145,27 +169,49 @@ class FrontalMesher:
         return ratio, h
 
     def _front_edge(self, t):
-        """Local index of a front edge of t (constrained or next to a done
-        triangle), preferring boundary segments; -1 if none."""
+        """(i, late): local index of a front edge of t (a boundary segment
+        or an edge next to a done triangle), -1 if none, preferring boundary
+        segments, then edges that are not late. An edge next to a done
+        triangle is late when both its ends descend from a delayed boundary
+        (see ``seams``); boundary segments never are."""
         m = self.m
         k = 3 * t
         C, N, ST = m.C, m.N, self.ST
         best = -1
+        late = -1
+        L = self.L
+        T = m.T
         for i in range(3):
             if C[k + i]:
-                return i
+                return i, 0
             n = N[k + i]
-            if n >= 0 and ST[n] == DONE and best < 0:
-                best = i
-        return best
+            if n >= 0 and ST[n] == DONE:
+                if L is not None and (L[T[k + _NEXT[i]]] or L[T[k + _PREV[i]]]):
+                    late = i
+                elif best < 0:
+                    best = i
+        if best >= 0:
+            return best, 0
+        return late, 1
 
     def activate(self, t, ratio, h):
         """Queue waiting triangle t if it has a front edge."""
-        if self._front_edge(t) < 0:
+        i, late = self._front_edge(t)
+        if i < 0:
             return
         self.ST[t] = ACTIVE
         b = int(math.floor(math.log(h) * self.inv_log_bin))
-        heapq.heappush(self.heap, (b, -ratio, self.VER[t], t))
+        heapq.heappush(self.heap, (b, late, -ratio, self.VER[t], t))
+
+    def adopt(self):
+        """Give a state to the triangles and vertices that another pass
+        (the optimiser's edge splits) added to the mesh, so that the front
+        stays usable on it."""
+        for t in range(len(self.ST), self.m.ntri):
+            self._touch(t)
+        L = self.L
+        if L is not None and len(L) < len(self.m.U):
+            L.extend([0] * (len(self.m.U) - len(L)))
 
     def _touch(self, t):
         VER = self.VER
@@ -196,11 +242,11 @@ class FrontalMesher:
         stats = self.stats
         max_points = self.max_points
         while heap:
-            _, _, ver, t = heapq.heappop(heap)
+            _, _, _, ver, t = heapq.heappop(heap)
             if ST[t] != ACTIVE or VER[t] != ver:
                 continue
             stats["pops"] += 1
-            i = self._front_edge(t)
+            i = self._front_edge(t)[0]
             if i < 0:
                 ST[t] = WAIT
                 continue
@@ -347,17 +393,27 @@ class FrontalMesher:
             if not self._edge_split_ok(s, j, xu, xv):
                 self.stats["rejected_edge"] += 1
                 return None
+        lin = 0
+        L = self.L
+        if L is not None:
+            if m.C[k + i]:
+                lin = 0 if ((min(a, b), max(a, b)) in self.seams_and_poles) else 1
+            else:
+                lin = L[a] | L[b]
         # under the gradation cap the new vertex carries the capped size, so
         # the next layer grows from it by at most ``growth``
-        return self._insert(s, code, xu, xv, E, F, G, min(hx, hcap))
+        return self._insert(s, code, xu, xv, E, F, G, min(hx, hcap), lin)
 
-    def _insert(self, s, code, xu, xv, E, F, G, hx):
+    def _insert(self, s, code, xu, xv, E, F, G, hx, lineage=0):
         """Insert (xu, xv) found in triangle s (``code`` 0: inside, k > 0:
-        on edge k - 1), carrying size hx; legalise, reclassify and requeue the
-        changed triangles. Returns the set of triangles changed."""
+        on edge k - 1), carrying size hx (and ``lineage``, see ``L``);
+        legalise, reclassify and requeue the changed triangles. Returns the
+        set of triangles changed."""
         m, H = self.m, self.H
         p = m.add_vertex(xu, xv, E, F, G)
         H.append(hx)
+        if self.L is not None:
+            self.L.append(lineage)
         if code == 0:
             tris = m.split(s, p)
         else:

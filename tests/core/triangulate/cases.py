@@ -39,13 +39,20 @@ def discretize_segment(p, q, size, xyz, n=2000, min_nodes=1):
     return (1 - ts)[:, None] * p + ts[:, None] * q
 
 
-def polygon_loop(corners, size, xyz, n=2000):
-    """Closed loop through uv corners, each side discretised by size."""
+def polygon_loop(corners, size, xyz, n=2000, seam_sides=None):
+    """Closed loop through uv corners, each side discretised by size.
+
+    With ``seam_sides`` (indices of sides, side i from corner i to i + 1)
+    returns (loop, mask) where mask flags the segments on those sides."""
     out = []
     for i in range(len(corners)):
         out.append(discretize_segment(corners[i], corners[(i + 1) % len(corners)],
                                       size, xyz, n))
-    return np.concatenate(out)
+    loop = np.concatenate(out)
+    if seam_sides is None:
+        return loop
+    mask = np.concatenate([np.full(len(side), i in seam_sides) for i, side in enumerate(out)])
+    return loop, mask
 
 
 def circle_loop(cx, cy, r, size, clockwise=False, n=2000):
@@ -189,11 +196,14 @@ def plate_with_holes(h=lambda u, v: 0.03 + 0.04 * u):
     return s, Domain([outer, hole1, hole2], h, metric=None, xyz=s.xyz), area
 
 
-def cylinder_domain(r=2.0, height=3.0, h=lambda u, v: 0.12 + 0.04 * v):
+def cylinder_domain(r=2.0, height=3.0, h=lambda u, v: 0.12 + 0.04 * v, seams=True):
+    """Lateral face of a cylinder cut open at u = 0 / 2 pi: the sides
+    u = 2 pi and u = 0 are the seam (marked unless ``seams`` is False)."""
     s = cylinder(r)
-    outer = polygon_loop([(0, 0), (2 * np.pi, 0), (2 * np.pi, height), (0, height)],
-                         h, s.xyz)
-    return s, Domain([outer], h, metric=s.metric, xyz=s.xyz), 2 * np.pi * height
+    outer, mask = polygon_loop([(0, 0), (2 * np.pi, 0), (2 * np.pi, height), (0, height)],
+                               h, s.xyz, seam_sides=(1, 3))
+    return (s, Domain([outer], h, metric=s.metric, xyz=s.xyz,
+                      seam_segments=[mask] if seams else None), 2 * np.pi * height)
 
 
 def sphere_domain(R=1.0, h=lambda u, v: 0.06, pole_nodes=8):
@@ -212,15 +222,16 @@ def sphere_domain(R=1.0, h=lambda u, v: 0.06, pole_nodes=8):
     mask = np.zeros(len(outer), dtype=bool)
     mask[:nb] = True                      # bottom segments (the last one
     mask[nb + nr:nb + nr + nt] = True     # of each ends at the corner)
-    return (s, Domain([outer], h, metric=s.metric, xyz=s.xyz, pole_segments=[mask]),
-            2 * np.pi * np.pi)
+    return (s, Domain([outer], h, metric=s.metric, xyz=s.xyz, pole_segments=[mask],
+                      seam_segments=[~mask]), 2 * np.pi * np.pi)
 
 
 def torus_domain(R=3.0, r=1.0, h=lambda u, v: 0.15):
     s = torus(R, r)
-    outer = polygon_loop([(0, 0), (2 * np.pi, 0), (2 * np.pi, 2 * np.pi), (0, 2 * np.pi)],
-                         h, s.xyz)
-    return s, Domain([outer], h, metric=s.metric, xyz=s.xyz), 4 * np.pi * np.pi
+    outer, mask = polygon_loop([(0, 0), (2 * np.pi, 0), (2 * np.pi, 2 * np.pi),
+                                (0, 2 * np.pi)], h, s.xyz, seam_sides=(0, 1, 2, 3))
+    return (s, Domain([outer], h, metric=s.metric, xyz=s.xyz, seam_segments=[mask]),
+            4 * np.pi * np.pi)
 
 
 def warped_domain(h=lambda u, v: 0.03 + 0.03 * v):

@@ -124,6 +124,45 @@ def test_cylinder_closes_across_seam():
     assert np.all(counts <= 2) and Q.is_consistently_oriented(t)
 
 
+def gamma_by_angles(x, tri):
+    """Radius ratio 2 r / R of world triangles from their angles,
+    8 sin(A/2) sin(B/2) sin(C/2) (independent of ``quality``)."""
+    p = x[tri]
+    g = np.ones(len(tri))
+    for i in range(3):
+        e1 = p[:, (i + 1) % 3] - p[:, i]
+        e2 = p[:, (i + 2) % 3] - p[:, i]
+        c = np.einsum("ij,ij->i", e1, e2) / (np.linalg.norm(e1, axis=1) *
+                                              np.linalg.norm(e2, axis=1))
+        g *= 2.0 * np.sin(0.5 * np.arccos(np.clip(c, -1.0, 1.0)))
+    return g
+
+
+@pytest.mark.parametrize("seam_first", [True, False])
+def test_lattice_grows_from_the_seam(seam_first):
+    """A cylinder whose circumference holds exactly 96 lattice columns
+    (2 pi r = 96 * sqrt(3)/2 * h) and whose seam holds 20 segments of h:
+    grown from the seam, the equilateral lattice meets itself across the
+    seam without a defect, so every triangle more than 2.5 h from the two
+    circles is nearly equilateral (gamma > 0.99); the defects lie along the
+    circles. Grown from the circles as well (seam_first=False), the rows
+    meet the seam's nodes out of step and the seam band has defects."""
+    h = 0.15
+    r = 96 * math.sqrt(3.0) / 2.0 * h / (2.0 * math.pi)
+    s, d, _ = cases.cylinder_domain(r=r, height=3.0, h=lambda u, v: h)
+    res = triangulate(d, seam_first=seam_first)
+    assert_valid(res, d.loops)
+    g = gamma_by_angles(s.xyz(res.uv), res.triangles)
+    c = res.uv[res.triangles].mean(axis=1)
+    away = np.minimum(c[:, 1], 3.0 - c[:, 1]) > 2.5 * h
+    seam_band = away & (r * np.minimum(c[:, 0], 2 * np.pi - c[:, 0]) < 3 * h)
+    assert seam_band.sum() > 100
+    if seam_first:
+        assert g[away].min() > 0.99, (np.sum(g[away] <= 0.99), g[away].min())
+    else:
+        assert g[seam_band].min() < 0.99
+
+
 def test_torus_is_closed_after_gluing():
     s, d, _ = cases.torus_domain()
     res = triangulate(d)
