@@ -75,6 +75,7 @@ class Optimizer:
         self.xyz = xyz
         self.poles = set(poles)
         self.X = self.Y = self.Z = None
+        self._ring_cache = None
         if xyz is not None:
             self._eval_xyz_all()
 
@@ -192,11 +193,20 @@ class Optimizer:
                         flips += 1
                         if na >= good:
                             break
+        if flips:
+            self._ring_cache = None
         return flips
 
     # ---------------------------------------------------------- smoothing
     def _rings(self):
-        """Per free vertex: list of (t, local index) of interior triangles."""
+        """Per free vertex: list of interior triangles around it (kept until
+        a swap or split changes the connectivity; moves do not)."""
+        if self._ring_cache is not None:
+            return self._ring_cache
+        self._ring_cache = self._build_rings()
+        return self._ring_cache
+
+    def _build_rings(self):
         m = self.m
         T = m.T
         inside = self.inside
@@ -389,6 +399,8 @@ class Optimizer:
             for tt in tris:
                 Q[tt] = self.qt(tt)
             done += 1
+        if done:
+            self._ring_cache = None
         return done
 
     def _length(self, a, b):
