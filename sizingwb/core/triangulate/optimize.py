@@ -51,7 +51,7 @@ SIZE_SPLIT = 1.4
 SPLIT_MIN_EDGE = 0.7
 #: Smoothing leaves a vertex alone when its ideal point is nearer than this
 #: fraction of its size (metric).
-STILL = 0.01
+STILL = 0.03
 
 
 class Optimizer:
@@ -76,6 +76,8 @@ class Optimizer:
         self.poles = set(poles)
         self.X = self.Y = self.Z = None
         self._ring_cache = None
+        self._touched = set()   # vertices of flipped edges (swap_pass)
+        self._moved = []        # vertices moved by the last smooth_pass
         if xyz is not None:
             self._eval_xyz_all()
 
@@ -166,6 +168,7 @@ class Optimizer:
         inside = self.inside
         Q = self.Q
         flips = 0
+        touched = self._touched
         for t in range(m.ntri):
             if Q[t] >= good:
                 continue
@@ -191,6 +194,7 @@ class Optimizer:
                         m.flip(t, i)
                         Q[t], Q[u] = na, nb
                         flips += 1
+                        touched.update((p0, p1, p2, q0))
                         if na >= good:
                             break
         if flips:
@@ -222,10 +226,11 @@ class Optimizer:
                     rings.setdefault(v, []).append(t)
         return rings
 
-    def smooth_pass(self, relax=1.0, good=0.995):
+    def smooth_pass(self, relax=1.0, good=0.995, active=None):
         """One sweep of ideal-point smoothing of the vertices whose ring has
-        an element with shape measure below ``good``; returns the number of
-        moves."""
+        an element with shape measure below ``good`` (only those in
+        ``active`` when given); returns the number of moves and leaves the
+        moved vertices in ``self._moved``."""
         m = self.m
         T, U, V = m.T, m.U, m.V
         ME, MF, MG = m.ME, m.MF, m.MG
@@ -235,7 +240,12 @@ class Optimizer:
         still = STILL * STILL
         cand = {}
         Q = self.Q
-        for v, tris in rings.items():
+        if active is None:
+            todo = rings.items()
+        else:
+            todo = [(v, rings[v]) for v in sorted(active) if v in rings]
+        self._moved = moved_list = []
+        for v, tris in todo:
             if min([Q[t] for t in tris]) >= good:
                 continue
             e, f, g = ME[v], MF[v], MG[v]
@@ -318,6 +328,7 @@ class Optimizer:
                         break
             if ok and new >= old:
                 moved += 1
+                moved_list.append(v)
                 for t, q in zip(tris, qs):
                     Q[t] = q
             else:
@@ -392,6 +403,7 @@ class Optimizer:
                     self.Z.pop()
                 continue
             tris = m.split_edge(t, i, p)
+            self._touched.update((a, b, c, d, p))
             for tt in tris:
                 if tt >= len(inside):
                     inside.append(1)
@@ -480,6 +492,17 @@ class Optimizer:
             moved += gained
         return moved
 
+    def _neighbors(self, verts):
+        """The vertices of the rings of ``verts`` (a set)."""
+        rings = self._rings()
+        T = self.m.T
+        out = set()
+        for v in verts:
+            for t in rings.get(v, ()):
+                k = 3 * t
+                out.update((T[k], T[k + 1], T[k + 2]))
+        return out
+
     def _on_pole(self, t):
         """True when triangle t has a pole segment as an edge."""
         poles = self.poles
@@ -529,11 +552,22 @@ class Optimizer:
         stats dict."""
         stats = dict(swaps=0, moves=0, splits=0)
         self._qcache()
+        # After the first sweep only vertices next to a move or a flip can
+        # move differently: their ideal points and ring shapes are unchanged
+        active = None
         for r in range(rounds):
+            self._touched = set()
             stats["swaps"] += self.swap_pass()
-            stats["moves"] += self.smooth_pass()
+            if active is not None:
+                active |= self._touched
+            stats["moves"] += self.smooth_pass(active=active)
+            active = self._neighbors(self._moved)
             if r == 0 and split and self.H is not None and self.size is not None:
-                stats["splits"] += self.split_pass()
+                self._touched = set()
+                n = self.split_pass()
+                stats["splits"] += n
+                if n:
+                    active = self._neighbors(self._moved) | self._touched
         stats["worst_moves"] = self.worst_pass()
         stats["swaps"] += self.swap_pass()
         return stats
