@@ -22,9 +22,9 @@ that it meets itself across the seam in world; grown from the other
 boundaries as well, its rows reach the seam's fixed nodes out of step and
 leave a line of poor elements on both sides of it. So every vertex carries a
 lineage: 1 for the nodes of the other boundary segments and for the points
-inserted from their fronts, 0 otherwise. The other segments still give their
-first row in the normal order (the elements on a boundary are best made from
-it), but a front edge between two lineage-1 vertices is *late*: it waits
+inserted from fronts that touch them, 0 otherwise. The other segments still
+give their first row in the normal order (the elements on a boundary are best
+made from it), but a front edge with a lineage-1 end is *late*: it waits
 behind every other front of its size bin (the queue key is size bin, late,
 ratio). The seam's lattice then sweeps the face and the mismatch is confined
 to two rows along the other boundaries, as in Gmsh's mesh of a cylinder.
@@ -68,9 +68,9 @@ class FrontalMesher:
     vertices. ``poles``: set of (min, max) vertex pairs that are pole
     segments. ``seams``: set of (min, max) vertex pairs that are seam
     segments (a periodic face cut open): when given, fronts grown from the
-    other boundary segments wait (see the module text). ``d1``: optional scalar surface map ``d1(u, v) -> (xyz, xu,
-    xv)``; when given, front points are corrected onto their world position
-    (see ``_world_apex``).
+    other boundary segments wait (see the module text). ``d1``: optional
+    scalar surface map ``d1(u, v) -> (xyz, xu, xv)``; when given, front
+    points are corrected onto their world position (see ``_world_apex``).
     """
 
     def __init__(self, mesh, inside, size, grid, H, poles=(), limit=1.3,
@@ -172,8 +172,8 @@ class FrontalMesher:
         """(i, late): local index of a front edge of t (a boundary segment
         or an edge next to a done triangle), -1 if none, preferring boundary
         segments, then edges that are not late. An edge next to a done
-        triangle is late when both its ends descend from a delayed boundary
-        (see ``seams``); boundary segments never are."""
+        triangle is late when one of its ends has lineage 1 (see ``seams``
+        and the module text); boundary segments never are."""
         m = self.m
         k = 3 * t
         C, N, ST = m.C, m.N, self.ST

@@ -71,6 +71,9 @@ class MetricGrid:
         # geodesics and uv placement in the metric is exact
         spread = float(np.max(np.ptp(efg, axis=0)))
         self.uniform = spread <= 1e-9 * float(np.max(np.abs(efg)))
+        if self.uniform and not self.constant:
+            efg0 = (self.E[0], self.F[0], self.G[0])
+            self.at = lambda u, v: efg0  # the hot path: skip the bilinear read
 
     def at(self, u, v):
         """(E, F, G) at uv point (u, v) as three Python floats."""

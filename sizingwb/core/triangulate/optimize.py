@@ -211,20 +211,24 @@ class Optimizer:
         return self._ring_cache
 
     def _build_rings(self):
+        import numpy as np
         m = self.m
-        T = m.T
-        inside = self.inside
-        rings = {}
-        fixed = self.fixed
-        for t in range(m.ntri):
-            if not inside[t]:
-                continue
-            k = 3 * t
-            for i in range(3):
-                v = T[k + i]
-                if v >= fixed:
-                    rings.setdefault(v, []).append(t)
-        return rings
+        T = np.asarray(m.T, dtype=np.int64).reshape(-1, 3)
+        ins = np.frombuffer(bytes(bytearray(1 if f else 0 for f in self.inside[:m.ntri])),
+                            dtype=np.uint8).astype(bool)
+        tri = np.repeat(np.arange(m.ntri), 3).reshape(-1, 3)[ins].ravel()
+        ver = T[ins].ravel()
+        keep = ver >= self.fixed
+        tri, ver = tri[keep], ver[keep]
+        order = np.argsort(ver, kind="stable")  # triangles ascending per vertex
+        ver, tri = ver[order], tri[order]
+        if not len(ver):
+            return {}
+        cut = np.flatnonzero(np.diff(ver)) + 1
+        starts = np.concatenate([[0], cut]).tolist()
+        ends = np.concatenate([cut, [len(ver)]]).tolist()
+        tl = tri.tolist()
+        return {v: tl[i:j] for v, i, j in zip(ver[starts].tolist(), starts, ends)}
 
     def smooth_pass(self, relax=1.0, good=0.995, active=None):
         """One sweep of ideal-point smoothing of the vertices whose ring has
