@@ -72,7 +72,7 @@ def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
                 max_points=None, metric_grid=65, growth=2.0,
                 boundary_factor=1.2, refine_limit=None, final_limit=1.3,
                 size_cache=True, size_tol=DEFAULT_TOL, world_apex=True,
-                seam_first=True):
+                seam_first="auto"):
     """Mesh ``domain`` (a :class:`Domain`); returns a TriangulationResult.
 
     ``limit``: a triangle whose metric circumradius is below ``limit`` times
@@ -96,9 +96,12 @@ def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
     ``world_apex``: when the domain gives ``d1`` and the metric is not
     constant, correct each front point onto its world position (see
     ``FrontalMesher._world_apex``).
-    ``seam_first``: when the domain marks seam segments, the other boundary
-    segments start fronts only after all else in their size bin, so the
-    lattice grows from the seam and meets itself across it.
+    ``seam_first``: when the domain marks seam segments and this is True,
+    fronts grown from the other boundary segments wait behind all else in
+    their size bin, so the lattice grows from the seam and meets itself
+    across it; False grows it from every boundary at once; "auto" chooses
+    seam first when the seam is long enough to pay (see
+    ``_seam_first_pays``).
     Raises ValueError/TypeError for bad input (see ``Domain.check``) and
     ``BoundaryRecoveryError`` (a ValueError) for crossing boundary loops.
     """
@@ -108,6 +111,8 @@ def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
         domain.check()
     if not (limit > 1.0):
         raise ValueError("limit must be > 1")
+    if seam_first not in (True, False, "auto"):
+        raise ValueError(f"seam_first must be True, False or 'auto', not {seam_first!r}")
     t0 = time.perf_counter()
     loops = domain.loops
     nodes_uv = domain.boundary_nodes()
@@ -151,20 +156,17 @@ def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
         if not (h > 0.0 and math.isfinite(h)):
             raise ValueError(f"size at boundary node {i} is {h!r}; the sizing "
                              "function must be finite and > 0")
+    seg_len = [0.0 if (min(a, b), max(a, b)) in poles else _metric_length(nodes[a], nodes[b])
+               for a, b in segments]
     if boundary_factor is not None:
         # A boundary node cannot carry elements much larger than its fixed
         # segments: cap its size by boundary_factor x the mean metric length
         # of its (non-pole) segments, so a finely divided boundary grades.
         seglen = [0.0] * nb
         segcnt = [0] * nb
-        for a, b in segments:
+        for (a, b), ln in zip(segments, seg_len):
             if (min(a, b), max(a, b)) in poles:
                 continue
-            ua, va, ea, fa, ga = nodes[a]
-            ub, vb, eb, fb, gb = nodes[b]
-            du, dv = ub - ua, vb - va
-            e, f, g = 0.5 * (ea + eb), 0.5 * (fa + fb), 0.5 * (ga + gb)
-            ln = math.sqrt(max(e * du * du + 2 * f * du * dv + g * dv * dv, 0.0))
             for w in (a, b):
                 seglen[w] += ln
                 segcnt[w] += 1
@@ -173,6 +175,8 @@ def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
                 cap = boundary_factor * seglen[w] / segcnt[w]
                 if 0.0 < cap < H[w]:
                     H[w] = cap
+    if seams and seam_first == "auto":
+        seam_first = _seam_first_pays(segments, seg_len, seams, poles)
     size = domain.size
     cache = None
     if size_cache and domain.size_grad is not None:
@@ -246,6 +250,43 @@ def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
     stats.update(time_cdt=t1 - t0, time_front=t2 - t1, time_optimise=t3 - t2,
                  time_total=t3 - t0, n_points=len(uv), n_triangles=len(tri))
     return TriangulationResult(uv=uv, triangles=tri, n_boundary=nb, stats=stats)
+
+
+#: "auto" grows a periodic face's lattice from its seam when the seam (one
+#: copy) is at least this fraction of the face's other boundary length.
+SEAM_FIRST_RATIO = 0.3
+
+
+def _seam_first_pays(segments, seg_len, seams, poles):
+    """Whether the lattice should grow from the seam (see ``triangulate``).
+
+    Grown from the seam, the lattice meets the other boundaries out of step
+    (a defect band as long as they are); grown from them, it meets both
+    sides of the seam out of step (twice the seam's length) and its fronts
+    also meet each other somewhere (a band about as long as one of them).
+    Seam first pays once the seam (one copy, S) reaches a fraction of the
+    other boundary length O between 1/4 and 3/8 (that meeting band costs
+    between half and all of a boundary band): SEAM_FIRST_RATIO. Measured on
+    cylinders: S/O = 0.48 gains 0.0015 in mean gamma, 0.2 and 0.12 lose up
+    to 0.006."""
+    s_len = o_len = 0.0
+    for (a, b), ln in zip(segments, seg_len):
+        key = (min(a, b), max(a, b))
+        if key in seams:
+            s_len += 0.5 * ln
+        elif key not in poles:
+            o_len += ln
+    return o_len == 0.0 or s_len >= SEAM_FIRST_RATIO * o_len
+
+
+def _metric_length(na, nb):
+    """Length of the uv segment between two nodes (u, v, E, F, G) in the
+    mean of their metrics."""
+    ua, va, ea, fa, ga = na
+    ub, vb, eb, fb, gb = nb
+    du, dv = ub - ua, vb - va
+    e, f, g = 0.5 * (ea + eb), 0.5 * (fa + fb), 0.5 * (ga + gb)
+    return math.sqrt(max(e * du * du + 2 * f * du * dv + g * dv * dv, 0.0))
 
 
 def _world_area_estimate(grid, nodes_uv, area_uv):

@@ -150,7 +150,7 @@ def test_lattice_grows_from_the_seam(seam_first):
     h = 0.15
     r = 96 * math.sqrt(3.0) / 2.0 * h / (2.0 * math.pi)
     s, d, _ = cases.cylinder_domain(r=r, height=3.0, h=lambda u, v: h)
-    res = triangulate(d, seam_first=seam_first)
+    res = triangulate(d, seam_first=seam_first)  # forced: this seam is short
     assert_valid(res, d.loops)
     g = gamma_by_angles(s.xyz(res.uv), res.triangles)
     c = res.uv[res.triangles].mean(axis=1)
@@ -161,6 +161,25 @@ def test_lattice_grows_from_the_seam(seam_first):
         assert g[away].min() > 0.99, (np.sum(g[away] <= 0.99), g[away].min())
     else:
         assert g[seam_band].min() < 0.99
+
+
+def test_seam_first_is_chosen_where_it_pays():
+    """seam_first="auto" (the default) on two cylinders of the same
+    circumference: on the short one (seam 3, circles 2 x 12.5) the lattice
+    grown from the circles is better, on the tall one (seam 12) the one grown
+    from the seam; auto must come within 0.0005 of the better of the two
+    forced orders in mean gamma on both."""
+    h = 0.15
+    r = 96 * math.sqrt(3.0) / 2.0 * h / (2.0 * math.pi)
+    for height in (3.0, 12.0):
+        s, d, _ = cases.cylinder_domain(r=r, height=height, h=lambda u, v: h)
+        mean = {}
+        for mode in (True, False, "auto"):
+            res = triangulate(d, seam_first=mode)
+            mean[mode] = gamma_by_angles(s.xyz(res.uv), res.triangles).mean()
+        print("height %g: mean gamma %s" % (height, mean))
+        assert mean["auto"] >= max(mean[True], mean[False]) - 5e-4, (height, mean)
+        assert abs(mean[True] - mean[False]) > 1e-3, "both orders alike: no choice tested"
 
 
 def test_torus_is_closed_after_gluing():
@@ -428,6 +447,10 @@ def test_bad_input_raises():
         triangulate(Domain([np.zeros((2, 2))], size))
     with pytest.raises(ValueError):
         triangulate(Domain([SQ], size, pole_segments=[[True]]))
+    with pytest.raises(ValueError, match="seam_segments"):
+        triangulate(Domain([SQ], size, seam_segments=[[True, False]]))
+    with pytest.raises(ValueError, match="seam_first"):
+        triangulate(Domain([SQ], size), seam_first="yes")
     with pytest.raises(TypeError):
         triangulate("not a domain")
 
