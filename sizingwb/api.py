@@ -63,6 +63,42 @@ def _length(value, what, allow_none=False):
     return v
 
 
+#: Curvature sizes within this many pole sizes (world) of a pole are held at
+#: the pole's size (see _pole_floor).
+POLE_REACH = 10.0
+
+
+def _pole_floor(boundary, domain):
+    """Lower bound for curvature sizes near the face's poles, or None.
+
+    At a pole where the surface is not smooth (a cone's apex) the normal
+    turns all the way round within any neighborhood, so no element size
+    meets the spanning angle and eq. 8 asks for ever smaller elements
+    (r_c -> 0). The fan of pole segments fixes the elements at the pole to
+    the size of its nodes; within POLE_REACH such sizes of the pole point
+    (world), curvature asks for no less. A sphere's pole nodes already carry
+    its curvature size, so there it changes nothing."""
+    pts, sizes = [], []
+    for lp in boundary.loops:
+        if not lp.pole.any():
+            continue
+        k = np.nonzero(lp.pole)[0]
+        pts.append(lp.xyz[k])
+        sizes.append(lp.sizes[k])
+    if not pts:
+        return None
+    pts = np.concatenate(pts)
+    sizes = np.concatenate(sizes)
+
+    def floor(uv):
+        x = np.asarray(domain.xyz(uv), dtype=float)
+        d = np.linalg.norm(x[:, None, :] - pts[None, :, :], axis=2)
+        near = d < POLE_REACH * sizes[None, :]
+        return np.where(near, sizes[None, :], 0.0).max(axis=1)
+
+    return floor
+
+
 def estimate_edge_nodes(faces, size):
     """Rough count of edge nodes at a uniform ``size``: the faces' edge
     lengths over ``size``, halved since an edge usually bounds two faces."""
@@ -308,7 +344,8 @@ class SizingField:
             min_size = self.min_size if self.min_size is not None else self.global_size / 1000.0
             fs.curvature_report = add_curvature_vertices(
                 bm, domain, self.max_spanning_angle, inside=domain.inside,
-                min_size=min_size, grid=self.quadtree_grid, epsilon=self.epsilon)
+                min_size=min_size, grid=self.quadtree_grid, epsilon=self.epsilon,
+                floor=_pole_floor(boundary, domain))
         fs.background = bm
 
     # ------------------------------------------------------------ results

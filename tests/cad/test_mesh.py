@@ -97,6 +97,7 @@ ANALYTIC = {
     "sphere": lambda: Part.makeSphere(5),
     "torus": lambda: Part.makeTorus(6, 2),
     "filleted_box": lambda: shapes.filleted_box(),
+    "cone": lambda: shapes.cone(),  # an apex pole: curvature radius 0 there
 }
 
 

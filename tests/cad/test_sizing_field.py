@@ -250,3 +250,23 @@ def test_queries_on_boundary_lines_after_the_static_cache_kicks_in():
     d = fs.size_at(3.1415926535897944, 60.0)
     ref = fs.sizes_at(np.array([[3.1415926535897944, 60.0]]))[0]
     assert d == pytest.approx(ref, rel=1e-12)
+
+
+@pytest.mark.parametrize("min_size", [None, 0.1])
+def test_cone_apex_asks_for_no_size_below_its_pole(min_size):
+    """At a cone's apex the curvature radius vanishes: eq. 8 alone would ask
+    for sizes down to round-off (and the interpolated size came out
+    negative). Every background size stays >= min_size when given, and
+    none near the apex is below the pole nodes' own size."""
+    field = sizingwb.SizingField(shapes.cone(), global_size=1.0, min_size=min_size,
+                                 max_spanning_angle=20).build()
+    fs = field.face(0)
+    assert fs.ok and fs.curvature_report.inserted > 0
+    sizes = fs.background.sizes[4:]
+    assert np.all(sizes > 0)
+    if min_size is not None:
+        assert sizes.min() >= min_size * (1 - 1e-12)
+    pole = [lp for lp in fs.boundary.loops if lp.pole.any()]
+    assert pole, "the cone's apex should be a pole"
+    h_pole = min(lp.sizes[lp.pole].min() for lp in pole)
+    assert sizes.min() >= h_pole * (1 - 1e-9), (sizes.min(), h_pole)

@@ -288,7 +288,8 @@ def plan_curvature(surface, bounds, phi, inside=None, min_size=0.0, max_depth=6,
 
 
 def add_curvature_vertices(background, surface, phi, bounds=None, inside=None,
-                           min_size=0.0, max_depth=6, grid=None, epsilon=0.05):
+                           min_size=0.0, max_depth=6, grid=None, epsilon=0.05,
+                           floor=None):
     """Insert curvature sizing vertices (source ``"curvature"``) into ``background``.
 
     ``bounds`` defaults to the background mesh's uv bounds.  Each leaf inside
@@ -296,6 +297,10 @@ def add_curvature_vertices(background, surface, phi, bounds=None, inside=None,
     (world); proposals go
     through ``background.insert_if_changes(..., epsilon)`` in increasing
     size.  The background mesh must already hold the boundary vertices.
+    No proposal is below ``min_size`` (world): where the curvature radius
+    vanishes (a cone's apex) that is the size asked for. ``floor``: optional
+    ``floor(uv (m, 2)) -> (m,)`` world sizes, a further lower bound per
+    point (the caller's, e.g. near poles).
     Returns a :class:`CurvatureReport`.
     """
     epsilon = check_epsilon(background, epsilon)
@@ -305,7 +310,14 @@ def add_curvature_vertices(background, surface, phi, bounds=None, inside=None,
     uv = plan.centroid[idx]
     before = background.sizes_at(uv) if len(idx) else np.zeros(0)
     target = TARGET_FRACTION * plan.d_phi[idx]
-    size = np.minimum(target, before)
+    # r_c -> 0 at a cone's apex: the spanning angle alone would ask for
+    # sizes down to round-off (and interpolated sizes of either sign)
+    size = np.maximum(np.minimum(target, before), min_size)
+    if floor is not None and len(uv):
+        low = np.asarray(floor(uv), dtype=float).reshape(-1)
+        if low.shape != size.shape:
+            raise ValueError("floor(uv) must return one size per point")
+        size = np.maximum(size, np.nan_to_num(low, nan=0.0))
     good = np.isfinite(size) & (size > 0)
     idx, uv, size, before, target = (idx[good], uv[good], size[good], before[good],
                                      target[good])

@@ -92,6 +92,27 @@ def torus(big_r, r):
     return _from_partials(point, xu, xv)
 
 
+def cone(half_angle=0.5):
+    """x = (v sin a cos u, v sin a sin u, v cos a): a cone with its apex at
+    v = 0, where its curvature radius (v tan a, normal section along the
+    parallel) vanishes."""
+    sa, ca = np.sin(half_angle), np.cos(half_angle)
+
+    def point(uv):
+        u, v = uv[:, 0], uv[:, 1]
+        return np.column_stack([v * sa * np.cos(u), v * sa * np.sin(u), v * ca])
+
+    def xu(uv):
+        u, v = uv[:, 0], uv[:, 1]
+        return np.column_stack([-v * sa * np.sin(u), v * sa * np.cos(u), 0 * u])
+
+    def xv(uv):
+        u = uv[:, 0]
+        return np.column_stack([sa * np.cos(u), sa * np.sin(u), np.full(len(u), ca)])
+
+    return _from_partials(point, xu, xv)
+
+
 def warped(amp=0.15):
     """A non-isotropic, gently curved patch on [0, 1]^2 (BSpline-like).
 

@@ -197,3 +197,20 @@ def test_candidate_size_is_min_of_d_phi_and_the_size_before():
     assert np.all(rep.size[ok] <= rep.plan.d_phi[ok] + 1e-12)
     assert np.allclose(rep.size[ok], small)
     assert rep.inserted == 0
+
+
+def test_no_size_below_min_size_at_a_cone_apex():
+    """Near a cone's apex the curvature radius goes to 0 and so would
+    d_phi: every proposal is held at min_size, and the sizing function
+    (a convex combination of vertex sizes) stays >= min_size and > 0."""
+    bounds = (0.0, 2 * math.pi, 1e-6, 1.0)
+    bg = background_with_boundary(bounds, 0.2)
+    min_size = 0.01
+    rep = add_curvature_vertices(bg, ss.cone(0.5), 20.0, min_size=min_size)
+    ok = np.isfinite(rep.size)
+    assert ok.sum() > 0 and rep.inserted > 0
+    # the spanning angle alone asks for less than min_size near the apex
+    assert np.nanmin(TARGET_FRACTION * rep.plan.d_phi[rep.plan.inside]) < min_size
+    assert rep.size[ok].min() >= min_size
+    h = bg.sizes_at(interior_probes(bounds, margin=0.0))
+    assert np.all(h >= min_size * (1 - 1e-9)), h.min()
