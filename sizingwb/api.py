@@ -265,17 +265,29 @@ class SizingField:
         return spec
 
     # ------------------------------------------------------------ build
-    def build(self, progress=None, cancel=None):
+    def build(self, progress=None, cancel=None, max_triangles=_mesher.MAX_TRIANGLES):
         """Build every face's sizing function; returns self.
 
         ``progress(done, total, face_name)`` is called after each face;
         ``cancel()`` returning True stops with :class:`BuildCancelled` and
         leaves the field unbuilt.  A face whose loops cannot be built is
         reported in ``face(i).error`` and skipped (see :attr:`failed`).
+        Before any work, refuses (:class:`SizingError`, with the count) a
+        global size whose mesh would have more than ``max_triangles``
+        triangles even if every element had the global size (None: no
+        limit): the faces' area over the equilateral triangle's.
         """
         from .cad.edges import EdgeMesh, face_boundary
         from .cad.face import FaceDomain, FaceDomainError
         t0 = time.perf_counter()
+        if max_triangles is not None:
+            area = sum(f.Area for f in self.input_faces)
+            least = area / (math.sqrt(3.0) / 4.0 * self.global_size ** 2)
+            if least > max_triangles:
+                raise SizingError(
+                    "global size %g would give at least %.3g triangles on these faces "
+                    "(%.4g of area; limit %d): refusing; raise the size or max_triangles"
+                    % (self.global_size, least, area, max_triangles))
         smallest = min([self.global_size] + [spec.first_size for _, _, spec in self.layers]
                        + ([self.min_size] if self.min_size else []))
         est = estimate_edge_nodes(self.input_faces, smallest)

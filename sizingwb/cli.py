@@ -188,6 +188,12 @@ def run_mesh(args, out=None):
         return report
 
     field.build(progress=progress("sizing"))
+    if field.failed and not args.skip_broken:
+        raise CliError("%d of %d faces cannot be meshed, nothing written: %s "
+                       "(--skip-broken meshes the others)"
+                       % (len(field.failed), len(field.faces), _failures(field)))
+    if len(field.failed) == len(field.faces):
+        raise CliError("no face can be meshed, nothing written: %s" % _failures(field))
     for fname, why in field.failed:
         print("  skipped %s: %s" % (fname, why), file=out)
     result = sizingwb.mesh(field, progress=progress("meshing"))
@@ -223,6 +229,12 @@ def run_mesh(args, out=None):
     return rep
 
 
+def _failures(field):
+    """'name: why; ...' for the faces the field could not build."""
+    return "; ".join(why if name in why else "%s: %s" % (name, why)
+                     for name, why in field.failed)
+
+
 def _jsonable(x):
     import numpy as np
     if isinstance(x, dict):
@@ -253,6 +265,9 @@ def build_parser():
                    help="boundary layer: EDGE_NAMES:first=..,layers=..,growth=..")
     m.add_argument("--report", help="JSON quality report; default next to the mesh")
     m.add_argument("--png", help="PNG preview; default next to the mesh")
+    m.add_argument("--skip-broken", action="store_true",
+                   help="mesh the other faces when some cannot be (the mesh is then "
+                        "not closed); default: refuse")
     return p
 
 

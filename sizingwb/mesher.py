@@ -156,7 +156,10 @@ def mesh(field, progress=None, cancel=None, max_triangles=MAX_TRIANGLES, **optio
     """
     from .api import BuildCancelled, SizingError
     if not field.faces:
-        field.build()
+        field.build(max_triangles=max_triangles)
+    if all(not fs.ok for fs in field.faces):
+        raise SizingError("no face can be meshed: %s"
+                          % "; ".join("%s: %s" % fw for fw in field.failed))
     est = estimate_triangles(field)
     if est > max_triangles:
         raise SizingError("the sizing function asks for about %.3g triangles (limit %d): "

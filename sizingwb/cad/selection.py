@@ -93,7 +93,10 @@ def _from_shape(shape, kind, prefix):
     if st is None:
         raise TypeError("not a Part shape: %r" % (shape,))
     if st == kind:
-        return [(prefix + kind if prefix else kind, shape)]
+        # a shape read from a file is a generic Part.Shape even when it is
+        # one face: .Faces[0] gives the Part.Face (same TShape)
+        one = (shape.Faces if kind == "Face" else shape.Edges)[0]
+        return [(prefix + kind if prefix else kind, one)]
     if kind == "Face" and st in ("Edge", "Vertex", "Wire"):
         raise TypeError("a %s is not a face" % st)
     if kind == "Edge" and st == "Vertex":

@@ -86,7 +86,8 @@ def run_cli(args, cwd):
 
 @pytest.mark.parametrize("args, message", [
     (["mesh", "missing.step"], "input file not found"),
-    (["mesh", "{box}", "--size", "1e-9"], "nodes on the edges"),
+    (["mesh", "{box}", "--size", "1e-9"], "would give at least"),
+    (["mesh", "{box}", "--size", "0.01"], "would give at least"),
     (["mesh", "{box}", "--layer", "Edge1:first=0.1"], "exactly one of layers"),
     (["mesh", "{box}", "--layer", "Edge99:first=0.1,layers=2,growth=2"], "does not exist"),
     (["mesh", "{box}", "--size", "-1"], "global_size"),
@@ -107,16 +108,39 @@ def test_bad_input_exits_2_and_writes_nothing(tmp_path, args, message):
     assert sorted(os.listdir(tmp_path)) == ["box.brep", "notes.txt"]
 
 
-def test_broken_face_is_skipped_by_name(tmp_path):
+def _broken_face():
+    """A plane face whose circle lies off its plane: its loops cannot be built."""
+    return Part.Face(Part.Plane(FreeCAD.Vector(0, 0, 50), FreeCAD.Vector(0, 0, 1)),
+                     Part.Wire(Part.makeCircle(3, FreeCAD.Vector(0, 0, 0),
+                                               FreeCAD.Vector(1, 0, 0))))
+
+
+def test_broken_face_is_refused_by_name(tmp_path):
+    """A broken face stops the run with its name and nothing written,
+    unless --skip-broken asks for the rest (reported by name)."""
     box = Part.makeBox(10, 10, 10)
-    broken = Part.Face(Part.Plane(FreeCAD.Vector(0, 0, 50), FreeCAD.Vector(0, 0, 1)),
-                       Part.Wire(Part.makeCircle(3, FreeCAD.Vector(0, 0, 0), FreeCAD.Vector(1, 0, 0))))
-    Part.makeCompound([box.Faces[0], broken]).exportBrep(str(tmp_path / "two.brep"))
-    proc = run_cli(["mesh", str(tmp_path / "two.brep"), "-o", "two.stl", "--size", "2"], tmp_path)
+    Part.makeCompound([box.Faces[0], _broken_face()]).exportBrep(str(tmp_path / "two.brep"))
+    args = ["mesh", str(tmp_path / "two.brep"), "-o", "two.stl", "--size", "2"]
+    proc = run_cli(args, tmp_path)
+    assert proc.returncode == 2, proc.stderr
+    assert "Face2" in proc.stderr and "nothing written" in proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert sorted(os.listdir(tmp_path)) == ["two.brep"]
+    proc = run_cli(args + ["--skip-broken"], tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert "skipped Face2" in proc.stdout
     rep = json.load(open(tmp_path / "two.json"))
     assert [f[0] for f in rep["field"]["failed"]] == ["Face2"]
+
+
+def test_only_broken_faces_give_a_clear_error(tmp_path):
+    _broken_face().exportBrep(str(tmp_path / "bad.brep"))
+    proc = run_cli(["mesh", str(tmp_path / "bad.brep"), "--size", "2", "--skip-broken"],
+                   tmp_path)
+    assert proc.returncode == 2, proc.stderr
+    assert "no face can be meshed" in proc.stderr and "loop" in proc.stderr
+    assert "Traceback" not in proc.stderr and "RuntimeWarning" not in proc.stderr
+    assert sorted(os.listdir(tmp_path)) == ["bad.brep"]
 
 
 def test_runs_under_freecadcmd(tmp_path):

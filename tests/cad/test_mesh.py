@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 Part = pytest.importorskip("Part")
+import FreeCAD  # noqa: E402
 import Mesh  # noqa: E402
 
 import sizingwb  # noqa: E402
@@ -245,12 +246,32 @@ def test_sphere_chordal_deviation_under_spanning_angle_bound(r, phi):
 
 
 def test_absurd_size_is_refused_with_the_count():
+    """A size absurd for the part is refused before any work, with the
+    triangle count it would give (the box's 60 000 mm2 over the equilateral
+    triangle of that size, computed here), and leaves the field unbuilt."""
+    import re
     shape = Part.makeBox(100, 100, 100)
-    field = sizingwb.SizingField(shape, global_size=1e-9)
-    with pytest.raises(ValueError, match=r"about [0-9.e+]+ nodes"):
-        field.build()
-    field = sizingwb.SizingField(shape, global_size=0.05).build()
+    for h in (1e-9, 1e-3, 0.01):
+        field = sizingwb.SizingField(shape, global_size=h)
+        with pytest.raises(ValueError, match=r"at least [0-9.e+]+ triangles") as err:
+            field.build()
+        count = float(re.search(r"at least ([0-9.e+]+) triangles", str(err.value)).group(1))
+        expected = 6 * 100 * 100 / (math.sqrt(3) / 4 * h * h)
+        assert 0.5 * expected < count < 2 * expected, (h, count, expected)
+        assert field.faces == [] and field.edge_mesh is None
+    # after the build, the estimate from the sizing function itself
+    field = sizingwb.SizingField(shape, global_size=5.0).build()
     with pytest.raises(ValueError, match=r"about [0-9.e+]+ triangles"):
+        sizingwb.mesh(field, max_triangles=1000)
+
+
+def test_a_field_of_broken_faces_is_refused_by_name():
+    broken = Part.Face(Part.Plane(FreeCAD.Vector(0, 0, 50), FreeCAD.Vector(0, 0, 1)),
+                       Part.Wire(Part.makeCircle(3, FreeCAD.Vector(0, 0, 0),
+                                                 FreeCAD.Vector(1, 0, 0))))
+    field = sizingwb.SizingField(broken, global_size=1.0).build()
+    assert [name for name, _ in field.failed] == ["Face"]
+    with pytest.raises(ValueError, match="no face can be meshed: Face: .*loop"):
         sizingwb.mesh(field)
 
 
