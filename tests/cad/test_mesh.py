@@ -66,7 +66,22 @@ def check_faces_valid(result):
         if fs.ok:
             nodes = result.face_nodes[fi][:len(fs.boundary.uv)]
             np.testing.assert_allclose(result.points[nodes], fs.boundary.xyz, atol=1e-12)
-    assert len(em.nodes) >= 1
+    assert len(em.nodes) == len(np.unique(np.concatenate(
+        [result.face_nodes[fi][:len(fs.boundary.uv)]
+         for fi, fs in enumerate(result.field.faces) if fs.ok])))
+    # every node's uv on its face maps to its world point (boundary nodes
+    # lie on the 3D edge, which may be off the pcurve by the edge's
+    # tolerance); each face's triangles use only that face's nodes
+    scale = float(np.ptp(result.points, axis=0).max())
+    for fi, fs in enumerate(result.field.faces):
+        if not fs.ok:
+            continue
+        tol = max([e.Tolerance for e in fs.face.Edges] + [0.0])
+        np.testing.assert_allclose(fs.domain.xyz(result.face_uv[fi]),
+                                   result.points[result.face_nodes[fi]],
+                                   atol=max(1e-6 * scale, 10 * tol))
+        used = np.unique(result.triangles[result.face_ids == fi])
+        assert np.isin(used, result.face_nodes[fi]).all(), fs.name
 
 
 def check_quality(result, name):
@@ -90,6 +105,9 @@ def check_closed(result, shape, name):
     p = result.points[tri]
     vol = np.einsum("ij,ij->i", p[:, 0], np.cross(p[:, 1], p[:, 2])).sum() / 6.0
     assert vol == pytest.approx(shape.Volume, rel=0.02), name
+    m = result.to_mesh()
+    assert (m.CountPoints, m.CountFacets) == (len(result.points), len(tri)), name
+    assert m.isSolid(), name
 
 
 ANALYTIC = {
@@ -212,6 +230,8 @@ def test_boundary_layer_on_the_paper_1_200_model():
     check_faces_valid(result)
     rep = result.quality()
     assert rep["frac_min_angle_ok"] >= MIN_ANGLE_OK
+    assert rep["gamma"]["mean"] >= MEAN_GAMMA, rep["gamma"]
+    assert rep["frac_size_ok"] >= SIZE_OK, rep["frac_size_ok"]
     # no sliver where the layer's rows meet coarser ones
     assert rep["min_angle"]["min"] >= 20.0, rep["min_angle"]
     # edges whose midpoint lies within beta of a layer edge (world distance)
