@@ -128,7 +128,9 @@ class _Command:
 
     # subclasses
     def active(self, selection):
-        raise NotImplementedError
+        """Whether the command applies to `selection` (cheap: no geometry).
+        The default: a sizing field is selected."""
+        return _any_field(selection)
 
     def run(self, doc, selection):
         raise NotImplementedError
@@ -137,6 +139,23 @@ class _Command:
 def _select(obj):
     Gui.Selection.clearSelection()
     Gui.Selection.addSelection(obj)
+
+
+def _build(title, make, select=None):
+    """Make a new object with ``make()`` under a :class:`Progress` titled
+    `title`, attach its view provider and select `select` (default: the new
+    object).  Returns the new object; what ``make`` raises propagates."""
+    with Progress(title):
+        obj = make()
+    attach(obj)
+    _select(obj if select is None else select)
+    return obj
+
+
+def _any_field(selection):
+    """Whether a sizing field is among the selected objects (cheap, for
+    ``IsActive``)."""
+    return any(sc.is_field(s.Object) for s in selection)
 
 
 class FieldCommand(_Command):
@@ -151,10 +170,8 @@ class FieldCommand(_Command):
     def run(self, doc, selection):
         from ..app.objects import make_sizing_field
         links = sc.field_links(selection)
-        with Progress("Sizing field"):
-            obj = make_sizing_field(doc, links, global_size=default_global_size(links))
-        attach(obj)
-        _select(obj)
+        obj = _build("Sizing field", lambda: make_sizing_field(
+            doc, links, global_size=default_global_size(links)))
         _status("%s: %d faces, %d sizing vertices" % (obj.Label, obj.FaceCount,
                                                       obj.BackgroundVertices))
         return obj
@@ -174,10 +191,9 @@ class BoundaryLayerCommand(_Command):
         from ..app.objects import make_boundary_layer
         field, links = sc.layer_target(selection, doc.Objects)
         first = nice_round(float(field.GlobalSize) / 20.0)
-        with Progress("Boundary layer"):
-            obj = make_boundary_layer(field, links, first_size=first)
-        attach(obj)
-        _select(field)
+        obj = _build("Boundary layer",
+                     lambda: make_boundary_layer(field, links, first_size=first),
+                     select=field)
         _status("%s on %s: first size %g mm" % (obj.Label, field.Label, first))
         return obj
 
@@ -187,16 +203,10 @@ class MeshCommand(_Command):
     menu = "Mesh"
     tip = "Triangulate the faces of the selected sizing field following its sizing function"
 
-    def active(self, selection):
-        return any(sc.is_field(s.Object) for s in selection)
-
     def run(self, doc, selection):
         from ..app.objects import make_sizing_mesh
         field = sc.selected_field(selection, "meshing")
-        with Progress("Meshing %s" % field.Label):
-            obj = make_sizing_mesh(field)
-        attach(obj)
-        _select(obj)
+        obj = _build("Meshing %s" % field.Label, lambda: make_sizing_mesh(field))
         _status("%s: %d triangles, min angle %.1f deg" % (obj.Label, obj.Triangles,
                                                           obj.MinAngle))
         return obj
@@ -207,9 +217,6 @@ class OverlayCommand(_Command):
     menu = "Toggle overlays"
     tip = ("Cycle the selected field's overlay: contours, background mesh, sizing "
            "vertices coloured by source, all of them, hidden")
-
-    def active(self, selection):
-        return any(sc.is_field(s.Object) for s in selection)
 
     def run(self, doc, selection):
         field = sc.selected_field(selection, "the overlay")
