@@ -39,9 +39,9 @@ import FreeCAD
 from .. import api
 from . import progress as _progress
 from .links import links_of as _links_of, normalize_links as _normalize_links
-from .properties import (FIELD_OUTPUTS, FIELD_PROPERTIES, HIDDEN, INTERPOLATIONS, READ_ONLY,
-                         LAYER_MODES, LAYER_PROPERTIES, MESH_OUTPUTS, MESH_PROPERTIES,
-                         add_properties)
+from .properties import (FIELD_DEFAULTS, FIELD_OUTPUTS, FIELD_PROPERTIES, HIDDEN,
+                         INTERPOLATIONS, READ_ONLY, LAYER_DEFAULTS, LAYER_MODES,
+                         LAYER_PROPERTIES, MESH_OUTPUTS, MESH_PROPERTIES, add_properties)
 
 __all__ = ["make_sizing_field", "make_boundary_layer", "make_sizing_mesh",
            "field_spec", "is_field", "is_layer", "is_mesh",
@@ -161,10 +161,35 @@ def _dependency_touched(obj):
 
 
 class _Proxy:
-    """Shared persistence: only ``Type`` is saved; the rest is transient."""
+    """Shared persistence: only ``Type`` is saved; the rest is transient.
+
+    Subclasses name their property table (``PROPERTIES``), its read-only
+    outputs (``OUTPUTS``) and the values of properties :meth:`setup` adds
+    (``DEFAULTS``); a new object and a restored one both go through
+    :meth:`setup`, so a file saved by an older version gains new
+    properties."""
 
     Type = None
+    PROPERTIES = ()
+    OUTPUTS = ()
+    DEFAULTS = {}
     _last_error = None
+
+    def __init__(self, obj):
+        self.Type = type(self).Type
+        self._reset()
+        obj.Proxy = self
+        self.setup(obj)
+
+    def setup(self, obj):
+        """Add the properties ``obj`` lacks, with their defaults; returns
+        the names added."""
+        return add_properties(obj, self.PROPERTIES, read_only=self.OUTPUTS,
+                              defaults=self.DEFAULTS)
+
+    def onDocumentRestored(self, obj):
+        self._reset()
+        self.setup(obj)
 
     def dumps(self):
         return {"Type": self.Type}
@@ -223,34 +248,12 @@ class SizingFieldProxy(_Proxy):
     None after a reload until :meth:`get_field` or a recompute)."""
 
     Type = TYPE_FIELD
+    PROPERTIES, OUTPUTS, DEFAULTS = FIELD_PROPERTIES, FIELD_OUTPUTS, FIELD_DEFAULTS
     field = None
-
-    def __init__(self, obj):
-        self.Type = TYPE_FIELD
-        self.field = None
-        obj.Proxy = self
-        self.setup(obj)
-
-    def setup(self, obj):
-        added = add_properties(obj, FIELD_PROPERTIES, read_only=FIELD_OUTPUTS)
-        if "Epsilon" in added:
-            obj.Epsilon = (0.05, 0.0, 0.99, 0.01)
-        if "Interpolation" in added:
-            obj.Interpolation = list(INTERPOLATIONS)
-        if "QuadtreeGrid" in added:
-            obj.QuadtreeGrid = [0, 0]
-        if "GlobalSize" in added:
-            obj.GlobalSize = 5.0
-        if "MaxSpanningAngle" in added:
-            obj.MaxSpanningAngle = 20.0
 
     def _reset(self):
         super()._reset()
         self.field = None
-
-    def onDocumentRestored(self, obj):
-        self._reset()
-        self.setup(obj)
 
     def build(self, obj):
         """Build a new field from the properties (progress / cancel hooks of
@@ -289,25 +292,12 @@ class BoundaryLayerProxy(_Proxy):
     """Proxy of a BoundaryLayer object (all its data are properties)."""
 
     Type = TYPE_LAYER
-
-    def __init__(self, obj):
-        self.Type = TYPE_LAYER
-        obj.Proxy = self
-        self.setup(obj)
+    PROPERTIES, DEFAULTS = LAYER_PROPERTIES, LAYER_DEFAULTS
 
     def setup(self, obj):
-        added = add_properties(obj, LAYER_PROPERTIES)
-        if "Mode" in added:
-            obj.Mode = list(LAYER_MODES)
-        if "Layers" in added:
-            obj.Layers = 5
-        if "GrowthRate" in added:
-            obj.GrowthRate = 1.3
+        added = super().setup(obj)
         self._mode_editors(obj)
-
-    def onDocumentRestored(self, obj):
-        self._reset()
-        self.setup(obj)
+        return added
 
     def onChanged(self, obj, prop):
         if prop == "Mode":
@@ -356,19 +346,14 @@ class SizingMeshProxy(_Proxy):
     from ``QualityReport`` after a reload)."""
 
     Type = TYPE_MESH
+    PROPERTIES, OUTPUTS = MESH_PROPERTIES, MESH_OUTPUTS
     result = None
     report = None
 
-    def __init__(self, obj):
-        self.Type = TYPE_MESH
-        self.result = None
-        self.report = None
-        obj.Proxy = self
-        self.setup(obj)
-
     def setup(self, obj):
-        add_properties(obj, MESH_PROPERTIES, read_only=MESH_OUTPUTS)
+        added = super().setup(obj)
         obj.setEditorMode("QualityReport", HIDDEN)
+        return added
 
     def _reset(self):
         super()._reset()
@@ -376,8 +361,7 @@ class SizingMeshProxy(_Proxy):
         self.report = None
 
     def onDocumentRestored(self, obj):
-        self._reset()
-        self.setup(obj)
+        super().onDocumentRestored(obj)
         if obj.QualityReport:
             try:
                 self.report = json.loads(obj.QualityReport)
@@ -438,6 +422,24 @@ def _attach_view(obj, function):
     fn = getattr(module, function, None)
     if fn is not None and getattr(obj, "ViewObject", None) is not None:
         fn(obj.ViewObject)
+
+
+def _add_object(doc, created, type_id, proxy_class, name):
+    """Add a new ``type_id`` object `name` to `doc`, append it to `created`
+    (the list :func:`_created` removes on failure), give it a
+    ``proxy_class`` proxy (which adds its properties) and label it `name`."""
+    obj = doc.addObject(type_id, name)
+    created.append(obj)
+    proxy_class(obj)
+    obj.Label = name
+    return obj
+
+
+def _document_of_field(field_obj):
+    """The document of a SizingField object; TypeError for anything else."""
+    if not is_field(field_obj):
+        raise TypeError("%r is not a SizingField" % (getattr(field_obj, "Label", field_obj),))
+    return field_obj.Document
 
 
 def _created(doc, title, create, check, undo=None):
@@ -506,10 +508,7 @@ def make_sizing_field(doc, links, global_size=5.0, min_size=0.0, use_curvature=F
     api.SizingField(_links_of(faces), **kwargs)
 
     def create(created):
-        obj = doc.addObject("App::FeaturePython", name)
-        created.append(obj)
-        SizingFieldProxy(obj)
-        obj.Label = name
+        obj = _add_object(doc, created, "App::FeaturePython", SizingFieldProxy, name)
         obj.Faces = faces
         obj.GlobalSize = float(global_size)
         obj.MinSize = float(min_size or 0.0)
@@ -533,9 +532,7 @@ def make_boundary_layer(field_obj, links, first_size, layers=5, growth=1.3, thic
     ``growth``.  Raises ValueError / TypeError (e.g. an edge not on the
     field's faces); the document is then left as it was.
     """
-    if not is_field(field_obj):
-        raise TypeError("%r is not a SizingField" % (getattr(field_obj, "Label", field_obj),))
-    doc = field_obj.Document
+    doc = _document_of_field(field_obj)
     edges = _normalize_links(doc, links, "Edge")
     by_thickness = float(thickness) > 0
     by_transition = float(transition) > 0
@@ -549,10 +546,7 @@ def make_boundary_layer(field_obj, links, first_size, layers=5, growth=1.3, thic
     old_layers = list(field_obj.Layers)
 
     def create(created):
-        obj = doc.addObject("App::FeaturePython", name)
-        created.append(obj)
-        BoundaryLayerProxy(obj)
-        obj.Label = name
+        obj = _add_object(doc, created, "App::FeaturePython", BoundaryLayerProxy, name)
         obj.Edges = edges
         obj.FirstSize = float(first_size)
         obj.Mode = mode
@@ -579,15 +573,10 @@ def make_sizing_mesh(field_obj, name="SizingMesh"):
     """A new SizingMesh of ``field_obj``, meshed now (its ``Mesh`` holds the
     triangles, the Quality group the figures).  Raises the mesher's error
     (e.g. too many triangles) and then adds nothing."""
-    if not is_field(field_obj):
-        raise TypeError("%r is not a SizingField" % (getattr(field_obj, "Label", field_obj),))
-    doc = field_obj.Document
+    doc = _document_of_field(field_obj)
 
     def create(created):
-        obj = doc.addObject("Mesh::FeaturePython", name)
-        created.append(obj)
-        SizingMeshProxy(obj)
-        obj.Label = name
+        obj = _add_object(doc, created, "Mesh::FeaturePython", SizingMeshProxy, name)
         obj.Field = field_obj
         _attach_view(obj, "attach_mesh")
 

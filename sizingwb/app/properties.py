@@ -6,8 +6,8 @@ Lengths are ``App::PropertyLength`` (world, mm), angles ``App::PropertyAngle``
 """
 
 __all__ = ["INTERPOLATIONS", "LAYER_MODES", "FIELD_PROPERTIES", "FIELD_OUTPUTS",
-           "LAYER_PROPERTIES", "MESH_PROPERTIES", "MESH_OUTPUTS", "READ_ONLY", "HIDDEN",
-           "add_properties"]
+           "FIELD_DEFAULTS", "LAYER_PROPERTIES", "LAYER_DEFAULTS", "MESH_PROPERTIES",
+           "MESH_OUTPUTS", "READ_ONLY", "HIDDEN", "add_properties"]
 
 #: Interpolation property value -> sizingwb.api method name.
 INTERPOLATIONS = {"Natural neighbor": "natural", "Linear": "linear"}
@@ -19,7 +19,9 @@ LAYER_MODES = ("Layers and growth", "Thickness and transition",
 READ_ONLY = 1
 HIDDEN = 2
 
-# (type, name, group, tooltip); defaults are set by the make_* functions
+# (type, name, group, tooltip); the make_* functions set the values of a new
+# object; *_DEFAULTS are what add_properties gives a property it adds (the
+# enumerations' value lists, and values for files saved without the property)
 FIELD_PROPERTIES = (
     ("App::PropertyLinkSubList", "Faces", "Sizing",
      "Faces the sizing field covers (an object without sub-elements means all its faces)"),
@@ -48,6 +50,13 @@ FIELD_PROPERTIES = (
     ("App::PropertyFloat", "BuildTime", "Result", "Time of the last build (s)"),
 )
 FIELD_OUTPUTS = ("FaceCount", "BackgroundVertices", "FailedFaces", "BuildTime")
+FIELD_DEFAULTS = {
+    "Epsilon": (0.05, 0.0, 0.99, 0.01),
+    "Interpolation": list(INTERPOLATIONS),
+    "QuadtreeGrid": [0, 0],
+    "GlobalSize": 5.0,
+    "MaxSpanningAngle": 20.0,
+}
 
 LAYER_PROPERTIES = (
     ("App::PropertyLinkSubList", "Edges", "Boundary layer",
@@ -66,6 +75,7 @@ LAYER_PROPERTIES = (
     ("App::PropertyLength", "Transition", "Boundary layer",
      "chi: width over which the size grows from FirstSize to the interior size"),
 )
+LAYER_DEFAULTS = {"Mode": list(LAYER_MODES), "Layers": 5, "GrowthRate": 1.3}
 
 MESH_PROPERTIES = (
     ("App::PropertyLink", "Field", "Sizing", "The SizingField this mesh follows"),
@@ -87,9 +97,12 @@ MESH_OUTPUTS = ("Triangles", "Nodes", "MinAngle", "MeanGamma", "FractionMinAngle
                  "FractionSizeOk", "Watertight", "MeshTime")
 
 
-def add_properties(obj, table, read_only=()):
+def add_properties(obj, table, read_only=(), defaults=None):
     """Add the table's properties that ``obj`` lacks (so an older file gains
-    new ones on restore); returns the names added."""
+    new ones on restore), make the ``read_only`` ones read-only, then give
+    each property just added its value in ``defaults`` (a mapping, set in
+    its order; properties already there keep theirs).  Returns the names
+    added."""
     added = []
     for ptype, name, group, tip in table:
         if name not in obj.PropertiesList:
@@ -97,5 +110,8 @@ def add_properties(obj, table, read_only=()):
             added.append(name)
     for name in read_only:
         obj.setEditorMode(name, READ_ONLY)
+    for name, value in (defaults or {}).items():
+        if name in added:
+            setattr(obj, name, value)
     return added
 
