@@ -19,6 +19,7 @@ import numpy as np
 from pivy import coin
 
 from .colors import LogScale, colormap, format_size
+from .nodes import add_colors, base_color, coordinates, light_model, line_set, unpickable
 
 __all__ = ["LEGEND_NAME", "BAR_BOX", "build_legend", "attach_legend", "detach_legend",
            "bar_pixel_box"]
@@ -55,9 +56,7 @@ def _as_scale(colors):
 
 def _text(x, y, string, color=(0.0, 0.0, 0.0)):
     sep = coin.SoSeparator()
-    col = coin.SoBaseColor()
-    col.rgb = color
-    sep.addChild(col)
+    sep.addChild(base_color(color))
     tr = coin.SoTranslation()
     tr.translation = (float(x), float(y), 0.0)
     sep.addChild(tr)
@@ -101,12 +100,8 @@ def build_legend(scale, levels, title="Size", units="mm", table=None, steps=64,
     cam.nearDistance = 1.0
     cam.farDistance = 10.0
     root.addChild(cam)
-    pick = coin.SoPickStyle()
-    pick.style = coin.SoPickStyle.UNPICKABLE
-    root.addChild(pick)
-    model = coin.SoLightModel()
-    model.model = coin.SoLightModel.BASE_COLOR
-    root.addChild(model)
+    root.addChild(unpickable())
+    root.addChild(light_model())
     ann = coin.SoAnnotation()
     root.addChild(ann)
 
@@ -116,11 +111,9 @@ def build_legend(scale, levels, title="Size", units="mm", table=None, steps=64,
     pm.diffuseColor = (1.0, 1.0, 1.0)
     pm.transparency = 0.25
     panel.addChild(pm)
-    pc = coin.SoCoordinate3()
     px0, px1, py0, py1 = _PANEL
-    pc.point.setValues(0, 4, [[px0, py0, -0.5], [px1, py0, -0.5], [px1, py1, -0.5],
-                              [px0, py1, -0.5]])
-    panel.addChild(pc)
+    panel.addChild(coordinates([[px0, py0, -0.5], [px1, py0, -0.5], [px1, py1, -0.5],
+                                [px0, py1, -0.5]]))
     pf = coin.SoFaceSet()
     pf.numVertices = 4
     panel.addChild(pf)
@@ -134,16 +127,9 @@ def build_legend(scale, levels, title="Size", units="mm", table=None, steps=64,
     pts = np.zeros((2 * (steps + 1), 3), dtype=np.float32)
     pts[0::2, 0], pts[1::2, 0] = x0, x1
     pts[0::2, 1] = pts[1::2, 1] = y
-    cols = np.repeat(colormap(t, table), 2, axis=0).astype(np.float32)
-    mat = coin.SoMaterial()
-    mat.diffuseColor.setValues(0, len(cols), cols)
-    bar.addChild(mat)
-    mb = coin.SoMaterialBinding()
-    mb.value = coin.SoMaterialBinding.PER_VERTEX_INDEXED
-    bar.addChild(mb)
-    bc = coin.SoCoordinate3()
-    bc.point.setValues(0, len(pts), pts)
-    bar.addChild(bc)
+    cols = np.repeat(colormap(t, table), 2, axis=0)
+    add_colors(bar, cols, coin.SoMaterialBinding.PER_VERTEX_INDEXED)
+    bar.addChild(coordinates(pts))
     quads = []
     for k in range(steps):
         a = 2 * k
@@ -159,9 +145,7 @@ def build_legend(scale, levels, title="Size", units="mm", table=None, steps=64,
         lv = [scale.dmin, scale.dmax]
     ty = y0 + scale.t(np.array(lv)) * (y1 - y0)
     lines = coin.SoSeparator()
-    lc = coin.SoBaseColor()
-    lc.rgb = (0.0, 0.0, 0.0)
-    lines.addChild(lc)
+    lines.addChild(base_color((0.0, 0.0, 0.0)))
     ld = coin.SoDrawStyle()
     ld.lineWidth = 1.0
     lines.addChild(ld)
@@ -170,12 +154,8 @@ def build_legend(scale, levels, title="Size", units="mm", table=None, steps=64,
     for yy in ty:
         seg += [[x0, yy, 0.1], [x1 + _TICK, yy, 0.1]]
         counts.append(2)
-    lco = coin.SoCoordinate3()
-    lco.point.setValues(0, len(seg), seg)
-    lines.addChild(lco)
-    ls = coin.SoLineSet()
-    ls.numVertices.setValues(0, len(counts), counts)
-    lines.addChild(ls)
+    lines.addChild(coordinates(seg))
+    lines.addChild(line_set(counts))
     ann.addChild(lines)
 
     labels = coin.SoSeparator()

@@ -34,6 +34,8 @@ from pivy import coin
 
 from ..cad.display import display_mesh
 from .colors import LogScale, nice_levels, source_color
+from .nodes import (add_colors, base_color, coordinates, f32, indexed_triangles,
+                    light_model, line_set, unpickable)
 
 #: Relative size difference treated as "on the iso-level" (log space).
 LEVEL_SNAP = 1e-6
@@ -284,10 +286,6 @@ def sizing_vertices(fs, lift):
 # Coin nodes
 # ----------------------------------------------------------------------------
 
-def _f32(a):
-    return np.ascontiguousarray(a, dtype=np.float32)
-
-
 def _switch(name, visible):
     sw = coin.SoSwitch()
     sw.setName(name)
@@ -295,8 +293,10 @@ def _switch(name, visible):
     return sw
 
 
-def surface_node(xyz, normals, colors, triangles, lit=False, polygon_offset=None):
-    """A separator drawing triangles with per-vertex colours.
+def surface_node(xyz, normals, colors, triangles, lit=False, polygon_offset=None,
+                 per_face=False, name=SURFACE_NAME):
+    """A separator drawing triangles with per-vertex colours (per-triangle
+    with `per_face`); its face set is named `name` (None: unnamed).
 
     `lit=False` (default) draws the colours as they are (BASE_COLOR), so the
     surface matches the legend exactly; `lit=True` shades them (Phong,
@@ -310,31 +310,20 @@ def surface_node(xyz, normals, colors, triangles, lit=False, polygon_offset=None
     hints.vertexOrdering = coin.SoShapeHints.COUNTERCLOCKWISE
     hints.shapeType = coin.SoShapeHints.UNKNOWN_SHAPE_TYPE
     sep.addChild(hints)
-    model = coin.SoLightModel()
-    model.model = coin.SoLightModel.PHONG if lit else coin.SoLightModel.BASE_COLOR
-    sep.addChild(model)
-    coords = coin.SoCoordinate3()
-    coords.point.setValues(0, len(xyz), _f32(xyz))
-    sep.addChild(coords)
+    sep.addChild(light_model(lit))
+    sep.addChild(coordinates(xyz))
     if lit:
         nrm = coin.SoNormal()
-        nrm.vector.setValues(0, len(normals), _f32(normals))
+        nrm.vector.setValues(0, len(normals), f32(normals))
         sep.addChild(nrm)
         nb = coin.SoNormalBinding()
         nb.value = coin.SoNormalBinding.PER_VERTEX_INDEXED
         sep.addChild(nb)
-    mat = coin.SoMaterial()
-    mat.diffuseColor.setValues(0, len(colors), _f32(colors))
-    sep.addChild(mat)
-    mb = coin.SoMaterialBinding()
-    mb.value = coin.SoMaterialBinding.PER_VERTEX_INDEXED
-    sep.addChild(mb)
-    faces = coin.SoIndexedFaceSet()
-    faces.setName(SURFACE_NAME)
-    idx = np.empty((len(triangles), 4), dtype=np.int32)
-    idx[:, :3] = triangles
-    idx[:, 3] = -1
-    faces.coordIndex.setValues(0, idx.size, idx.ravel().tolist())
+    add_colors(sep, colors, coin.SoMaterialBinding.PER_FACE if per_face
+               else coin.SoMaterialBinding.PER_VERTEX_INDEXED)
+    faces = indexed_triangles(triangles)
+    if name:
+        faces.setName(name)
     sep.addChild(faces)
     return sep
 
@@ -345,48 +334,31 @@ def lines_node(segments, color, width=1.5, name=None):
     sep = coin.SoSeparator()
     if name:
         sep.setName(name)
-    model = coin.SoLightModel()
-    model.model = coin.SoLightModel.BASE_COLOR
-    sep.addChild(model)
+    sep.addChild(light_model())
     style = coin.SoDrawStyle()
     style.lineWidth = float(width)
     sep.addChild(style)
-    col = coin.SoBaseColor()
-    col.rgb = tuple(float(c) for c in color)
-    sep.addChild(col)
-    coords = coin.SoCoordinate3()
+    sep.addChild(base_color(color))
     if isinstance(segments, np.ndarray):
         flat = segments.reshape(-1, 3)
         counts = [2] * len(segments)
     else:
         flat = np.vstack(segments) if len(segments) else np.zeros((0, 3))
         counts = [len(p) for p in segments]
-    coords.point.setValues(0, len(flat), _f32(flat))
-    sep.addChild(coords)
-    ls = coin.SoLineSet()
-    ls.numVertices.setValues(0, len(counts), counts)
-    sep.addChild(ls)
+    sep.addChild(coordinates(flat))
+    sep.addChild(line_set(counts))
     return sep
 
 
 def points_node(points, colors, size=5.0):
     """A separator drawing points (k, 3) with per-point colours (k, 3)."""
     sep = coin.SoSeparator()
-    model = coin.SoLightModel()
-    model.model = coin.SoLightModel.BASE_COLOR
-    sep.addChild(model)
+    sep.addChild(light_model())
     style = coin.SoDrawStyle()
     style.pointSize = float(size)
     sep.addChild(style)
-    mat = coin.SoMaterial()
-    mat.diffuseColor.setValues(0, len(colors), _f32(colors))
-    sep.addChild(mat)
-    mb = coin.SoMaterialBinding()
-    mb.value = coin.SoMaterialBinding.PER_VERTEX
-    sep.addChild(mb)
-    coords = coin.SoCoordinate3()
-    coords.point.setValues(0, len(points), _f32(points))
-    sep.addChild(coords)
+    add_colors(sep, colors, coin.SoMaterialBinding.PER_VERTEX)
+    sep.addChild(coordinates(points))
     ps = coin.SoPointSet()
     ps.numPoints = len(points)
     sep.addChild(ps)
@@ -499,9 +471,7 @@ def build_overlay(face_sizings, levels=None, modes=("Contours",), *, scale=None,
 
     root = coin.SoSeparator()
     root.setName(ROOT_NAME)
-    pick = coin.SoPickStyle()
-    pick.style = coin.SoPickStyle.UNPICKABLE
-    root.addChild(pick)
+    root.addChild(unpickable())
     info = {"faces": n_input,
             "faces_drawn": len(meshes), "skipped": skipped, "sizes_at_calls": calls,
             "scale": scale, "dmin": scale.dmin, "dmax": scale.dmax, "levels": levels,

@@ -69,6 +69,36 @@ class _Stateless:
         return self.loads(state)
 
 
+class _ViewProvider(_Stateless):
+    """What every sizing view provider does alike: install itself as the
+    ViewObject's proxy, keep ``ViewObject`` and ``Object`` on attach, show
+    the icon named ``ICON`` and ignore view property changes unless a
+    subclass says otherwise."""
+
+    ICON = None
+
+    def __init__(self, vobj):
+        vobj.Proxy = self
+
+    def attach(self, vobj):
+        self.ViewObject = vobj
+        self.Object = vobj.Object
+
+    def getIcon(self):
+        return icon(self.ICON)
+
+    def onChanged(self, vobj, prop):
+        pass
+
+
+def _display_group(vobj, name, mode):
+    """A new separator named `name`, added to `vobj` as display `mode`."""
+    group = coin.SoSeparator()
+    group.setName(name)
+    vobj.addDisplayMode(group, mode)
+    return group
+
+
 def _replace_children(group, nodes):
     group.removeAllChildren()
     for n in nodes:
@@ -79,21 +109,15 @@ def _replace_children(group, nodes):
 # sizing field
 # ----------------------------------------------------------------------------
 
-class ViewProviderSizingField(_Stateless):
+class ViewProviderSizingField(_ViewProvider):
     """Contour overlay, background mesh and sizing vertices of a field."""
 
-    def __init__(self, vobj):
-        vobj.Proxy = self
+    ICON = "Sizing_Field"
 
     def attach(self, vobj):
-        self.ViewObject = vobj
-        self.Object = vobj.Object
-        self.groups = {}
-        for mode in FIELD_DISPLAY_MODES:
-            g = coin.SoSeparator()
-            g.setName("SizingField_" + mode.replace(" ", ""))
-            vobj.addDisplayMode(g, mode)
-            self.groups[mode] = g
+        super().attach(vobj)
+        self.groups = {mode: _display_group(vobj, "SizingField_" + mode.replace(" ", ""), mode)
+                       for mode in FIELD_DISPLAY_MODES}
         self.root = None
         self.info = None
         self._drawn = None
@@ -101,9 +125,6 @@ class ViewProviderSizingField(_Stateless):
         self._refresh_lazily()
 
     # -- FreeCAD hooks ------------------------------------------------------
-    def getIcon(self):
-        return icon("Sizing_Field")
-
     def getDisplayModes(self, vobj):
         return list(FIELD_DISPLAY_MODES)
 
@@ -237,22 +258,15 @@ class ViewProviderSizingField(_Stateless):
 # boundary layer
 # ----------------------------------------------------------------------------
 
-class ViewProviderBoundaryLayer(_Stateless):
+class ViewProviderBoundaryLayer(_ViewProvider):
     """Draws the layer's edges as thick red lines."""
 
-    def __init__(self, vobj):
-        vobj.Proxy = self
+    ICON = "Sizing_BoundaryLayer"
 
     def attach(self, vobj):
-        self.ViewObject = vobj
-        self.Object = vobj.Object
-        self.group = coin.SoSeparator()
-        self.group.setName(LAYER_EDGES_NAME)
-        vobj.addDisplayMode(self.group, "Edges")
+        super().attach(vobj)
+        self.group = _display_group(vobj, LAYER_EDGES_NAME, "Edges")
         self._draw()
-
-    def getIcon(self):
-        return icon("Sizing_BoundaryLayer")
 
     def getDisplayModes(self, vobj):
         return ["Edges"]
@@ -262,9 +276,6 @@ class ViewProviderBoundaryLayer(_Stateless):
 
     def setDisplayMode(self, mode):
         return mode
-
-    def onChanged(self, vobj, prop):
-        pass
 
     def updateData(self, fp, prop):
         if prop == "Edges":
@@ -311,23 +322,16 @@ def gamma_colors(gamma):
     return np.column_stack([r, gr, np.full_like(g, 0.1)])
 
 
-class ViewProviderSizingMesh(_Stateless):
+class ViewProviderSizingMesh(_ViewProvider):
     """FreeCAD's mesh display plus a "Gamma" display mode (per-triangle
     colours by gamma, element edges on top)."""
 
-    def __init__(self, vobj):
-        vobj.Proxy = self
+    ICON = "Sizing_Mesh"
 
     def attach(self, vobj):
-        self.ViewObject = vobj
-        self.Object = vobj.Object
-        self.group = coin.SoSeparator()
-        self.group.setName(GAMMA_NAME)
-        vobj.addDisplayMode(self.group, GAMMA_MODE)
+        super().attach(vobj)
+        self.group = _display_group(vobj, GAMMA_NAME, GAMMA_MODE)
         self._drawn_for = None
-
-    def getIcon(self):
-        return icon("Sizing_Mesh")
 
     def getDisplayModes(self, vobj):
         return [GAMMA_MODE]
@@ -339,9 +343,6 @@ class ViewProviderSizingMesh(_Stateless):
         if mode == GAMMA_MODE:
             self.draw_gamma()
         return mode
-
-    def onChanged(self, vobj, prop):
-        pass
 
     def updateData(self, fp, prop):
         if prop == "Mesh":
@@ -358,34 +359,11 @@ class ViewProviderSizingMesh(_Stateless):
         pts, tri, g = facet_gamma(mesh)
         self.group.removeAllChildren()
         if len(tri):
-            sep = coin.SoSeparator()
-            off = coin.SoPolygonOffset()
-            # behind the element edges, in front of the CAD faces' (1, 1)
-            off.factor, off.units = 0.5, 0.5
-            sep.addChild(off)
-            hints = coin.SoShapeHints()
-            hints.vertexOrdering = coin.SoShapeHints.COUNTERCLOCKWISE
-            sep.addChild(hints)
-            model = coin.SoLightModel()
-            model.model = coin.SoLightModel.BASE_COLOR
-            sep.addChild(model)
-            coords = coin.SoCoordinate3()
-            coords.point.setValues(0, len(pts), pts.astype(np.float32))
-            sep.addChild(coords)
-            mat = coin.SoMaterial()
-            cols = gamma_colors(g).astype(np.float32)
-            mat.diffuseColor.setValues(0, len(cols), cols)
-            sep.addChild(mat)
-            mb = coin.SoMaterialBinding()
-            mb.value = coin.SoMaterialBinding.PER_FACE
-            sep.addChild(mb)
-            faces = coin.SoIndexedFaceSet()
-            idx = np.empty((len(tri), 4), dtype=np.int32)
-            idx[:, :3] = tri
-            idx[:, 3] = -1
-            faces.coordIndex.setValues(0, idx.size, idx.ravel().tolist())
-            sep.addChild(faces)
-            self.group.addChild(sep)
+            # unlit, one colour a triangle; the polygon offset puts it behind
+            # the element edges, in front of the CAD faces' (1, 1)
+            self.group.addChild(overlay.surface_node(
+                pts, None, gamma_colors(g), tri, polygon_offset=(0.5, 0.5),
+                per_face=True, name=None))
             e = np.sort(np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]]), axis=1)
             e = np.unique(e, axis=0)
             self.group.addChild(overlay.lines_node(pts[e], (0.1, 0.1, 0.1), 1.0))
