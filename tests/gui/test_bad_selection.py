@@ -5,28 +5,20 @@ script so the boxes are recorded instead of blocking.  Shapes are made in
 code (two boxes and a mesh), so no model file is needed.
 """
 
-import shutil
+import os
+import sys
 
-import pytest
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+import _gui  # noqa: E402  (helpers beside this file)
 
-pytestmark = [
-    pytest.mark.gui,
-    pytest.mark.skipif(shutil.which("freecad") is None or shutil.which("xvfb-run") is None,
-                       reason="needs freecad and xvfb-run"),
-]
+pytestmark = _gui.GUI_MARKS
 
 BODY = r'''
 import FreeCAD, FreeCADGui as Gui
 import Part, Mesh
 from PySide import QtGui
-
-boxes = []
-def record(*args, **kw):
-    boxes.append([str(a) for a in args[1:3]])
-    return QtGui.QMessageBox.Ok
-QtGui.QMessageBox.warning = QtGui.QMessageBox.critical = QtGui.QMessageBox.question = record
-
-Gui.activateWorkbench("SizingWorkbench")
+''' + _gui.RECORD_BOXES + r'''
 from sizingwb.gui import commands
 doc = FreeCAD.newDocument("BadSelection")
 box = doc.addObject("Part::Box", "Box")

@@ -11,22 +11,17 @@ gamma) and ``cmd_quality_dialog.png`` (the dialog's own grab).
 """
 
 import os
-import shutil
 import sys
 import xml.etree.ElementTree as ET
 
 import numpy as np
-import pytest
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
-import _screenshot  # noqa: E402  (helpers beside this file)
+import _gui  # noqa: E402  (helpers beside this file)
+import _screenshot  # noqa: E402
 
-pytestmark = [
-    pytest.mark.gui,
-    pytest.mark.skipif(shutil.which("freecad") is None or shutil.which("xvfb-run") is None,
-                       reason="needs freecad and xvfb-run"),
-]
+pytestmark = _gui.GUI_MARKS
 
 NAMES = ("Sizing_Field", "Sizing_BoundaryLayer", "Sizing_Mesh", "Sizing_Overlay",
          "Sizing_Quality")
@@ -219,15 +214,9 @@ def _box_pixels(img0):
 def test_commands_in_the_gui(run_freecad, fc_user_home, repo_root, shared_models_dir):
     from sizingwb.gui.colors import VIRIDIS
     from sizingwb.gui.legend import bar_pixel_box
-    model = shared_models_dir / "face_recognition_sample_part.stp"
-    if not model.exists():
-        pytest.skip("%s is absent" % model)
-    outdir = repo_root / "out" / "screenshots"
-    outdir.mkdir(parents=True, exist_ok=True)
-    for p in outdir.glob("cmd_*.png"):
-        p.unlink()
-    body = (BODY.replace("@MODEL@", repr(str(model))).replace("@OUTDIR@", repr(str(outdir)))
-            .replace("@NAMES@", repr(NAMES)))
+    model = _gui.sample_model(shared_models_dir)
+    outdir = _gui.screenshot_dir(repo_root, "cmd_*.png")
+    body = _gui.fill(BODY, MODEL=str(model), OUTDIR=str(outdir), NAMES=NAMES)
     run = run_freecad(body, home=fc_user_home, gui=True, timeout=300)
     run.assert_clean()   # no traceback at all, the cancel included
     r = run.result

@@ -11,7 +11,6 @@ vertices), ``overlay_lit.png`` (shaded contours) and ``overlay_layer.png``
 import importlib.util
 import math
 import os
-import shutil
 import sys
 import time
 
@@ -20,7 +19,8 @@ import pytest
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
-import _screenshot  # noqa: E402  (helpers beside this file)
+import _gui  # noqa: E402  (helpers beside this file)
+import _screenshot  # noqa: E402
 
 HAVE_FREECAD = importlib.util.find_spec("FreeCAD") is not None
 HAVE_PIVY = importlib.util.find_spec("pivy") is not None
@@ -301,25 +301,14 @@ if result["field"] == "api":
     view.saveImage(os.path.join(OUTDIR, "overlay_layer.png"), 800, 600, "White")
 '''
 
-needs_gui = pytest.mark.skipif(shutil.which("freecad") is None or shutil.which("xvfb-run") is None,
-                               reason="needs freecad and xvfb-run")
-
-
 @pytest.mark.gui
-@needs_gui
+@_gui.NEEDS_GUI
 def test_overlay_in_the_gui(run_freecad, fc_user_home, repo_root, shared_models_dir):
     from sizingwb.gui.colors import VIRIDIS  # numpy only
-    model = shared_models_dir / "face_recognition_sample_part.stp"
-    if not model.exists():
-        pytest.skip("%s is absent" % model)
-    outdir = repo_root / "out" / "screenshots"
-    outdir.mkdir(parents=True, exist_ok=True)
-    for name in ("before", "contours", "modes", "lit", "layer"):
-        p = outdir / ("overlay_%s.png" % name)
-        if p.exists():
-            p.unlink()
-    body = (BODY.replace("@MODEL@", repr(str(model))).replace("@OUTDIR@", repr(str(outdir)))
-            .replace("@HELPERS@", repr(HERE)))
+    model = _gui.sample_model(shared_models_dir)
+    outdir = _gui.screenshot_dir(repo_root, *("overlay_%s.png" % name for name in
+                                              ("before", "contours", "modes", "lit", "layer")))
+    body = _gui.fill(BODY, MODEL=str(model), OUTDIR=str(outdir), HELPERS=HERE)
     run = run_freecad(body, home=fc_user_home, gui=True, timeout=240)
     run.assert_clean()
     r = run.result

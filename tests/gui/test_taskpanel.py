@@ -4,15 +4,16 @@ value and overlay, OK keeps the new one as an undo step.  The dialog's own
 Cancel / OK buttons are clicked.  Screenshot: ``out/screenshots/
 taskpanel_preview.png`` (the main window with the panel open)."""
 
-import shutil
+import os
+import sys
 
 import pytest
 
-pytestmark = [
-    pytest.mark.gui,
-    pytest.mark.skipif(shutil.which("freecad") is None or shutil.which("xvfb-run") is None,
-                       reason="needs freecad and xvfb-run"),
-]
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+import _gui  # noqa: E402  (helpers beside this file)
+
+pytestmark = _gui.GUI_MARKS
 
 BODY = r'''
 import os, time
@@ -20,13 +21,7 @@ import FreeCAD, FreeCADGui as Gui
 from PySide import QtGui
 
 OUTDIR = @OUTDIR@
-boxes = []
-def record(*args, **kw):
-    boxes.append([str(a) for a in args[1:3]])
-    return QtGui.QMessageBox.Ok
-QtGui.QMessageBox.warning = QtGui.QMessageBox.critical = QtGui.QMessageBox.question = record
-
-Gui.activateWorkbench("SizingWorkbench")
+''' + _gui.RECORD_BOXES + r'''
 doc = FreeCAD.newDocument("TaskPanel")
 box = doc.addObject("Part::Box", "Box")
 box.Length, box.Width, box.Height = 40, 20, 10
@@ -90,9 +85,8 @@ result["boxes"] = boxes
 
 
 def test_taskpanel_cancel_restores_and_ok_keeps(run_freecad, fc_user_home, repo_root):
-    outdir = repo_root / "out" / "screenshots"
-    outdir.mkdir(parents=True, exist_ok=True)
-    body = BODY.replace("@OUTDIR@", repr(str(outdir)))
+    outdir = _gui.screenshot_dir(repo_root)
+    body = _gui.fill(BODY, OUTDIR=str(outdir))
     run = run_freecad(body, home=fc_user_home, gui=True, timeout=180)
     run.assert_clean()
     r = run.result

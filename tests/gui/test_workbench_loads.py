@@ -6,18 +6,14 @@ InitGui.py only as a console message, so the output is checked as well.
 """
 
 import os
-import shutil
+import sys
 import xml.etree.ElementTree as ET
 
-import pytest
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+import _gui  # noqa: E402  (helpers beside this file)
 
-pytestmark = [
-    pytest.mark.gui,
-    pytest.mark.skipif(
-        shutil.which("freecad") is None or shutil.which("xvfb-run") is None,
-        reason="needs freecad and xvfb-run",
-    ),
-]
+pytestmark = _gui.GUI_MARKS
 
 BODY = """
 import os
