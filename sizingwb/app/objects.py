@@ -39,6 +39,7 @@ import FreeCAD
 from .. import api
 from . import progress as _progress
 from .links import links_of as _links_of, normalize_links as _normalize_links
+from .persistence import StateHooks
 from .properties import (FIELD_DEFAULTS, FIELD_OUTPUTS, FIELD_PROPERTIES, HIDDEN,
                          INTERPOLATIONS, READ_ONLY, LAYER_DEFAULTS, LAYER_MODES,
                          LAYER_PROPERTIES, MESH_OUTPUTS, MESH_PROPERTIES, add_properties)
@@ -160,7 +161,7 @@ def _dependency_touched(obj):
     return any("Touched" in o.State for o in obj.OutListRecursive)
 
 
-class _Proxy:
+class _Proxy(StateHooks):
     """Shared persistence: only ``Type`` is saved; the rest is transient.
 
     Subclasses name their property table (``PROPERTIES``), its read-only
@@ -199,13 +200,6 @@ class _Proxy:
             self.Type = state["Type"]
         self._reset()
         return None
-
-    # FreeCAD 0.20 calls these; 0.21+ call dumps/loads
-    def __getstate__(self):
-        return self.dumps()
-
-    def __setstate__(self, state):
-        return self.loads(state)
 
     def _reset(self):
         self._last_error = None

@@ -23,6 +23,7 @@ import numpy as np
 import FreeCAD
 from pivy import coin
 
+from ..app.persistence import StateHooks
 from . import overlay
 from .legend import build_legend
 from .selection_check import FIELD_TYPE, LAYER_TYPE, MESH_TYPE, sizing_type
@@ -53,20 +54,15 @@ def icon(name):
     return os.path.join(root, "resources", "icons", name + ".svg")
 
 
-class _Stateless:
-    """Nothing to save: FreeCAD 0.20 calls __getstate__, 0.21+ dumps."""
+class _Stateless(StateHooks):
+    """Nothing to save: ``dumps`` / ``loads`` (and so FreeCAD 0.20's
+    ``__getstate__`` / ``__setstate__``) return None."""
 
     def dumps(self):
         return None
 
     def loads(self, state):
         return None
-
-    def __getstate__(self):
-        return self.dumps()
-
-    def __setstate__(self, state):
-        return self.loads(state)
 
 
 class _ViewProvider(_Stateless):
