@@ -103,6 +103,16 @@ def load_shape(path):
         raise CliError("cannot read %s: %s" % (path, exc))
     if shape.isNull() or not shape.Faces:
         raise CliError("%s contains no faces" % path)
+    if ext in (".iges", ".igs"):
+        # IGES carries faces without shared edges: sew them, or adjacent
+        # faces would be meshed apart (no conforming, no closed mesh)
+        sewn = shape.copy()
+        try:
+            sewn.sewShape()
+        except Exception:
+            return shape
+        if sewn.Faces and len(sewn.Faces) == len(shape.Faces):
+            return sewn
     return shape
 
 

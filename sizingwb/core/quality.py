@@ -178,7 +178,9 @@ def report(points, triangles, target=None, uv=None, surface=None, chordal=None,
     Keys: ``n_triangles``, ``min_angle``, ``max_angle``, ``gamma`` (each a
     summary dict: min, max, mean, p1, p5, p50, p95, p99, worst = indices of the
     worst triangles), ``frac_min_angle_ok`` (fraction of triangles with min
-    angle >= ``min_angle_threshold``), histograms; with ``target`` (see
+    angle >= ``min_angle_threshold``), histograms ``hist_*`` as [counts,
+    bin edges] (min angle over [0, 60] deg, max angle over [60, 180] deg,
+    gamma over [0, 1], size ratio over [0, 2], chordal over its range); with ``target`` (see
     :func:`size_conformance`): ``size_ratio`` summary over unique edges and
     ``frac_size_ok`` (fraction within ``conformance_band``); with ``surface``
     (see :func:`chordal_deviation`) or ``chordal`` (the (m,) centroid to
@@ -212,6 +214,7 @@ def report(points, triangles, target=None, uv=None, surface=None, chordal=None,
     out["gamma"] = remap(_summary(g, "low", n_worst))
     out["frac_min_angle_ok"] = float(np.mean(mn >= min_angle_threshold)) if len(mn) else np.nan
     out["hist_min_angle"] = [a.tolist() for a in histogram(mn, bins, (0.0, 60.0))]
+    out["hist_max_angle"] = [a.tolist() for a in histogram(mx, bins, (60.0, 180.0))]
     out["hist_gamma"] = [a.tolist() for a in histogram(g, bins, (0.0, 1.0))]
     if target is not None:
         ratio, _ = size_conformance(points, t, target, uv=uv)

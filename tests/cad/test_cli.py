@@ -9,6 +9,7 @@ import pytest
 
 Part = pytest.importorskip("Part")
 import FreeCAD  # noqa: E402
+import Mesh  # noqa: E402
 
 from sizingwb.cli import CliError, main, parse_layer  # noqa: E402
 
@@ -159,3 +160,35 @@ def test_runs_under_freecadcmd(tmp_path):
     rep = json.load(open(tmp_path / "sample.json"))
     assert rep["input"] == "bundled sample part"
     assert rep["watertight"] and rep["euler_characteristic"] == 0   # one through hole
+
+
+def test_iges_input_ply_output_min_size_and_explicit_report_paths(tmp_path, capsys):
+    """IGES in (its faces come unsewn: sewn on reading, the mesh is closed),
+    PLY out, --report and --png where asked, --min-size recorded."""
+    path = tmp_path / "part.igs"
+    Part.makeBox(10, 8, 6).exportIges(str(path))
+    out, report, png = tmp_path / "m.ply", tmp_path / "r" / "q.json", tmp_path / "p.png"
+    assert main(["mesh", str(path), "-o", str(out), "--size", "2",
+                 "--min-size", "1.2", "--report", str(report), "--png", str(png)]) == 0
+    rep = json.load(open(report))
+    assert rep["parameters"]["min_size"] == 1.2
+    assert rep["watertight"] and rep["n_triangles"] > 50
+    assert png_size(png) == (1200, 900)
+    with open(out, "rb") as f:
+        head = f.read(400).split(b"end_header")[0].decode("ascii", "replace")
+    assert head.startswith("ply")
+    counts = {ln.split()[1]: int(ln.split()[2]) for ln in head.splitlines()
+              if ln.startswith("element")}
+    assert counts == {"vertex": rep["n_nodes"], "face": rep["n_triangles"]}
+    assert sorted(os.listdir(tmp_path)) == ["m.ply", "p.png", "part.igs", "r"]
+
+
+def test_default_output_goes_to_out_name_stl(tmp_path):
+    path = tmp_path / "blk.brep"
+    Part.makeBox(10, 10, 10).exportBrep(str(path))
+    proc = run_cli(["mesh", str(path), "--size", "3"], tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert sorted(os.listdir(tmp_path / "out")) == ["blk.json", "blk.png", "blk.stl"]
+    back = Mesh.Mesh(str(tmp_path / "out" / "blk.stl"))
+    assert back.isSolid() and back.CountFacets == json.load(
+        open(tmp_path / "out" / "blk.json"))["n_triangles"]

@@ -99,8 +99,17 @@ def test_report_fractions_and_worst():
     assert rep["min_angle"]["worst"][0] == 1
     assert rep["gamma"]["worst"][0] == 1
     assert rep["gamma"]["mean"] == pytest.approx(np.mean(Q.radius_ratio(p, t)))
-    assert 0.0 <= rep["frac_size_ok"] <= 1.0
+    # edges: three of about length 1 (in the band), two of about 0.5 (out)
+    ln = [np.linalg.norm(p[a] - p[b]) for a, b in Q.unique_edges(t)]
+    assert rep["frac_size_ok"] == pytest.approx(np.mean([0.7 <= x <= 1.4 for x in ln]))
+    assert rep["frac_size_ok"] == pytest.approx(0.6)
     assert sum(rep["hist_min_angle"][0]) == 2
+    # max angles: about 60 deg (first bin) and 177.7 deg (last bin)
+    counts, edges = rep["hist_max_angle"]
+    assert edges[0] == 60.0 and edges[-1] == 180.0
+    assert counts[0] == 1 and counts[-1] == 1 and sum(counts) == 2
+    counts, edges = rep["hist_gamma"]
+    assert sum(counts) == 2 and counts[-1] == 1 and counts[0] == 1
     ex = Q.report(p, t, exclude=np.array([False, True]))
     assert ex["n_measured"] == 1 and ex["frac_min_angle_ok"] == 1.0
     with pytest.raises(ValueError):
