@@ -360,3 +360,22 @@ def test_size_cache_option_reaches_mesh_and_off_is_exact(monkeypatch):
     plain = sizingwb.mesh(_plate_field())
     np.testing.assert_array_equal(plain.points, exact.points)
     np.testing.assert_array_equal(plain.triangles, exact.triangles)
+
+
+def test_bundled_sample_has_the_mix_and_meets_the_bars():
+    """The sample the CLI meshes by default has planes, the four fillets
+    (cylinders of radius 6), the hole (radius 8) and a BSpline face, and
+    its mesh meets the issue's bars."""
+    from sizingwb.cad.sample import sample_part
+    shape = sample_part()
+    kinds = [type(f.Surface).__name__ for f in shape.Faces]
+    radii = sorted(round(f.Surface.Radius, 6) for f, k in zip(shape.Faces, kinds)
+                   if k == "Cylinder")
+    assert "Plane" in kinds and "BSplineSurface" in kinds, kinds
+    assert radii == [6.0] * 4 + [8.0], radii
+    field = sizingwb.SizingField(shape, global_size=3.0, max_spanning_angle=15).build()
+    assert not field.failed
+    result = sizingwb.mesh(field)
+    check_faces_valid(result)
+    check_quality(result, "sample part")
+    check_closed(result, shape, "sample part")
