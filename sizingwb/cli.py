@@ -105,14 +105,17 @@ def load_shape(path):
         raise CliError("%s contains no faces" % path)
     if ext in (".iges", ".igs"):
         # IGES carries faces without shared edges: sew them, or adjacent
-        # faces would be meshed apart (no conforming, no closed mesh)
-        sewn = shape.copy()
-        try:
-            sewn.sewShape()
-        except Exception:
-            return shape
-        if sewn.Faces and len(sewn.Faces) == len(shape.Faces):
-            return sewn
+        # faces would be meshed apart (no conforming, no closed mesh). A
+        # compound sews only partly (a cylinder kept its BSpline rims apart
+        # from the disks' circles); the faces as one shell sew whole.
+        for make in (lambda: Part.Shell(shape.Faces), shape.copy):
+            try:
+                sewn = make()
+                sewn.sewShape()
+            except Exception:
+                continue
+            if len(sewn.Faces) == len(shape.Faces):
+                return sewn
     return shape
 
 

@@ -163,10 +163,11 @@ def test_runs_under_freecadcmd(tmp_path):
 
 
 def test_iges_input_ply_output_min_size_and_explicit_report_paths(tmp_path, capsys):
-    """IGES in (its faces come unsewn: sewn on reading, the mesh is closed),
-    PLY out, --report and --png where asked, --min-size recorded."""
+    """IGES in (its faces share no edges, and a cylinder's rims come as
+    BSplines beside the disks' circles: sewn on reading, the mesh is
+    closed), PLY out, --report and --png where asked, --min-size recorded."""
     path = tmp_path / "part.igs"
-    Part.makeBox(10, 8, 6).exportIges(str(path))
+    Part.makeCylinder(5, 12).exportIges(str(path))
     out, report, png = tmp_path / "m.ply", tmp_path / "r" / "q.json", tmp_path / "p.png"
     assert main(["mesh", str(path), "-o", str(out), "--size", "2",
                  "--min-size", "1.2", "--report", str(report), "--png", str(png)]) == 0

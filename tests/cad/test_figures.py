@@ -7,7 +7,6 @@ pytest.importorskip("Part")
 matplotlib = pytest.importorskip("matplotlib")
 matplotlib.use("Agg")
 
-import numpy as np  # noqa: E402
 import matplotlib.image as mpimg  # noqa: E402
 
 from sizingwb.figures import figure9_field, write_figure10  # noqa: E402
