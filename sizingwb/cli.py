@@ -141,9 +141,16 @@ def _write_all(writers):
     """Run each (path, writer(tmp_path)) into a temporary file, then rename
     them all: either every output appears or none does."""
     done = []
+    made = []
     try:
         for path, writer in writers:
+            folder = os.path.dirname(os.path.abspath(path))
+            missing = []
+            while not os.path.isdir(folder):
+                missing.append(folder)
+                folder = os.path.dirname(folder)
             os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+            made.extend(missing)
             root, ext = os.path.splitext(path)
             tmp = root + ".part" + ext
             done.append((tmp, path))
@@ -152,6 +159,11 @@ def _write_all(writers):
         for tmp, _ in done:
             if os.path.exists(tmp):
                 os.remove(tmp)
+        for folder in made:  # deepest first; only the ones made here
+            try:
+                os.rmdir(folder)
+            except OSError:
+                pass
         raise
     for tmp, path in done:
         os.replace(tmp, path)
@@ -295,6 +307,10 @@ def main(argv=None):
     except (CliError, ValueError, TypeError) as exc:
         print("sizingwb: error: %s" % exc, file=sys.stderr)
         return 2
+    except OSError as exc:
+        print("sizingwb: error: cannot write the outputs, nothing written: %s" % exc,
+              file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

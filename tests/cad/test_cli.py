@@ -193,3 +193,23 @@ def test_default_output_goes_to_out_name_stl(tmp_path):
     back = Mesh.Mesh(str(tmp_path / "out" / "blk.stl"))
     assert back.isSolid() and back.CountFacets == json.load(
         open(tmp_path / "out" / "blk.json"))["n_triangles"]
+
+
+def test_a_writer_failing_midway_leaves_nothing(tmp_path, monkeypatch, capsys):
+    """The PNG writer fails after the mesh was written to its temporary
+    file: exit 1 with the reason, and no mesh, report, temporary file or
+    output folder is left."""
+    import sizingwb.preview
+
+    def broken_png(path, *a, **k):
+        with open(path, "wb") as f:
+            f.write(b"half a png")
+        raise OSError("disk full")
+
+    monkeypatch.setattr(sizingwb.preview, "render_mesh_png", broken_png)
+    path = tmp_path / "blk.brep"
+    Part.makeBox(10, 10, 10).exportBrep(str(path))
+    code = main(["mesh", str(path), "--size", "3", "-o", str(tmp_path / "a" / "b" / "blk.stl")])
+    assert code == 1
+    assert "disk full" in capsys.readouterr().err
+    assert sorted(os.listdir(tmp_path)) == ["blk.brep"]
