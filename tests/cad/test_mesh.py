@@ -201,6 +201,30 @@ def test_every_solid_of_the_shared_models(shared_models_dir):
         check_closed(result, solid, name)
 
 
+def test_every_open_shell_of_the_shared_models(shared_models_dir):
+    """Models without solids (splinecage.stp: open BSpline shells) are
+    meshed as surfaces: valid per face, the issue's quality bars, every
+    edge used once (the shell's border) or twice, consistently oriented."""
+    shells = []
+    for name in sorted(os.listdir(shared_models_dir)):
+        if name.lower().endswith((".stp", ".step")):
+            shape = Part.read(os.path.join(shared_models_dir, name))
+            if not shape.Solids:
+                shells += [("%s#%d" % (name, k), sh) for k, sh in enumerate(shape.Shells)]
+    if not shells:
+        pytest.skip("no model without solids in %s" % shared_models_dir)
+    for name, shell in shells:
+        field = sizingwb.SizingField(shell, global_size=shell.BoundBox.DiagonalLength / 25,
+                                     max_spanning_angle=20).build()
+        assert not field.failed, (name, field.failed)
+        result = sizingwb.mesh(field)
+        check_faces_valid(result)
+        check_quality(result, name)
+        _, counts = q.edge_use_counts(result.triangles)
+        assert set(np.unique(counts)) <= {1, 2}, name
+        assert q.is_consistently_oriented(result.triangles), name
+
+
 def test_roundtrip_to_freecad_mesh_and_stl(tmp_path):
     shape = shapes.filleted_box()
     result = sizingwb.mesh(sizingwb.SizingField(shape, global_size=1.5, max_spanning_angle=25))
