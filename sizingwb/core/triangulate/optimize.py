@@ -214,8 +214,7 @@ class Optimizer:
         import numpy as np
         m = self.m
         T = np.asarray(m.T, dtype=np.int64).reshape(-1, 3)
-        ins = np.frombuffer(bytes(bytearray(1 if f else 0 for f in self.inside[:m.ntri])),
-                            dtype=np.uint8).astype(bool)
+        ins = np.array(self.inside[:m.ntri], dtype=bool)
         tri = np.repeat(np.arange(m.ntri), 3).reshape(-1, 3)[ins].ravel()
         ver = T[ins].ravel()
         keep = ver >= self.fixed
