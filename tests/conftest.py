@@ -18,6 +18,7 @@ Only the standard library and pytest are imported at module level, so this
 file loads in any interpreter.
 """
 
+import fnmatch
 import importlib.util
 import json
 import os
@@ -45,11 +46,20 @@ def _add_freecad_to_path():
 _add_freecad_to_path()
 
 
+def _is_test_module(file_path, config):
+    """True for a file pytest collects as a test module (``python_files``).
+    pytest 8 also offers the plain files of every folder on the way to the
+    given paths (``tests/conftest.py`` when only tests/core is asked for);
+    those must not pull in FreeCAD."""
+    return file_path.suffix == ".py" and any(
+        fnmatch.fnmatch(file_path.name, pat) for pat in config.getini("python_files"))
+
+
 def pytest_collect_file(file_path, parent):
     """Import FreeCAD before any test module outside tests/core is imported:
     on 0.20, ``import Part`` before ``import FreeCAD`` kills the interpreter
     with a segmentation fault."""
-    if "FreeCAD" in sys.modules or file_path.suffix != ".py":
+    if "FreeCAD" in sys.modules or not _is_test_module(file_path, parent.config):
         return None
     try:
         Path(file_path).resolve().relative_to(REPO_ROOT / "tests" / "core")
