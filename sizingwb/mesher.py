@@ -251,21 +251,22 @@ def _mesh_face(fs, **options):
     def sizes(uv):
         return bm.sizes_at(bm.clamp(uv))
 
-    size_grad = sites = None
-    if bm.interpolation == "natural":
-        def size_grad(u, v):
-            u = umin if u < umin else (umax if u > umax else u)
-            v = vmin if v < vmin else (vmax if v > vmax else v)
-            return bm.size_and_gradient(u, v)
-        # the sizing vertices (the four corner nodes lie outside the box)
-        sites = np.column_stack([bm.points[4:], bm.sizes[4:]])
+    def size_grad(u, v):
+        u = umin if u < umin else (umax if u > umax else u)
+        v = vmin if v < vmin else (vmax if v > vmax else v)
+        return bm.size_and_gradient(u, v)
+
+    # the size cache needs exact gradients: natural-neighbor fields only
+    natural = bm.interpolation == "natural"
+    # the sizing vertices (the four corner nodes lie outside the box)
+    sites = np.column_stack([bm.points[4:], bm.sizes[4:]]) if natural else None
 
     loops = [lp.uv for lp in fs.boundary.loops]
     poles = [lp.pole for lp in fs.boundary.loops]
     seams = [lp.seam for lp in fs.boundary.loops]
     domain = Domain(loops, size=size, metric=fs.domain.metric, sizes=sizes,
                     xyz=fs.domain.xyz, pole_segments=poles, seam_segments=seams,
-                    size_grad=size_grad,
+                    size_grad=size_grad if natural else None,
                     size_sites=sites, d1=fs.domain.d1_at)
     return triangulate(domain, **options)
 
