@@ -120,7 +120,11 @@ def test_broken_face_is_refused_by_name(tmp_path):
     """A broken face stops the run with its name and nothing written,
     unless --skip-broken asks for the rest (reported by name)."""
     box = Part.makeBox(10, 10, 10)
-    Part.makeCompound([box.Faces[0], _broken_face()]).exportBrep(str(tmp_path / "two.brep"))
+    # Compound.add, not makeCompound([good, broken]): FreeCAD 1.0 (OCCT 7.8)
+    # crashes building the element map of a compound that mixes them
+    two = Part.Compound([box.Faces[0]])
+    two.add(_broken_face())
+    two.exportBrep(str(tmp_path / "two.brep"))
     args = ["mesh", str(tmp_path / "two.brep"), "-o", "two.stl", "--size", "2"]
     proc = run_cli(args, tmp_path)
     assert proc.returncode == 2, proc.stderr

@@ -38,7 +38,7 @@ def _check(face, mesh, dom, area_tol=0.02):
     # no triangle wraps around a seam (OCC may fan half a period at a pole)
     for ax, per in enumerate(dom.periods):
         if per:
-            span = uv[tri][:, :, ax].ptp(axis=1)
+            span = np.ptp(uv[tri][:, :, ax], axis=1)
             assert span.max() < 0.5 * per  # a seam wrap-around would span ~ per
     # the triangles cover the face
     area = triangle_areas(xyz, tri).sum()
