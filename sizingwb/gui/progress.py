@@ -185,6 +185,19 @@ class Progress:
         return False
 
 
+def _is_key(event, key):
+    """True when the key event is ``key`` (a Qt.Key enum).
+
+    ``QKeyEvent.key()`` is a plain int, ``Qt.Key_Escape`` an enum; under
+    PySide6 (Qt6, FreeCAD 1.1) an enum no longer equals its int, so the code
+    becomes an enum first.  PySide2 accepts the same call."""
+    QtCore, _ = _qt()
+    try:
+        return QtCore.Qt.Key(event.key()) == key
+    except (TypeError, ValueError):
+        return False
+
+
 def _make_filter_class():
     QtCore, QtGui = _qt()
     if QtCore is None:
@@ -199,7 +212,7 @@ def _make_filter_class():
 
         def eventFilter(self, watched, event):
             kind = event.type()
-            if kind == QtCore.QEvent.KeyPress and event.key() == QtCore.Qt.Key_Escape:
+            if kind == QtCore.QEvent.KeyPress and _is_key(event, QtCore.Qt.Key_Escape):
                 self._progress.request_cancel()
                 return True
             if (kind in (QtCore.QEvent.MouseButtonPress, QtCore.QEvent.MouseButtonRelease)

@@ -227,7 +227,9 @@ class SizingFieldTaskPanel:
 
     # ------------------------------------------------------------ buttons
     def getStandardButtons(self):
-        return int(QtGui.QDialogButtonBox.Ok | QtGui.QDialogButtonBox.Cancel)
+        # the flags themselves: int() of a flag fails under PySide6 (Qt6,
+        # FreeCAD 1.1), and FreeCAD takes the flags on both
+        return QtGui.QDialogButtonBox.Ok | QtGui.QDialogButtonBox.Cancel
 
     def accept(self):
         """Keep the form's values (recomputed) as one undo step; close."""
