@@ -6,7 +6,7 @@
 SYS_PY := /usr/bin/python3
 FREECAD_LIB := /usr/lib/freecad-python3/lib
 
-.PHONY: all demo test setup setup-test lint test-core test-core-np2 test-freecad clean
+.PHONY: all demo test test-quick setup setup-test lint test-core test-core-np2 test-py38 test-freecad test-fc1 clean
 
 all: test
 
@@ -23,8 +23,14 @@ demo: setup
 	PYTHONPATH="$(CURDIR):$(FREECAD_LIB)" $(SYS_PY) -m sizingwb mesh --angle 15 -o out/demo/sample_part.stl
 	PYTHONPATH="$(CURDIR):$(FREECAD_LIB)" $(SYS_PY) -m sizingwb.demo out/demo
 
+# The whole suite: this machine's FreeCAD 0.20.2 stages, then the same on
+# FreeCAD 1.0 in a Debian 13 root (built once by scripts/fc1_root.sh).
 test: setup-test
 	bash scripts/run_tests.sh
+
+# Every stage but FreeCAD 1.0, for quicker local runs.
+test-quick: setup-test
+	bash scripts/run_tests.sh quick
 
 # Single stages, for quicker local runs.
 lint:
@@ -36,9 +42,15 @@ test-core:
 test-core-np2: setup-test
 	bash scripts/run_tests.sh core-np2
 
+test-py38: setup-test
+	bash scripts/run_tests.sh py38
+
 test-freecad: setup
 	bash scripts/run_tests.sh freecad
 
+test-fc1:
+	bash scripts/run_tests.sh fc1
+
 clean:
-	rm -rf .venv-np2 .pytest_cache
+	rm -rf .venv-np2 .venv-py38 .pytest_cache
 	find . -name '.?*' -prune -o -name __pycache__ -type d -prune -exec rm -rf {} +

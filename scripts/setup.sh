@@ -3,6 +3,8 @@
 #
 #   scripts/setup.sh          apt packages + link the repo into FreeCAD's Mod folder
 #   scripts/setup.sh --venv   the same, plus .venv-np2 (PATH python3 + numpy>=2 + pytest)
+#                             and .venv-py38 (Python 3.8 + numpy 1.24 + pytest)
+#   scripts/setup.sh --venv-np2   .venv-np2 only (the FreeCAD 1.0 root has no Python 3.8)
 #
 # Every step checks first and does nothing when already done, so `make demo`
 # and `make test` can call it on every run. Concurrent runs are serialised
@@ -11,15 +13,19 @@ set -euo pipefail
 
 REPO="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 WANT_VENV=0
+WANT_VENV38=0
 for arg in "$@"; do
     case "$arg" in
-        --venv) WANT_VENV=1 ;;
+        --venv) WANT_VENV=1; WANT_VENV38=1 ;;
+        --venv-np2) WANT_VENV=1 ;;
         *) echo "setup.sh: unknown argument $arg" >&2; exit 2 ;;
     esac
 done
 
-APT_PACKAGES=(freecad python3-pytest python3-pyflakes python3-matplotlib python3-numpy xvfb xauth)
+# One list for this machine and the FreeCAD 1.0 root (scripts/fc1_root.sh).
+mapfile -t APT_PACKAGES < <(grep -v '^\s*#' "$REPO/scripts/apt-packages.txt" | tr -s ' \t' '\n' | grep .)
 VENV="$REPO/.venv-np2"
+VENV38="$REPO/.venv-py38"
 SYS_PY=/usr/bin/python3
 
 log() { echo "setup: $*"; }
@@ -109,11 +115,51 @@ build_venv() {
     venv_works || { echo "setup: $VENV does not work after building it" >&2; exit 1; }
 }
 
+# Python 3.8 (the FreeCAD 0.20/0.21 Windows bundles' version): from pyenv,
+# or any python3.8 on PATH.
+find_py38() {
+    local p
+    for p in "$(command -v python3.8 2>/dev/null || true)" \
+             "$(pyenv which python3.8 2>/dev/null || true)" \
+             "$HOME"/.pyenv/versions/3.8*/bin/python3.8; do
+        if [ -n "$p" ] && [ -x "$p" ] \
+                && "$p" -c 'import sys; assert sys.version_info[:2] == (3, 8)' 2>/dev/null; then
+            printf '%s\n' "$p"
+            return 0
+        fi
+    done
+    return 1
+}
+
+venv38_works() {
+    [ -x "$VENV38/bin/python" ] && "$VENV38/bin/python" - <<'EOF' >/dev/null 2>&1
+import sys, numpy, pytest
+assert sys.version_info[:2] == (3, 8) and numpy.__version__.startswith("1.24.")
+EOF
+}
+
+build_venv38() {
+    if venv38_works; then
+        return 0
+    fi
+    local py
+    py="$(find_py38)" || {
+        echo "setup: no python3.8 (pyenv or PATH): the py38 stage cannot run" >&2; exit 1; }
+    log "building $VENV38 with $py: numpy 1.24, pytest"
+    rm -rf "$VENV38"
+    "$py" -m venv "$VENV38"
+    "$VENV38/bin/python" -m pip install --quiet --disable-pip-version-check "numpy==1.24.*" pytest
+    venv38_works || { echo "setup: $VENV38 does not work after building it" >&2; exit 1; }
+}
+
 main() {
     apt_install_missing "${APT_PACKAGES[@]}"
     link_mod
     if [ "$WANT_VENV" -eq 1 ]; then
         build_venv
+    fi
+    if [ "$WANT_VENV38" -eq 1 ]; then
+        build_venv38
     fi
 }
 

@@ -1,8 +1,9 @@
 """``import sizingwb`` needs only Python and numpy: no FreeCAD, no Qt.
 
 Each check runs in a fresh interpreter whose sys.path holds the checkout but
-not FreeCAD's lib folder: Debian's /usr/bin/python3 and, when setup built it,
-.venv-np2 (another Python with numpy 2.x).
+not FreeCAD's lib folder: Debian's /usr/bin/python3 and, when setup built
+them, .venv-np2 (another Python with numpy 2.x) and .venv-py38 (Python 3.8,
+numpy 1.24).
 """
 
 import json
@@ -23,6 +24,12 @@ def _interpreters(repo_root):
     np2 = repo_root / ".venv-np2" / "bin" / "python"
     found.append(pytest.param(str(np2), id="venv-np2", marks=pytest.mark.skipif(
         not np2.exists(), reason=".venv-np2 absent: run scripts/setup.sh --venv")))
+    # Python 3.8 + numpy 1.24 (the 0.20/0.21 Windows bundles), where setup
+    # built it: the FreeCAD 1.0 root has no Python 3.8 (its py38 stage runs
+    # on this machine only)
+    py38 = repo_root / ".venv-py38" / "bin" / "python"
+    if py38.exists():
+        found.append(pytest.param(str(py38), id="venv-py38"))
     return found
 
 
