@@ -93,3 +93,56 @@ def test_user_mod_link_resolves_to_a_sizingwb_checkout():
         assert os.path.isfile(os.path.join(target, name)), f"{link} -> {target} lacks {name}"
     name = ET.parse(os.path.join(target, "package.xml")).getroot().find("p:name", NS).text
     assert name.strip() == "sizingwb"
+
+
+def test_license_file_is_the_full_lgpl_named_in_package_xml(repo_root):
+    lic = _metadata(repo_root).find("p:license", NS)
+    path = repo_root / lic.get("file")
+    text = path.read_text(encoding="utf-8")
+    assert "GNU LESSER GENERAL PUBLIC LICENSE" in text and "Version 2.1, February 1999" in text
+    # the whole text, not a notice: it ends with the "How to Apply" appendix
+    assert "END OF TERMS AND CONDITIONS" in text and "Ty Coon, President of Vice" in text
+    assert len(text) > 25_000
+
+
+def test_package_xml_has_no_placeholders(repo_root):
+    text = (repo_root / "package.xml").read_text(encoding="utf-8")
+    for bad in ("example.invalid", "example.com", "example.org", "TODO", "FIXME", "@"):
+        assert bad not in text, f"package.xml carries a placeholder: {bad!r}"
+
+
+def test_pythonmin_is_the_python_the_py38_stage_tests(repo_root):
+    """scripts/run_tests.sh py38 byte-compiles everything and runs tests/core
+    under Python 3.8; package.xml promises no older Python than that."""
+    assert _text(_metadata(repo_root), "pythonmin") == "3.8"
+    stages = (repo_root / "scripts" / "run_tests.sh").read_text(encoding="utf-8")
+    assert "stage_py38()" in stages and "ALL_STAGES=(lint core core-np2 py38 freecad fc1)" in stages
+
+
+def test_addon_manager_reads_package_xml(repo_root):
+    """The Addon Manager's own reader (FreeCAD 0.21+; FreeCAD 0.20 has only
+    the C++ FreeCAD.Metadata, checked above) and its developer-mode rules
+    for a workbench."""
+    FreeCAD = pytest.importorskip("FreeCAD")
+    import sys
+    am = os.path.join(FreeCAD.getResourceDir(), "Mod", "AddonManager")
+    if not os.path.exists(os.path.join(am, "addonmanager_metadata.py")):
+        pytest.skip("this FreeCAD's Addon Manager has no Python metadata reader (0.20)")
+    # the reader imports FreeCAD's PySide shim, which lives in Ext/
+    extra = [am, os.path.join(FreeCAD.getResourceDir(), "Ext")]
+    sys.path[:0] = extra
+    try:
+        import addonmanager_metadata as amm
+    finally:
+        for p in extra:
+            sys.path.remove(p)
+    meta = amm.MetadataReader.from_file(str(repo_root / "package.xml"))
+    assert meta.name == "sizingwb" and str(meta.version).strip() == "0.1.0"
+    assert str(meta.freecadmin).strip().startswith("0.20") and meta.freecadmax is None
+    assert str(meta.pythonmin).strip().startswith("3.8")
+    assert [(d.package, d.dependency_type.name) for d in meta.depend] == [("numpy", "python")]
+    assert [lic.name for lic in meta.license] == ["LGPL-2.1-or-later"]
+    (wb,) = meta.content["workbench"]
+    assert wb.classname == "SizingWorkbench" and wb.subdirectory == "./"
+    assert (repo_root / wb.subdirectory / wb.icon).is_file()
+    assert amm.get_first_supported_freecad_version(meta) <= amm.Version(from_string="0.20")
