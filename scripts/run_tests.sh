@@ -15,6 +15,7 @@
 # Usage: scripts/run_tests.sh [STAGE...]
 #   default: all of them, in that order (`make test`);
 #   `quick`: every stage but fc1 (`make test-quick`).
+# fc1 runs beside the other stages (SIZINGWB_SERIAL=1: after them).
 # Every stage runs even after one fails; the exit code is 1 if any failed.
 # pytest's exit code 5 (no tests collected) passes for a stage whose folders
 # have no tests yet, but a run in which no stage ran a test fails.
@@ -127,7 +128,9 @@ stage_freecad() { run_pytest "$SYS_PY" "${FREECAD_DIRS[@]}"; }
 stage_fc1() {
     local root="${SIZINGWB_FC1_ROOT:-/var/cache/sizingwb/trixie}" rc=0
     bash scripts/fc1_root.sh build || return 1
-    bash scripts/fc1_root.sh run env SIZINGWB_JUNIT_DIR=/work/junit \
+    # Xvfb's abstract sockets are shared with this machine's: start the
+    # root's displays at :199, away from the native GUI tests' :99 and up
+    bash scripts/fc1_root.sh run env SIZINGWB_JUNIT_DIR=/work/junit SIZINGWB_XVFB_SERVERNUM=199 \
         bash -c 'bash scripts/setup.sh --venv-np2 && bash scripts/run_tests.sh lint core freecad' || rc=$?
     rm -rf "$JUNIT_DIR/fc1"
     if [ -d "$root/work/junit/native" ]; then
@@ -142,6 +145,22 @@ for stage in "${STAGES[@]}"; do
         echo "run_tests.sh: unknown stage $stage" >&2
         exit 2
     fi
+done
+
+# With other stages to run, fc1 runs beside them (the tests are single-
+# threaded, and the machine has two cores); its output follows theirs.
+# SIZINGWB_SERIAL=1 runs it in turn instead.
+FC1_BG=0
+if [ ${#STAGES[@]} -gt 1 ] && [[ " ${STAGES[*]} " == *" fc1 "* ]] && [ -z "${SIZINGWB_SERIAL:-}" ]; then
+    FC1_BG=1
+    FC1_T0=$SECONDS
+    echo "=== fc1 (FreeCAD 1.0) runs in the background; its output follows the other stages ==="
+    ( CURRENT_STAGE=fc1; stage_fc1 > "$JUNIT_DIR/fc1.log" 2>&1; echo $? > "$JUNIT_DIR/fc1.rc" ) &
+    FC1_PID=$!
+fi
+
+for stage in "${STAGES[@]}"; do
+    [ "$stage" = fc1 ] && [ $FC1_BG -eq 1 ] && continue
     echo
     echo "=== $stage ==="
     CURRENT_STAGE="$stage"
@@ -153,6 +172,20 @@ for stage in "${STAGES[@]}"; do
         FAILED=1
     fi
 done
+
+if [ $FC1_BG -eq 1 ]; then
+    wait "$FC1_PID"
+    echo
+    echo "=== fc1 ==="
+    cat "$JUNIT_DIR/fc1.log"
+    compgen -G "$JUNIT_DIR/fc1/*.xml" >/dev/null && RAN_TESTS=1
+    if [ "$(cat "$JUNIT_DIR/fc1.rc" 2>/dev/null)" = 0 ]; then
+        SUMMARY+=("ok      fc1 ($((SECONDS - FC1_T0)) s, beside the others)")
+    else
+        SUMMARY+=("FAILED  fc1 ($((SECONDS - FC1_T0)) s, beside the others)")
+        FAILED=1
+    fi
+fi
 
 echo
 echo "=== summary ==="

@@ -225,7 +225,11 @@ def run_freecad(tmp_path):
         if gui:
             env["QTWEBENGINE_DISABLE_SANDBOX"] = "1"
             env.setdefault("XDG_RUNTIME_DIR", str(work))
-            cmd = ["xvfb-run", "-a", "freecad", str(script)]
+            # SIZINGWB_XVFB_SERVERNUM: where `-a` starts looking for a free
+            # display (the FreeCAD 1.0 root shares Xvfb's abstract sockets
+            # with the host, but not its lock files)
+            cmd = ["xvfb-run", "-a", "-n", os.environ.get("SIZINGWB_XVFB_SERVERNUM", "99"),
+                   "freecad", str(script)]
         else:
             cmd = ["freecadcmd", str(script)]
         for attempt in range(3):
