@@ -73,6 +73,13 @@ class MeshResult:
         m.addFacets([tuple(map(tuple, self.points[t])) for t in self.triangles])
         return m
 
+    def to_femmesh(self, order=2, shape=None):
+        """A FreeCAD ``Fem.FemMesh`` of 3-node (order 1) or 6-node (order 2)
+        triangles with midside nodes on the CAD geometry, a group per face
+        and per edge: see :func:`sizingwb.fem.to_femmesh`."""
+        from . import fem
+        return fem.to_femmesh(self, order=order, shape=shape)
+
     def write(self, path):
         """Write STL (binary), OBJ or PLY (ASCII) by the file's extension."""
         ext = path.rsplit(".", 1)[-1].lower()
@@ -114,10 +121,12 @@ class MeshResult:
             out[pos] = bm.sizes_at(bm.clamp(mid))
         return out
 
-    def quality(self):
+    def quality(self, order=1):
         """Quality measures (a dict): angles, gamma = 2 r_in / R_circ, size
         conformance (3D edge length / target at the midpoint) and chordal
-        deviation of triangle centroids from the surface, with histograms."""
+        deviation of triangle centroids from the surface, with histograms.
+        ``order=2`` adds the 6-node elements' ``scaled_jacobian`` (see
+        :func:`sizingwb.fem.quadratic_report`)."""
         chordal = np.empty(len(self.triangles))
         for fi, fs in enumerate(self.field.faces):
             sel = np.nonzero(self.face_ids == fi)[0]
@@ -134,6 +143,11 @@ class MeshResult:
         rep["watertight"] = bool(q.is_watertight(self.triangles))
         rep["consistently_oriented"] = bool(q.is_consistently_oriented(self.triangles))
         rep["euler_characteristic"] = int(q.euler_characteristic(self.triangles))
+        if order == 2:
+            from . import fem
+            rep.update(fem.quadratic_report(self))
+        elif order != 1:
+            raise ValueError("order must be 1 or 2, got %r" % (order,))
         return rep
 
 
