@@ -2,7 +2,8 @@
 
 ::
 
-    sizingwb mesh [INPUT.(step|stp|iges|igs|brep|brp|FCStd)] [-o OUT.(stl|obj|ply)]
+    sizingwb mesh [INPUT.(step|stp|iges|igs|brep|brp|FCStd)]
+                  [-o OUT.(stl|obj|ply|inp|unv|vtu|vtk|med|msh)] [--order 1|2]
                   [--size H] [--min-size H] [--angle DEG]
                   [--layer EDGE_NAMES:first=..,layers=..,growth=..]
                   [--report report.json] [--png preview.png]
@@ -30,6 +31,9 @@ __all__ = ["main", "parse_layer", "load_shape", "CliError"]
 
 INPUT_TYPES = (".step", ".stp", ".iges", ".igs", ".brep", ".brp", ".fcstd")
 MESH_TYPES = (".stl", ".obj", ".ply")
+#: Finite-element formats (sizingwb.fem.write): 3-node or, with --order 2,
+#: 6-node shell triangles with a group per face and edge.
+FE_TYPES = (".inp", ".unv", ".vtu", ".vtk", ".med", ".msh")
 
 
 class CliError(ValueError):
@@ -184,8 +188,13 @@ def run_mesh(args, out=None):
         shape = sample_part()
         name = SAMPLE_NAME
     mesh_path = args.output or os.path.join("out", name + ".stl")
-    if os.path.splitext(mesh_path)[1].lower() not in MESH_TYPES:
-        raise CliError("output must end in %s, got %s" % (", ".join(MESH_TYPES), mesh_path))
+    mesh_ext = os.path.splitext(mesh_path)[1].lower()
+    if mesh_ext not in MESH_TYPES + FE_TYPES:
+        raise CliError("output must end in %s, got %s"
+                       % (", ".join(MESH_TYPES + FE_TYPES), mesh_path))
+    if args.order == 2 and mesh_ext not in FE_TYPES:
+        raise CliError("--order 2 needs a finite-element output (%s), got %s"
+                       % (", ".join(FE_TYPES), mesh_path))
     stem = os.path.splitext(mesh_path)[0]
     report_path = args.report or stem + ".json"
     png_path = args.png or stem + ".png"
@@ -222,7 +231,7 @@ def run_mesh(args, out=None):
     for fname, why in field.failed:
         print("  skipped %s: %s" % (fname, why), file=out)
     result = sizingwb.mesh(field, progress=progress("meshing"))
-    rep = result.quality()
+    rep = result.quality(order=args.order)
     rep["input"] = args.input or "bundled sample part"
     rep["parameters"] = {"global_size": size, "min_size": args.min_size,
                          "max_spanning_angle": args.angle,
@@ -238,8 +247,15 @@ def run_mesh(args, out=None):
         with open(tmp, "w") as f:
             json.dump(_jsonable(rep), f, indent=2)
 
+    if mesh_ext in FE_TYPES:
+        from sizingwb import fem
+
+        def write_mesh(tmp):
+            fem.write(result, tmp, order=args.order, shape=shape)
+    else:
+        write_mesh = result.write
     _write_all([
-        (mesh_path, result.write),
+        (mesh_path, write_mesh),
         (png_path, lambda tmp: render_mesh_png(tmp, result.points, result.triangles,
                                                node_sizes, title=title)),
         (report_path, write_report),
@@ -282,7 +298,11 @@ def build_parser():
     sub = p.add_subparsers(dest="command", required=True)
     m = sub.add_parser("mesh", help="mesh a CAD file (or the bundled sample)")
     m.add_argument("input", nargs="?", help="STEP, IGES, BREP or FCStd file")
-    m.add_argument("-o", "--output", help="mesh file (.stl, .obj, .ply); default out/NAME.stl")
+    m.add_argument("-o", "--output", help="mesh file (.stl, .obj, .ply, or finite-element "
+                   ".inp, .unv, .vtu, .vtk, .med, .msh); default out/NAME.stl")
+    m.add_argument("--order", type=int, choices=(1, 2), default=1,
+                   help="finite-element outputs: 1 = 3-node (S3), 2 = 6-node (S6) "
+                        "triangles with midside nodes on the CAD geometry")
     m.add_argument("--size", type=float, help="global element size (model units)")
     m.add_argument("--min-size", type=float, help="smallest size for curvature")
     m.add_argument("--angle", type=float, help="maximum spanning angle in degrees")
@@ -306,6 +326,9 @@ def main(argv=None):
         return 0
     except (CliError, ValueError, TypeError) as exc:
         print("sizingwb: error: %s" % exc, file=sys.stderr)
+        return 2
+    except ImportError as exc:  # an optional writer (FEM, meshio) is missing
+        print("sizingwb: error: %s; nothing written" % exc, file=sys.stderr)
         return 2
     except OSError as exc:
         print("sizingwb: error: cannot write the outputs, nothing written: %s" % exc,

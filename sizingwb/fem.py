@@ -471,8 +471,44 @@ def write_msh(result, path, order=2, shape=None):
         geom.append(np.full(len(sel), tag, dtype=np.int32))
         field_data[name or "Face_%d" % tag] = np.array([tag, 2])
     mesh = meshio.Mesh(pts, cells,
+                       point_data={"gmsh:dim_tags": _dim_tags(result, order)},
                        cell_data={"gmsh:physical": phys, "gmsh:geometrical": geom},
                        field_data=field_data)
     # meshio picks the writer by extension only when ".msh" is the suffix
     meshio.write(path, mesh, file_format="gmsh", binary=False)
     return path
+
+
+def _dim_tags(result, order):
+    """(N', 2) Gmsh entity (dimension, tag) of every node: a CAD vertex
+    (0, vertex id + 1), on a CAD edge (1, EdgeMesh edge id + 1), else on
+    a face (2, field face index + 1)."""
+    em = result.field.edge_mesh
+    ids = _edge_mesh_ids(result)
+    n = len(result.points)
+    q = quadratic_nodes(result) if order == 2 else None
+    out = np.zeros((n + (len(q.points) if q is not None else 0), 2), dtype=np.int64)
+    out[:, 0] = -1
+    for fi, nodes in enumerate(result.face_nodes):
+        if len(nodes):
+            out[nodes] = (2, fi + 1)
+    for i in range(len(em.edges)):
+        nid = ids[np.asarray(em.node_ids[i], dtype=np.int64)[1:-1]]
+        nid = nid[nid >= 0]
+        out[nid] = (1, i + 1)
+    n_vertices = len(em.vertex_sizes)
+    vid = ids[:n_vertices]
+    live = vid >= 0
+    out[vid[live], 0] = 0
+    out[vid[live], 1] = np.flatnonzero(live) + 1
+    if q is not None:
+        on = q.cad_edge >= 0
+        out[n + np.flatnonzero(on), 0] = 1
+        out[n + np.flatnonzero(on), 1] = q.cad_edge[on] + 1
+        # an interior midside node lies on the face of a triangle using it
+        first = np.full(len(q.points), -1, dtype=np.int64)
+        first[q.triangle_edges.ravel()[::-1]] = np.repeat(
+            np.asarray(result.face_ids), 3)[::-1]
+        out[n + np.flatnonzero(~on), 0] = 2
+        out[n + np.flatnonzero(~on), 1] = first[~on] + 1
+    return out

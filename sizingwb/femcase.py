@@ -3,8 +3,10 @@ through FreeCAD FEM's own objects (headless or in the GUI).
 
 Plate W x L x t = 100 x 200 x 1 mm in the xy plane, x along L, a hole of
 diameter d = 20 mm in its middle, steel (E = 210 GPa, nu = 0.3); the edge
-x = 0 is fixed, the edge x = L pulled along +x with the nominal gross stress
-100 MPa (a force of 100 MPa x W x t).  The peak sigma_xx on the hole over
+x = 0 is held in x (free to contract in y, so no Poisson restraint: a fully
+fixed edge raised Kt by 0.5 %), the corner (0, 0) in y, both short edges in
+z (no rigid motion), and the edge x = L pulled along +x with the nominal
+gross stress 100 MPa (a force of 100 MPa x W x t).  The peak sigma_xx on the hole over
 the net-section stress (100 MPa x W / (W - d)) is the stress concentration
 factor Kt_net; Heywood's formula gives 2 + (1 - d / W)^3 = 2.512.
 
@@ -83,8 +85,8 @@ def plate_field(shape, size, hole_size=None, graded="layer", layers=None, growth
 def make_analysis(doc, part, mesh_obj, thickness=T, name="Analysis"):
     """A FEM analysis in ``doc`` on the plate ``part`` (a Part::Feature with
     :func:`plate_shape`) with FEM's own objects: a CalculiX (ccxtools)
-    solver, steel, ElementGeometry2D ``thickness``, a fixed constraint on the
-    left edge and a force on the right edge; ``mesh_obj`` (a FEM mesh
+    solver, steel, ElementGeometry2D ``thickness``, displacement constraints
+    (see the module docstring) and a force on the right edge; ``mesh_obj`` (a FEM mesh
     object, e.g. from :func:`sizingwb.app.femmesh.make_fem_mesh`) is added
     unless already a member.  Returns (analysis, solver)."""
     fem.fem_module_path()
@@ -98,9 +100,11 @@ def make_analysis(doc, part, mesh_obj, thickness=T, name="Analysis"):
                     "Density": "7900 kg/m^3"}
     an.addObject(mat)
     an.addObject(ObjectsFem.makeElementGeometry2D(doc, thickness, "Thickness"))
-    fix = ObjectsFem.makeConstraintFixed(doc, "Fixed")
-    fix.References = [(part, "Edge%d" % edges["left"])]
-    an.addObject(fix)
+    corner = [i + 1 for i, v in enumerate(part.Shape.Vertexes) if v.Point.Length < 1e-9][0]
+    for cname, ref, dofs in (("HoldX", "Edge%d" % edges["left"], "xz"),
+                             ("HoldZ", "Edge%d" % edges["right"], "z"),
+                             ("HoldY", "Vertex%d" % corner, "y")):
+        an.addObject(_held(ObjectsFem.makeConstraintDisplacement(doc, cname), part, ref, dofs))
     force = ObjectsFem.makeConstraintForce(doc, "Pull")
     force.References = [(part, "Edge%d" % edges["right"])]
     force.Force = GROSS_STRESS * W * thickness
@@ -113,6 +117,18 @@ def make_analysis(doc, part, mesh_obj, thickness=T, name="Analysis"):
         an.addObject(mesh_obj)
     doc.recompute()
     return an, solver
+
+
+def _held(c, part, ref, dofs):
+    """Constraint ``c`` holding the displacement components ``dofs`` at 0:
+    ``xFree = False`` with a zero displacement (FreeCAD 0.20 and 1.0;
+    0.20's ``xFix`` too where it exists)."""
+    c.References = [(part, ref)]
+    for d in dofs:
+        setattr(c, d + "Free", False)
+        if hasattr(c, d + "Fix"):
+            setattr(c, d + "Fix", True)
+    return c
 
 
 def run_ccx(analysis, solver, workdir):
