@@ -7,7 +7,7 @@ CalculiX through FreeCAD FEM's own objects.  Error = |Kt_net - 2.512| /
 
 * uniform sizes h (the whole plate at h);
 * graded sizing: a boundary layer on the hole's edge, first size h0,
-  growth 1.3, up to the global size 10 mm.
+  growth 1.3, up to the global size 20 mm.
 
 For each, the FEM node count needed to reach 2 % (interpolated in log-log
 between the two runs around 2 %) and the ratio; the plot of error against
@@ -29,11 +29,11 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import _common  # noqa: E402
 
-UNIFORM = (8.0, 6.0, 4.0, 3.0, 2.5, 2.0, 1.6, 1.3)
-GRADED = (4.0, 3.0, 2.0, 1.5, 1.0, 0.7, 0.5)
+UNIFORM = (10.0, 8.0, 6.0, 5.0, 4.0, 3.0, 2.5, 2.0, 1.6)
+GRADED = (8.0, 6.0, 4.0, 3.0, 2.0, 1.5, 1.0, 0.7)
 QUICK_UNIFORM = (6.0, 3.0, 2.0)
 QUICK_GRADED = (2.0, 1.0, 0.5)
-GLOBAL = 10.0
+GLOBAL = 20.0
 TARGET = 0.02
 
 
