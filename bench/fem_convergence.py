@@ -59,19 +59,21 @@ def run(kind, h, order=2):
 
 
 def nodes_at(rows, target=TARGET):
-    """FEM nodes at which the error first falls to ``target``: log-log
-    interpolation between the last run above and the first at or below it
-    (rows sorted by node count); None when never reached."""
+    """FEM nodes from which on every run is within ``target``: log-log
+    interpolation between the last run above it and the next run (rows
+    sorted by node count); None when the finest run is above it."""
     rows = sorted(rows, key=lambda r: r["fem_nodes"])
-    for a, b in zip(rows, rows[1:]):
-        if a["error"] > target >= b["error"]:
-            la, lb = math.log(a["error"]), math.log(b["error"])
-            s = (math.log(target) - la) / (lb - la)
-            return math.exp(math.log(a["fem_nodes"]) + s * (math.log(b["fem_nodes"])
-                                                            - math.log(a["fem_nodes"])))
-    if rows and rows[0]["error"] <= target:
-        return float(rows[0]["fem_nodes"])
-    return None
+    above = [i for i, r in enumerate(rows) if r["error"] > target]
+    if not above:
+        return float(rows[0]["fem_nodes"]) if rows else None
+    i = above[-1]
+    if i == len(rows) - 1:
+        return None
+    a, b = rows[i], rows[i + 1]
+    la, lb = math.log(a["error"]), math.log(b["error"])
+    s = (math.log(target) - la) / (lb - la)
+    return math.exp(math.log(a["fem_nodes"])
+                    + s * (math.log(b["fem_nodes"]) - math.log(a["fem_nodes"])))
 
 
 def plot(rows, path, n_uniform, n_graded):
