@@ -106,8 +106,10 @@ class SizingFemMeshProxy(_Proxy):
         if not is_mesh(mesh_obj):
             raise TypeError("%s: %s is not a SizingMesh" % (obj.Label, mesh_obj.Label))
         if getattr(mesh_obj.Proxy, "stale", False):
-            raise ValueError("%s: %s is stale (its last build was cancelled): recompute it "
-                             "first" % (obj.Label, mesh_obj.Label))
+            # like a cancelled build: keep the previous FEM mesh, rebuild
+            # on the next recompute (see objects._Proxy._run)
+            raise api.BuildCancelled("%s is stale (its last build was cancelled): recompute "
+                                     "it first" % mesh_obj.Label)
         if not mesh_obj.isValid():
             raise ValueError("%s: %s failed (%s): fix it first"
                              % (obj.Label, mesh_obj.Label, mesh_obj.getStatusString()))
@@ -163,12 +165,21 @@ def make_fem_mesh(mesh_obj, order=2, analysis=None, name="SizingFemMesh"):
     ``analysis`` (a ``Fem::FemAnalysis``), or the active analysis in the
     GUI when there is one.  One undo transaction; raises (FemUnavailable
     without FreeCAD's FEM module, ValueError / TypeError for a bad mesh
-    link or order) and then adds nothing."""
+    link or order, a SizingMesh that failed or is stale) and then adds
+    nothing."""
     if not is_mesh(mesh_obj):
         raise TypeError("%r is not a SizingMesh" % (getattr(mesh_obj, "Label", mesh_obj),))
     if order not in (1, 2) or isinstance(order, bool):
         raise ValueError("order must be 1 or 2, got %r" % (order,))
     fem.import_fem()
+    failed = [o for o in [mesh_obj] + list(mesh_obj.OutListRecursive)
+              if hasattr(o, "isValid") and not o.isValid()]
+    if failed:
+        raise ValueError("%s cannot be made into a FEM mesh: %s failed (%s)"
+                         % (mesh_obj.Label, failed[0].Label, failed[0].getStatusString()))
+    if getattr(mesh_obj.Proxy, "stale", False):
+        raise ValueError("%s is stale (its last build was cancelled): recompute it first"
+                         % mesh_obj.Label)
     if analysis is None:
         analysis = _active_analysis()
     elif not (hasattr(analysis, "isDerivedFrom") and analysis.isDerivedFrom("Fem::FemAnalysis")):
