@@ -82,17 +82,18 @@ def plate_field(shape, size, hole_size=None, graded="layer", layers=None, growth
     return field.build()
 
 
-def make_analysis(doc, part, mesh_obj, thickness=T, name="Analysis"):
+def make_analysis(doc, part, mesh_obj, thickness=T, name="Analysis", analysis=None):
     """A FEM analysis in ``doc`` on the plate ``part`` (a Part::Feature with
     :func:`plate_shape`) with FEM's own objects: a CalculiX (ccxtools)
     solver, steel, ElementGeometry2D ``thickness``, displacement constraints
     (see the module docstring) and a force on the right edge; ``mesh_obj`` (a FEM mesh
     object, e.g. from :func:`sizingwb.app.femmesh.make_fem_mesh`) is added
-    unless already a member.  Returns (analysis, solver)."""
+    unless already a member.  The objects go into ``analysis`` when given,
+    else into a new one named ``name``.  Returns (analysis, solver)."""
     fem.fem_module_path()
     import ObjectsFem
     edges = plate_edges(part.Shape)
-    an = ObjectsFem.makeAnalysis(doc, name)
+    an = analysis if analysis is not None else ObjectsFem.makeAnalysis(doc, name)
     solver = ObjectsFem.makeSolverCalculixCcxTools(doc)
     an.addObject(solver)
     mat = ObjectsFem.makeMaterialSolid(doc, "Steel")

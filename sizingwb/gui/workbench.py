@@ -17,13 +17,13 @@ import FreeCAD
 import FreeCADGui
 
 #: Command names shown in the "Sizing" toolbar and menu, in this order
-#: (registered by :mod:`sizingwb.gui.commands`).
+#: (registered by :mod:`sizingwb.gui.commands` and :mod:`sizingwb.gui.fem_commands`).
 COMMANDS = ("Sizing_Field", "Sizing_BoundaryLayer", "Sizing_Mesh", "Sizing_Overlay",
-            "Sizing_Quality")
+            "Sizing_Quality", "Sizing_FemMesh")
 
 #: Modules that register the commands above when imported (absent ones are
 #: skipped, so the workbench loads before they are written).
-COMMAND_MODULES = ("sizingwb.gui.commands",)
+COMMAND_MODULES = ("sizingwb.gui.commands", "sizingwb.gui.fem_commands")
 
 TOOLBAR_NAME = "Sizing"
 MENU_NAME = "&Sizing"
