@@ -134,7 +134,7 @@ def main(argv=None):
     if not args.quick:
         with open(args.md, "w") as f:
             f.write("# Plate with a hole: graded vs uniform sizing (S6, CalculiX)\n\n")
-            f.write("`/usr/bin/python3 bench/fem_convergence.py`; %s\n\n" % _common.machine())
+            f.write("`/usr/bin/python3 bench/fem_convergence.py`; %s\n\n" % _common.machine_info())
             f.write("| sizing | h (mm) | FEM nodes | elements | Kt_net | error vs 2.512 |\n")
             f.write("| --- | --- | --- | --- | --- | --- |\n")
             for r in rows:

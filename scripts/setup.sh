@@ -18,7 +18,8 @@ for arg in "$@"; do
     esac
 done
 
-APT_PACKAGES=(freecad python3-pytest python3-pyflakes python3-matplotlib python3-numpy xvfb xauth)
+APT_PACKAGES=(freecad python3-pytest python3-pyflakes python3-matplotlib python3-numpy xvfb xauth
+              calculix-ccx python3-meshio)
 VENV="$REPO/.venv-np2"
 SYS_PY=/usr/bin/python3
 

@@ -251,7 +251,8 @@ def run_mesh(args, out=None):
         from sizingwb import fem
 
         def write_mesh(tmp):
-            fem.write(result, tmp, order=args.order, shape=shape)
+            fem.write(result, tmp, order=args.order, shape=shape,
+                      final_name=os.path.basename(mesh_path))
     else:
         write_mesh = result.write
     _write_all([

@@ -422,12 +422,14 @@ def to_femmesh(result, order=2, shape=None, groups=True):
     return fm
 
 
-def write(result, path, order=2, shape=None):
+def write(result, path, order=2, shape=None, final_name=None):
     """Write ``result`` as a finite-element mesh by ``path``'s extension:
     ``.inp`` (CalculiX S3 / S6, an ``*ELSET`` per face and an ``*NSET`` per
     edge), ``.unv``, ``.vtu``, ``.vtk``, ``.med`` through FreeCAD's FemMesh,
     ``.msh`` (Gmsh 4.1, a physical group per face) through meshio.
-    Returns ``path``."""
+    ``final_name``: the file name ``path`` will be renamed to (a MED file
+    names its mesh after the file it is written as, and FreeCAD reads back
+    only the mesh named after the file it reads).  Returns ``path``."""
     ext = os.path.splitext(path)[1].lower()
     if ext == MSH_TYPE:
         return write_msh(result, path, order, shape)
@@ -439,6 +441,15 @@ def write(result, path, order=2, shape=None):
         # FemMesh.write leaves the groups out; writeABAQUS(..., 1, True)
         # writes the highest-dimension elements with the groups
         fm.writeABAQUS(path, 1, True)
+    elif ext == ".med" and final_name and final_name != os.path.basename(path):
+        import shutil
+        import tempfile
+        folder = tempfile.mkdtemp(prefix="sizingwb_med_")
+        try:
+            fm.write(os.path.join(folder, final_name))
+            shutil.move(os.path.join(folder, final_name), path)
+        finally:
+            shutil.rmtree(folder, ignore_errors=True)
     else:
         fm.write(path)
     if not os.path.isfile(path):
