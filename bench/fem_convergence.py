@@ -81,8 +81,9 @@ def plot(rows, path, n_uniform, n_graded):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(figsize=(6.4, 4.4), dpi=120)
+    graded = "graded: h on the hole (boundary layer, growth 1.3), 20 mm elsewhere"
     for kind, style, label in (("uniform", "o-", "uniform size h"),
-                               ("graded", "s-", "graded: boundary layer on the hole")):
+                               ("graded", "s-", graded)):
         rs = sorted((r for r in rows if r["kind"] == kind), key=lambda r: r["fem_nodes"])
         ax.loglog([r["fem_nodes"] for r in rs], [100 * r["error"] for r in rs], style,
                   label=label)

@@ -35,7 +35,8 @@ import numpy as np
 from .core import quadratic as _quad
 
 __all__ = ["FemUnavailable", "to_femmesh", "write", "quadratic_nodes", "quadratic_report",
-           "element_nodes", "sub_names", "fem_module_path", "part_link_name", "FEM_TYPES", "MSH_TYPE"]
+           "element_nodes", "sub_names", "fem_module_path", "part_link_name", "FEM_TYPES",
+           "MSH_TYPE", "edge_node_groups", "write_msh", "import_fem", "QuadraticNodes"]
 
 #: Output types FreeCAD's FemMesh writes (``.inp`` with groups).
 FEM_TYPES = (".inp", ".unv", ".vtu", ".vtk", ".med")
