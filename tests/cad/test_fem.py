@@ -190,3 +190,23 @@ def test_midside_nodes_honor_nonuniform_parametrisation(fc):
     assert ours.max() < 0.1 * plain.max()
     for k in inner[:: max(1, len(inner) // 60)]:
         assert face.distToShape(Part.Vertex(*q.points[k]))[0] < 1e-6
+
+
+@pytest.mark.parametrize("name", ["sphere", "cone", "torus", "filleted_box", "plate",
+                                  "cylinder_placed"])
+def test_poles_seams_and_placements(fc, sample_shapes, name):
+    """Spheres and cones (poles), tori (two seams), fillets, holes and a
+    placed cylinder: every midside node on the shape, shared by exactly two
+    elements of the closed mesh, no element inverted."""
+    FreeCAD, Part = fc
+    shape = sample_shapes[name]
+    res = sizingwb.mesh(sizingwb.SizingField(shape, global_size=shape.BoundBox.DiagonalLength
+                                             / 15))
+    q = fem.quadratic_nodes(res)
+    step = max(1, len(q.points) // 200)
+    assert max(shape.distToShape(Part.Vertex(*p))[0] for p in q.points[::step]) < 1e-7
+    _, el = fem.element_nodes(res, 2)
+    counts = np.bincount(el[:, 3:].ravel() - len(res.points))
+    assert counts.min() == counts.max() == 2
+    rep = fem.quadratic_report(res)
+    assert rep["scaled_jacobian"]["n_inverted"] == 0 and rep["scaled_jacobian"]["min"] > 0.2
