@@ -108,7 +108,13 @@ def make_analysis(doc, part, mesh_obj, thickness=T, name="Analysis", analysis=No
         an.addObject(_held(ObjectsFem.makeConstraintDisplacement(doc, cname), part, ref, dofs))
     force = ObjectsFem.makeConstraintForce(doc, "Pull")
     force.References = [(part, "Edge%d" % edges["right"])]
-    force.Force = GROSS_STRESS * W * thickness
+    newtons = GROSS_STRESS * W * thickness
+    if force.getTypeIdOfProperty("Force") == "App::PropertyFloat":
+        force.Force = newtons            # FreeCAD 0.20, 0.21: a float in N
+    else:
+        # 1.0: a PropertyForce, whose plain floats are in mN (kg mm / s^2)
+        import FreeCAD
+        force.Force = FreeCAD.Units.Quantity("%.17g N" % newtons)
     force.Direction = (part, ["Edge%d" % edges["bottom"]])
     doc.recompute()
     if force.DirectionVector.x < 0:
