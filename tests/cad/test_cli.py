@@ -92,7 +92,7 @@ def run_cli(args, cwd):
     (["mesh", "{box}", "--layer", "Edge1:first=0.1"], "exactly one of layers"),
     (["mesh", "{box}", "--layer", "Edge99:first=0.1,layers=2,growth=2"], "does not exist"),
     (["mesh", "{box}", "--size", "-1"], "global_size"),
-    (["mesh", "{box}", "-o", "out.vtk"], "output must end in"),
+    (["mesh", "{box}", "-o", "out.xyz"], "output must end in"),   # .vtk is an FE format now
     (["mesh", "{txt}"], "unsupported input type"),
 ])
 def test_bad_input_exits_2_and_writes_nothing(tmp_path, args, message):
