@@ -101,7 +101,7 @@ def plot(rows, path, n_uniform, n_graded):
     ax.set_xlabel("FEM nodes (corner + midside)")
     ax.set_ylabel("|Kt_net - 2.512| / 2.512 (%)")
     ax.grid(True, which="both", lw=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="lower left")
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
@@ -114,7 +114,13 @@ def main(argv=None):
                                                   "fem_convergence.png"))
     ap.add_argument("--md", default=os.path.join(_common.RESULTS_DIR, "fem_convergence.md"))
     ap.add_argument("--json")
+    ap.add_argument("--replot", metavar="JSON", help="only redraw the PNG from a --json file")
     args = ap.parse_args(argv)
+    if args.replot:
+        with open(args.replot) as f:
+            data = json.load(f)
+        plot(data["rows"], args.png, data["uniform_nodes"], data["graded_nodes"])
+        return 0
     _common.setup_paths()
     rows = []
     uniform = QUICK_UNIFORM if args.quick else UNIFORM
