@@ -179,3 +179,13 @@ result["valid"] = o.isValid()
     assert r["type"] == "Sizing::FemMesh" and r["in_analysis"] and r["valid"]
     assert r["nodes"] == first.result["nodes"]
     assert r["after"] > r["nodes"]
+
+
+def test_no_fem_module_is_a_clear_error(doc, sized, monkeypatch):
+    import sys
+    box, field, mesh = sized
+    names = [o.Name for o in doc.Objects]
+    monkeypatch.setitem(sys.modules, "Fem", None)     # "import Fem" fails
+    with pytest.raises(fem.FemUnavailable, match="FEM module is not available"):
+        make_fem_mesh(mesh)
+    assert [o.Name for o in doc.Objects] == names

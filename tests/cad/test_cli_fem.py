@@ -87,3 +87,13 @@ def test_order2_needs_a_finite_element_output(tmp_path, brep, capsys):
 def test_stl_still_works(tmp_path, brep):
     out, rep = _run(tmp_path, brep[0], "stl")
     assert open(out, "rb").read(80).startswith(b"sizingwb binary STL")
+
+
+def test_missing_writer_module_exits_2_and_writes_nothing(tmp_path, brep, capsys,
+                                                          monkeypatch):
+    import sys
+    monkeypatch.setitem(sys.modules, "meshio", None)
+    out = str(tmp_path / "part.msh")
+    assert main(["mesh", brep[0], "-o", out, "--size", "5"]) == 2
+    assert "python3-meshio" in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())
