@@ -23,8 +23,14 @@ SUITE=trixie
 # as this machine's, scripts/apt-packages.txt) plus pip and CA certificates.
 # The marker holds the list installed; a changed list is installed on the
 # next build.
+# Debian 13 has no calculix-ccx: the root gets Debian 12's ccx 2.20 and its
+# spooles library unpacked under /opt/calculix (install_ccx), with the
+# libraries they need from Debian 13.
+CCX_DEBS=(calculix-ccx libspooles2.2)
+CCX_LIBS=(libarpack2t64 libopenblas0 libgfortran5 libopenmpi40)
 mapfile -t ROOT_PACKAGES < <( { grep -v '^\s*#' "$REPO/scripts/apt-packages.txt";
-                               echo python3-pip python3-venv ca-certificates; } | tr -s ' \t' '\n' | grep . | sort -u)
+                               echo python3-pip python3-venv ca-certificates "${CCX_LIBS[@]}"; } \
+                             | tr -s ' \t' '\n' | grep . | grep -vxF "${CCX_DEBS[0]}" | sort -u)
 MARK="$ROOT/.sizingwb-packages"
 HOST_CA=/etc/ssl/certs/ca-certificates.crt
 
@@ -101,6 +107,7 @@ build() {
     in_root apt-get update
     in_root apt-get install -y --no-install-recommends "${ROOT_PACKAGES[@]}"
     in_root apt-get clean
+    install_ccx
     in_root /usr/bin/python3 - <<'EOF'
 import sys
 sys.path.append("/usr/lib/freecad-python3/lib")
@@ -110,6 +117,27 @@ print("fc1_root: FreeCAD %s, Python %s, numpy %s"
 EOF
     unmount_all
     printf '%s\n' "${ROOT_PACKAGES[*]}" > "$MARK"
+}
+
+install_ccx() {
+    # `ccx -v` prints its version and exits with 201
+    if [ -x "$ROOT/usr/local/bin/ccx" ] && { in_root ccx -v 2>&1 || true; } | grep -q "This is Version"; then
+        return 0
+    fi
+    local tmp deb
+    tmp="$(mktemp -d)"
+    log "CalculiX: Debian 12's ${CCX_DEBS[*]} unpacked under /opt/calculix"
+    (cd "$tmp" && apt-get download "${CCX_DEBS[@]}") || { rm -rf "$tmp"; return 1; }
+    for deb in "$tmp"/*.deb; do dpkg-deb -x "$deb" "$tmp/x"; done
+    rm -rf "$ROOT/opt/calculix"
+    mkdir -p "$ROOT/opt/calculix/bin" "$ROOT/opt/calculix/lib"
+    cp -a "$tmp/x/usr/bin/ccx" "$ROOT/opt/calculix/bin/"
+    cp -a "$tmp"/x/usr/lib/x86_64-linux-gnu/libspooles.so.* "$ROOT/opt/calculix/lib/"
+    printf '#!/bin/sh\nLD_LIBRARY_PATH=/opt/calculix/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH} exec /opt/calculix/bin/ccx "$@"\n' \
+        > "$ROOT/usr/local/bin/ccx"
+    chmod +x "$ROOT/usr/local/bin/ccx"
+    rm -rf "$tmp"
+    { in_root ccx -v 2>&1 || true; } | grep "This is Version"
 }
 
 # A fresh copy of the checkout (tracked and untracked files, no virtualenvs,

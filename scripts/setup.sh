@@ -34,8 +34,14 @@ as_root() {
     if [ "$(id -u)" -eq 0 ]; then "$@"; else sudo "$@"; fi
 }
 
+# A package whose program is already there counts as installed: Debian 13
+# has no calculix-ccx, and scripts/fc1_root.sh puts Debian 12's ccx into
+# the FreeCAD 1.0 root instead.
+declare -A PROGRAM_OF=([calculix-ccx]=ccx)
+
 is_installed() {
-    [ "$(dpkg-query -W -f='${Status}' "$1" 2>/dev/null || true)" = "install ok installed" ]
+    [ "$(dpkg-query -W -f='${Status}' "$1" 2>/dev/null || true)" = "install ok installed" ] \
+        || { [ -n "${PROGRAM_OF[$1]:-}" ] && command -v "${PROGRAM_OF[$1]}" >/dev/null 2>&1; }
 }
 
 apt_install_missing() {
