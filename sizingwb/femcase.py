@@ -94,7 +94,10 @@ def make_analysis(doc, part, mesh_obj, thickness=T, name="Analysis", analysis=No
     import ObjectsFem
     edges = plate_edges(part.Shape)
     an = analysis if analysis is not None else ObjectsFem.makeAnalysis(doc, name)
-    solver = ObjectsFem.makeSolverCalculixCcxTools(doc)
+    # FreeCAD 1.0 spells it CalculiX (0.20: Calculix)
+    make_solver = getattr(ObjectsFem, "makeSolverCalculiXCcxTools", None) or \
+        ObjectsFem.makeSolverCalculixCcxTools
+    solver = make_solver(doc)
     an.addObject(solver)
     mat = ObjectsFem.makeMaterialSolid(doc, "Steel")
     mat.Material = {"Name": "Steel", "YoungsModulus": "210000 MPa", "PoissonRatio": "0.30",
@@ -163,16 +166,34 @@ def run_ccx(analysis, solver, workdir):
 
 
 def kt_net(result_obj, femmesh):
-    """Peak sigma_xx over the nodes on the hole (world distance to its
-    center within 1e-6 mm of the radius) divided by the net-section stress."""
+    """Peak sigma_xx on the hole divided by the net-section stress.
+
+    The hole's nodes are those of ``femmesh`` (the input mesh) within
+    1e-6 mm of the hole's radius; their stresses are read at the result
+    mesh's nodes over them (in x, y).  FreeCAD 0.20 reports the results on
+    the input nodes; 1.0 on the shells as CalculiX expands them into solid
+    layers, numbered anew, with coordinates from the .frd file rounded to
+    five digits -- hence the match by position, within 1e-3 of the hole's
+    diameter, rather than by node number or exact radius."""
     nn = np.asarray(result_obj.NodeNumbers, dtype=int)
     sxx = np.asarray(result_obj.NodeStressXX, dtype=float)
-    p = np.array([tuple(femmesh.getNodeById(int(k))) for k in nn])
+    rmesh = getattr(getattr(result_obj, "Mesh", None), "FemMesh", None) or femmesh
+    rp = np.array([tuple(rmesh.getNodeById(int(k)))[:2] for k in nn])
+    nodes = femmesh.Nodes
+    p = np.array([tuple(v)[:2] for v in nodes.values()])
     r = np.hypot(p[:, 0] - L / 2.0, p[:, 1] - W / 2.0)
-    on = np.abs(r - D / 2.0) < 1e-6
-    if not on.any():
+    hole = p[np.abs(r - D / 2.0) < 1e-6]
+    if not len(hole):
+        raise RuntimeError("no mesh node on the hole")
+    peak = -np.inf
+    for k in range(0, len(hole), 256):
+        d = np.linalg.norm(hole[k:k + 256, None, :] - rp[None, :, :], axis=2)
+        near = d < 1e-3 * D
+        if near.any():
+            peak = max(peak, float(sxx[near.any(axis=0)].max()))
+    if not np.isfinite(peak):
         raise RuntimeError("no result node on the hole")
-    return float(sxx[on].max() / NET_STRESS)
+    return peak / NET_STRESS
 
 
 def solve_plate(result, order, workdir, shape=None, doc_name="PlateCheck"):
