@@ -74,7 +74,8 @@ class BackgroundMesh:
         self._tri = Delaunay(corners)
         self._sizes = [math.nan] * 4
         self._sources = [CORNER] * 4
-        self._corner_best = [math.inf] * 4
+        # per corner: (normalised distance, index) of its nearest sizing vertex
+        self._corner_best = [(math.inf, -1)] * 4
         self._array_cache = None
         self._gradient = None
 
@@ -115,40 +116,55 @@ class BackgroundMesh:
             raise ValueError("the background mesh has no sizing vertex yet")
 
     # ------------------------------------------------------------ vertices
-    def _update_corners(self, u, v, size):
+    def _update_corners(self, u, v, i):
+        """Vertex i at (u, v) is new: a corner it is nearer to than the
+        corner's nearest vertex so far takes vertex i's size."""
         du, dv = self._extent
         for k in range(4):
             cu, cv = self._tri._x[k], self._tri._y[k]
             d = math.hypot((u - cu) / du, (v - cv) / dv)
-            if d < self._corner_best[k]:
-                self._corner_best[k] = d
-                self._sizes[k] = size
+            if d < self._corner_best[k][0]:
+                self._corner_best[k] = (d, i)
+                self._sizes[k] = self._sizes[i]
+
+    def _changed(self):
+        self._array_cache = None
+        self._gradient = None
+
+    def _add(self, u, v, size, source, cavity=None):
+        """Insert or merge; returns (index, changed): changed is False when
+        (u, v) is an existing vertex whose size is already <= ``size``."""
+        try:
+            i = self._tri.insert(u, v, cavity=cavity)
+        except DuplicatePointError as exc:
+            i = exc.vertex
+            if i < 4:
+                raise ValueError("a sizing vertex cannot sit on a corner node")
+            if not size < self._sizes[i]:
+                return i, False
+            self._sizes[i] = size
+            # the invariant: a corner's size is its nearest vertex's
+            for k in range(4):
+                if self._corner_best[k][1] == i:
+                    self._sizes[k] = size
+            self._changed()
+            return i, True
+        self._sizes.append(size)
+        self._sources.append(str(source))
+        self._update_corners(u, v, i)
+        self._changed()
+        return i, True
 
     def add_vertex(self, u, v, size, source="boundary"):
         """Insert a sizing vertex at uv (u, v) with target ``size`` (world).
 
         Returns its index.  A vertex at exactly the same uv as an existing
-        one keeps the smaller of the two sizes and returns the existing index.
+        one keeps the smaller of the two sizes (and so do the corners whose
+        nearest vertex it is) and returns the existing index.
         """
         u, v, size = float(u), float(v), _check_size(size)
         self._check_point(u, v)
-        try:
-            i = self._tri.insert(u, v)
-        except DuplicatePointError as exc:
-            i = exc.vertex
-            if i < 4:
-                raise ValueError("a sizing vertex cannot sit on a corner node")
-            if size < self._sizes[i]:
-                self._sizes[i] = size
-                self._array_cache = None
-                self._gradient = None
-            return i
-        self._sizes.append(size)
-        self._sources.append(str(source))
-        self._update_corners(u, v, size)
-        self._array_cache = None
-        self._gradient = None
-        return i
+        return self._add(u, v, size, source)[0]
 
     def _weights_and_cavity(self, u, v, method):
         """Weights at (u, v) and, for the natural method, the cavity to reuse."""
@@ -175,6 +191,10 @@ class BackgroundMesh:
 
         True when the currently interpolated size differs from ``size`` by
         more than ``epsilon * size`` (and always while the mesh is empty).
+        The paper: the vertex "is only inserted if the interpolated element
+        size at the new vertex is different by more than a predefined
+        percentage, epsilon, from the new element size, d_i": the
+        percentage is of the new size d_i.
         """
         return self._decide(float(u), float(v), _check_size(size), epsilon)[0]
 
@@ -189,25 +209,20 @@ class BackgroundMesh:
         return abs(current - size) > epsilon * size, cav
 
     def insert_if_changes(self, u, v, size, epsilon=0.05, source="boundary"):
-        """Insert a sizing vertex only if it changes the size by > epsilon.
+        """Insert a sizing vertex only if it changes the size by > epsilon
+        (:meth:`would_change`).
 
         The cavity found for the interpolation is reused for the insertion,
-        as the paper suggests.  Returns True when the vertex was inserted.
+        as the paper suggests.  Returns True when a vertex was inserted or
+        an existing vertex at (u, v) got the smaller ``size``; False when
+        nothing changed (the test failed, or the vertex at (u, v) already
+        has a size <= ``size``).
         """
         u, v, size = float(u), float(v), _check_size(size)
         change, cav = self._decide(u, v, size, epsilon)
         if not change:
             return False
-        if cav is None:
-            self.add_vertex(u, v, size, source)
-        else:
-            self._tri.insert(u, v, cavity=cav)
-            self._sizes.append(size)
-            self._sources.append(str(source))
-            self._update_corners(u, v, size)
-            self._array_cache = None
-            self._gradient = None
-        return True
+        return self._add(u, v, size, source, cavity=cav)[1]
 
     # ------------------------------------------------------------ the sizing function
     def size_at(self, u, v, method=None):

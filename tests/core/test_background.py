@@ -61,19 +61,61 @@ def test_sizes_at_vertices_are_exact():
 
 
 def test_would_change_is_the_epsilon_test():
+    """The paper: inserted only if the interpolated size differs "by more
+    than a predefined percentage, epsilon, from the new element size d_i",
+    i.e. |d_interp - d_i| > epsilon * d_i.  The cases below sit between
+    that rule and |d_interp - d_i| > epsilon * d_interp, so they tell the
+    two apart."""
     bm = ring_mesh()
     u, v = 5.0, 3.5
     d = bm.size_at(u, v)
+    # 5.2 % of the new size but only 4.94 % of the interpolated one
+    assert bm.would_change(u, v, d / 1.052, epsilon=0.05)
+    # 5.05 % of the interpolated size but only 4.81 % of the new one
+    assert not bm.would_change(u, v, d * 1.0505, epsilon=0.05)
     assert not bm.would_change(u, v, d * 1.04, epsilon=0.05)
-    assert bm.would_change(u, v, d * 1.2, epsilon=0.05)
     assert bm.would_change(u, v, d * 0.8, epsilon=0.05)
     n = len(bm)
-    assert not bm.insert_if_changes(u, v, d * 1.01, epsilon=0.05, source="test")
+    assert not bm.insert_if_changes(u, v, d * 1.0505, epsilon=0.05, source="test")
     assert len(bm) == n
-    assert bm.insert_if_changes(u, v, d * 0.5, epsilon=0.05, source="test")
+    assert bm.insert_if_changes(u, v, d / 1.052, epsilon=0.05, source="test")
     assert len(bm) == n + 1
-    assert bm.size_at(u, v) == pytest.approx(d * 0.5)
+    assert bm.size_at(u, v) == pytest.approx(d / 1.052)
     assert bm.sources[-1] == "test"
+
+
+def test_insert_if_changes_is_false_when_nothing_changes():
+    """A proposal on an existing vertex that asks for a larger size passes
+    the epsilon test but changes nothing (the smaller size is kept)."""
+    bm = ring_mesh()
+    u, v = 5.0, 1.0                       # a ring vertex, size 0.1
+    before = bm.sizes.copy()
+    assert bm.would_change(u, v, 0.5, epsilon=0.05)
+    assert not bm.insert_if_changes(u, v, 0.5, epsilon=0.05, source="test")
+    np.testing.assert_array_equal(bm.sizes, before)
+    assert bm.insert_if_changes(u, v, 0.05, epsilon=0.05, source="test")
+    assert bm.size_at(u, v) == 0.05
+
+
+def test_corner_sizes_follow_a_duplicate_insertion():
+    """The invariant "a corner's size is its nearest vertex's" holds after a
+    second vertex on an existing one lowers its size (the issue's case: the
+    corners stayed at 2.0 and size_at(0, 0) was 1.53)."""
+    bm = BackgroundMesh((0.0, 1.0, 0.0, 1.0))
+    bm.add_vertex(0.5, 0.5, 2.0)
+    bm.add_vertex(0.5, 0.5, 0.5)
+    np.testing.assert_array_equal(bm.sizes, [0.5] * 5)
+    assert bm.size_at(0.0, 0.0) == pytest.approx(0.5)
+    bm.insert_if_changes(0.5, 0.5, 0.25, epsilon=0.05)
+    np.testing.assert_array_equal(bm.sizes, [0.25] * 5)
+    # with more vertices: each corner keeps its own nearest vertex's size
+    bm.add_vertex(0.1, 0.1, 1.0)
+    bm.add_vertex(0.1, 0.1, 0.75)
+    pts, sizes = bm.points, bm.sizes
+    for k in range(4):
+        nearest = np.argmin(np.linalg.norm(pts[4:] - pts[k], axis=1))
+        assert sizes[k] == sizes[4 + nearest]
+    assert sizes[0] == 0.75 and sizes[2] == 0.25
 
 
 def test_insert_with_reused_cavity_equals_plain_insertion():
