@@ -27,12 +27,17 @@ parametrisation is not isotropic (sizes and distances are world lengths):
 
 Spacing ("no closer than d_global"): transition vertices are proposed at
 boundary nodes about d_t apart along the edge (world arc length), layer
-vertices about ``L_c = min(d_t, max(alpha, sqrt(beta * chi) / 2))`` apart.
-Why: the Delaunay circumcircle through two neighboring P_c (L_c apart) and a
-P_t (chi further in) dips ``L_c^2 / (4 chi)`` below the P_c row, and inside
-it the large d_t leaks into the layer; with this L_c the leak stays within
-the outer sixteenth of the layer (the paper: "for very large transitions ...
-it may be necessary to insert P_c at closer intervals").  The background mesh
+vertices about ``L_c = min(d_t, max(alpha, sqrt(beta * max(chi, beta)) / 2))``
+apart.  Why: the Delaunay circumcircle through two neighboring P_c (L_c
+apart) and a P_t (chi further in) dips ``L_c^2 / (4 chi)`` below the P_c
+row, and inside it the large d_t leaks into the layer; with
+``L_c = sqrt(beta chi) / 2`` (chi >= beta) the leak stays within the outer
+sixteenth of the layer (the paper: "for very large transitions ... it may
+be necessary to insert P_c at closer intervals").  A short transition
+(chi < beta) keeps ``L_c = beta / 2``: there d_t is close to the layer's
+outer size (chi = (d_t - alpha) / (growth - 1)), so what leaks differs
+little from the layer's own sizes, and sqrt(beta chi) / 2 would only
+multiply the P_c rows.  The background mesh
 is Delaunay in uv, so where the parametrisation squeezes the boundary's
 direction relative to the normal one (ratio q < 1 of world per uv length),
 the leak grows by 1/q^2: both spacings shrink by q.  ``every_node=True``
