@@ -321,12 +321,12 @@ def add_curvature_vertices(background, surface, phi, bounds=None, inside=None,
     good = np.isfinite(size) & (size > 0)
     idx, uv, size, before, target = (idx[good], uv[good], size[good], before[good],
                                      target[good])
+    # every leaf is judged, also where curvature does not bind (its proposal
+    # is then the size before): a smaller curvature size inserted nearby
+    # has spread over it, and the filter puts the size before back where
+    # it is now more than epsilon off (the paper's rule; skipping such
+    # leaves left sizes 10 % off d_before in the flat part of Figure 9)
     rank = np.argsort(size, kind="stable")
-    # a leaf where curvature does not bind (its target >= the size before) would
-    # only restate the pre-curvature size: it is not tried.  Deciding this
-    # batched spares the scalar epsilon test, whose cavities are huge in a
-    # boundary-only background mesh.
-    rank = rank[target[rank] < before[rank]]
     mask = np.zeros(len(plan.centroid), dtype=bool)
     for i in rank:
         mask[idx[i]] = background.insert_if_changes(uv[i, 0], uv[i, 1], size[i],

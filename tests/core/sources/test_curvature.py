@@ -186,17 +186,100 @@ def test_inside_mask_trims_the_candidates():
 
 
 def test_candidate_size_is_min_of_d_phi_and_the_size_before():
-    """A boundary smaller than d_phi: candidates keep the size from before
-    (no vertex needed), nothing larger is ever inserted."""
+    """A boundary smaller than the curvature target: every candidate keeps
+    the size from before, nothing larger than TARGET_FRACTION * d_phi or
+    than the size before is proposed, and the epsilon filter (not a skip:
+    every leaf is tried) inserts nothing, since the proposals restate the
+    current sizing function."""
     bounds = (0.0, 2.5, -1.0, 1.0)
-    target = 2.0 * 2.0 * math.sin(math.radians(5.0))
-    small = 0.5 * target
+    d_phi = 2.0 * 2.0 * math.sin(math.radians(5.0))
+    small = 0.5 * TARGET_FRACTION * d_phi
     bg = background_with_boundary(bounds, small)
     rep = add_curvature_vertices(bg, ss.sphere(2.0), 10.0)
     ok = rep.plan.inside
-    assert np.all(rep.size[ok] <= rep.plan.d_phi[ok] + 1e-12)
-    assert np.allclose(rep.size[ok], small)
+    assert ok.sum() > 20
+    assert np.allclose(rep.plan.d_phi[ok], d_phi, rtol=0.02)
+    assert np.all(rep.size[ok] <= TARGET_FRACTION * rep.plan.d_phi[ok] * (1 + 1e-12))
+    assert np.allclose(rep.size[ok], small, rtol=1e-12)
     assert rep.inserted == 0
+    np.testing.assert_allclose(bg.sizes_at(interior_probes(bounds)), small, rtol=1e-12)
+
+
+def _figure9(epsilon):
+    from sizingwb.core.sources.examples import figure9_background
+    return figure9_background(phi_deg=15.0, max_depth=4, epsilon=epsilon,
+                              return_report=True)
+
+
+def _replay(bg, rep, epsilon):
+    """The paper's filter, replayed independently of add_curvature_vertices:
+    from the background mesh before curvature, every leaf inside proposes
+    its reported size, in increasing size, and goes in when would_change
+    says so (plain add_vertex, no reused cavity).  Returns the mask of
+    inserted leaves and the replayed mesh."""
+    ref = BackgroundMesh(bg.bounds)
+    keep = bg.sources[4:] != "curvature"
+    for (u, v), s in zip(bg.points[4:][keep], bg.sizes[4:][keep]):
+        ref.add_vertex(u, v, s)
+    ids = np.nonzero(rep.plan.inside & np.isfinite(rep.size))[0]
+    ids = ids[np.argsort(rep.size[ids], kind="stable")]
+    mask = np.zeros(len(rep.plan.centroid), dtype=bool)
+    for i in ids:
+        u, v = rep.plan.centroid[i]
+        if ref.would_change(u, v, rep.size[i], epsilon):
+            ref.add_vertex(u, v, rep.size[i], source="curvature")
+            mask[i] = True
+    return mask, ref
+
+
+@pytest.mark.parametrize("epsilon", [0.05, 0.0])
+def test_every_leaf_is_judged_by_the_epsilon_filter(epsilon):
+    """Paper: every quadtree leaf proposes min(d_phi, d_before) at its
+    centroid and goes in when it changes the local size by more than
+    epsilon, also the leaves where curvature does not bind (their proposal
+    is d_before: they put back the size a smaller neighbor spread over
+    them).  Figure 9 bump, phi = 15 degrees, max depth 4: 206 of 582 leaves
+    do not bind."""
+    bg, rep = _figure9(epsilon)
+    p = rep.plan
+    before = BackgroundMesh(bg.bounds)
+    keep = bg.sources[4:] != "curvature"
+    for (u, v), s in zip(bg.points[4:][keep], bg.sizes[4:][keep]):
+        before.add_vertex(u, v, s)
+    d_before = before.sizes_at(p.centroid)
+    free = p.inside & (TARGET_FRACTION * p.d_phi >= d_before)
+    assert free.sum() > 100
+    np.testing.assert_allclose(rep.size[free], d_before[free], rtol=1e-12)
+    # some leaves that do not bind went in (restoring d_before)
+    assert (rep.inserted_mask & free).sum() > 0
+    mask, ref = _replay(bg, rep, epsilon)
+    np.testing.assert_array_equal(rep.inserted_mask, mask)
+    q = np.random.default_rng(5).random((2000, 2))
+    np.testing.assert_allclose(bg.sizes_at(q), ref.sizes_at(q), rtol=1e-9)
+    # the flat part keeps its size: at nearly every free leaf the final
+    # sizing function is within epsilon (+ 2 %) of d_before (with the free
+    # leaves skipped, 73 of the 206 were more than 5 % off)
+    off = np.abs(bg.sizes_at(p.centroid[free]) / d_before[free] - 1.0) > epsilon + 0.02
+    assert off.sum() <= 0.02 * free.sum(), off.sum()
+
+
+def test_epsilon_zero_inserts_more_and_follows_the_proposals_closer():
+    """epsilon = 0 inserts every proposal that changes the size at all;
+    0.05 (the paper's) inserts fewer, and where it refused, the sizing
+    function is within 5 % of the proposal at the time it was judged."""
+    bg0, rep0 = _figure9(0.0)
+    bg5, rep5 = _figure9(0.05)
+    assert rep5.inserted < 0.8 * rep0.inserted
+    assert len(bg5) < len(bg0)
+    # both honor the curvature target where it binds (within epsilon + a
+    # margin for later, larger neighbors), the finer filter more closely
+    p = rep0.plan
+    bind = p.inside & (rep0.size < TARGET_FRACTION * p.d_phi * (1 + 1e-12)) \
+        & np.isfinite(rep0.size)
+    e0 = np.abs(bg0.sizes_at(p.centroid[bind]) / rep0.size[bind] - 1.0)
+    e5 = np.abs(bg5.sizes_at(p.centroid[bind]) / rep5.size[bind] - 1.0)
+    assert np.median(e0) < np.median(e5)
+    assert np.median(e5) <= 0.05
 
 
 def test_no_size_below_min_size_at_a_cone_apex():
