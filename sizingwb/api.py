@@ -32,7 +32,7 @@ import numpy as np
 from .core.background import METHODS, BackgroundMesh
 from .core.delaunay import spatial_order
 from .core.sources.boundary_layer import BoundaryLayer, LayerEdge, add_boundary_layers
-from .core.sources.curvature import add_curvature_vertices
+from .core.sources.curvature import add_curvature_vertices, check_quadtree_grid
 from . import mesher as _mesher
 from .mesher import MeshResult
 
@@ -194,8 +194,8 @@ class SizingField:
         interpolated size by more than this fraction (paper: 5 %).
     interpolation : {"natural", "linear"}
     quadtree_grid : (N, M) or None
-        Root grid of the curvature quadtree (N, M <= 10); None chooses it
-        from each face's aspect.
+        Root grid of the curvature quadtree, 2 <= N, M <= 10 (checked
+        here); None chooses it from each face's aspect.
     """
 
     def __init__(self, shape_or_faces, global_size=5.0, min_size=None,
@@ -226,12 +226,7 @@ class SizingField:
         if interpolation not in METHODS:
             raise ValueError("interpolation must be one of %s, got %r" % (METHODS, interpolation))
         self.interpolation = interpolation
-        if quadtree_grid is not None:
-            n, m = (int(k) for k in quadtree_grid)
-            if not (1 <= n <= 10 and 1 <= m <= 10):
-                raise ValueError("quadtree_grid must be (N, M) with 1 <= N, M <= 10")
-            quadtree_grid = (n, m)
-        self.quadtree_grid = quadtree_grid
+        self.quadtree_grid = check_quadtree_grid(quadtree_grid)
         named = faces_from_selection(shape_or_faces)
         self.face_names = [n for n, _ in named]
         self.input_faces = [f for _, f in named]

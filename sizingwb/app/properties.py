@@ -39,7 +39,7 @@ FIELD_PROPERTIES = (
     ("App::PropertyAngle", "MaxSpanningAngle", "Curvature",
      "phi: the largest angle (degrees, 0 < phi < 180) an element may span on a curved surface"),
     ("App::PropertyIntegerList", "QuadtreeGrid", "Curvature",
-     "Root grid [N, M] (1..10) of the curvature quadtree in each face's uv; [0, 0] = automatic"),
+     "Root grid [N, M] (2..10) of the curvature quadtree in each face's uv; [0, 0] = automatic"),
     ("App::PropertyLinkList", "Layers", "Boundary layers",
      "BoundaryLayer objects of this field"),
     ("App::PropertyInteger", "FaceCount", "Result", "Number of faces in the field"),

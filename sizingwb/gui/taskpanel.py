@@ -15,6 +15,7 @@ import FreeCAD
 import FreeCADGui
 from PySide import QtCore, QtGui
 
+from ..core.sources.curvature import MAX_GRID, MIN_GRID
 from .progress import Progress, busy
 
 __all__ = ["SizingFieldTaskPanel", "PREVIEW_DELAY_MS", "PARAMETERS"]
@@ -51,6 +52,13 @@ def write_parameters(obj, values):
             changed.append(name)
     return changed
 
+
+
+def _grid_value(spin_box):
+    """A quadtree spin box's value as the QuadtreeGrid property stores it
+    (0 for "auto")."""
+    n = spin_box.value()
+    return n if n >= MIN_GRID else 0
 
 class SizingFieldTaskPanel:
     """FreeCAD task panel (``form``, ``accept``, ``reject``) for one field.
@@ -135,9 +143,12 @@ class SizingFieldTaskPanel:
         for k, name in enumerate(("QuadtreeN", "QuadtreeM")):
             sb = QtGui.QSpinBox()
             sb.setObjectName(name)
-            sb.setRange(0, 10)
-            sb.setToolTip("Root grid of the curvature quadtree (%s); 0 0 = automatic"
-                          % ("N", "M")[k])
+            # the API's rule (check_quadtree_grid): MIN_GRID..MAX_GRID, or
+            # "auto" (the value below MIN_GRID, stored as 0) for both
+            sb.setRange(MIN_GRID - 1, MAX_GRID)
+            sb.setSpecialValueText("auto")
+            sb.setToolTip("Root grid of the curvature quadtree (%s, %d to %d points); "
+                          "auto auto = chosen per face" % (("N", "M")[k], MIN_GRID, MAX_GRID))
             w[name] = sb
             row.addWidget(sb)
         layout.addRow("Quadtree grid", row)
@@ -158,8 +169,8 @@ class SizingFieldTaskPanel:
         i = w["Interpolation"].findText(v["Interpolation"])
         w["Interpolation"].setCurrentIndex(max(i, 0))
         grid = (list(v["QuadtreeGrid"]) + [0, 0])[:2]
-        w["QuadtreeN"].setValue(grid[0])
-        w["QuadtreeM"].setValue(grid[1])
+        for name, n in zip(("QuadtreeN", "QuadtreeM"), grid):
+            w[name].setValue(n if n >= MIN_GRID else MIN_GRID - 1)
         w["MaxSpanningAngle"].setEnabled(v["UseCurvature"])
 
     def _connect(self):
@@ -179,7 +190,7 @@ class SizingFieldTaskPanel:
                 "MaxSpanningAngle": w["MaxSpanningAngle"].value(),
                 "Epsilon": w["Epsilon"].value(),
                 "Interpolation": w["Interpolation"].currentText(),
-                "QuadtreeGrid": [w["QuadtreeN"].value(), w["QuadtreeM"].value()]}
+                "QuadtreeGrid": [_grid_value(w["QuadtreeN"]), _grid_value(w["QuadtreeM"])]}
 
     # ------------------------------------------------------------ preview
     def _changed(self, *args):

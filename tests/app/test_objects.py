@@ -131,6 +131,7 @@ def test_curvature_switch(doc):
     ({"MinSize": 8.0}, "min_size"),
     ({"UseCurvature": True, "MaxSpanningAngle": 0.0}, "max_spanning_angle"),
     ({"QuadtreeGrid": [0, 12]}, "quadtree_grid"),
+    ({"QuadtreeGrid": [1, 5]}, "2 <= N, M <= 10"),
 ])
 def test_bad_property_keeps_previous_result(doc, edit, words):
     box = box_of(doc)

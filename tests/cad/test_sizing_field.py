@@ -190,6 +190,18 @@ def test_bad_selections_and_parameters():
         sizingwb.SizingField(box, global_size=1.0, epsilon=1.5)
     with pytest.raises(ValueError, match="interpolation"):
         sizingwb.SizingField(box, global_size=1.0, interpolation="cubic")
+    # the quadtree grid is checked at construction, by the curvature
+    # quadtree's own rule (not first in build())
+    for bad in ((1, 5), (5, 1), (11, 3), (0, 0), (2.5, 3)):
+        with pytest.raises(ValueError, match="2 <= N, M <= 10"):
+            sizingwb.SizingField(box, global_size=1.0, quadtree_grid=bad)
+    with pytest.raises(TypeError, match="quadtree_grid"):
+        sizingwb.SizingField(box, global_size=1.0, quadtree_grid="ab")
+    ok = sizingwb.SizingField(box.Faces[0], global_size=3.0, max_spanning_angle=20,
+                              quadtree_grid=(2, 10))
+    assert ok.quadtree_grid == (2, 10)
+    ok.build()
+    assert ok.face(0).curvature_report.plan.grid == (2, 10)
     field = sizingwb.SizingField(box.Faces[0], global_size=1.0)
     other = [e for e in box.Edges if not any(e.isSame(f) for f in box.Faces[0].Edges)][0]
     with pytest.raises(ValueError, match="not on the selected faces"):

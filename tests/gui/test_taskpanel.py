@@ -80,6 +80,21 @@ result["after_ok"] = {"GlobalSize": float(field.GlobalSize), "dmax": vp.info["dm
                       "open": bool(Gui.Control.activeDialog()), "valid": field.isValid(),
                       "touched": "Touched" in field.State}
 result["undo"] = list(doc.UndoNames)
+
+# the quadtree grid spin boxes: what each value they can show becomes
+panel = open_panel()
+grid = {}
+for name in ("QuadtreeN", "QuadtreeM"):
+    sb = panel.widgets[name]
+    shown = {}
+    for n in range(sb.minimum(), sb.maximum() + 1):
+        sb.setValue(n)
+        shown[n] = [sb.text(), panel.values()["QuadtreeGrid"]]
+    grid[name] = {"min": sb.minimum(), "max": sb.maximum(), "shown": shown}
+result["grid"] = grid
+click(QtGui.QDialogButtonBox.Cancel)
+wait(0.3)
+result["grid_after_cancel"] = list(field.QuadtreeGrid)
 result["boxes"] = boxes
 '''
 
@@ -109,4 +124,22 @@ def test_taskpanel_cancel_restores_and_ok_keeps(run_freecad, fc_user_home, repo_
     assert k["dmax"] == pytest.approx(r["old_dmax"] / 2, rel=1e-6)   # flat faces: no curvature
     assert not k["open"] and k["valid"] and not k["touched"]
     assert r["undo"] and r["undo"][0].startswith("Edit"), r["undo"]
+    # the spin boxes follow the API's one rule: every number they show is
+    # accepted by check_quadtree_grid, "auto" (their minimum) is stored as 0
+    from sizingwb.core.sources.curvature import check_quadtree_grid
+    for k, name in enumerate(("QuadtreeN", "QuadtreeM")):
+        g = r["grid"][name]
+        auto = g["min"]
+        for n, (text, stored) in g["shown"].items():
+            n = int(n)
+            if n == auto:
+                assert text == "auto" and stored[k] == 0
+            else:
+                assert stored[k] == n
+                assert check_quadtree_grid((n, n)) == (n, n)
+        # the value below "auto" and above the maximum are what the rule refuses
+        for bad in (auto, g["max"] + 1):
+            with pytest.raises(ValueError):
+                check_quadtree_grid((bad, 5))
+    assert r["grid_after_cancel"] == [0, 0]
     assert r["boxes"] == []

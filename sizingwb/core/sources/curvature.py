@@ -57,11 +57,13 @@ from ._geometry import as_surface, check_epsilon
 
 __all__ = ["CurvaturePlan", "CurvatureReport", "spanning_angle_size",
            "radius_from_normals", "grid_shape", "plan_curvature",
-           "add_curvature_vertices", "curvature_target", "CURVATURE", "MAX_GRID",
-           "TARGET_FRACTION"]
+           "add_curvature_vertices", "curvature_target", "check_quadtree_grid",
+           "CURVATURE", "MIN_GRID", "MAX_GRID", "TARGET_FRACTION"]
 
 CURVATURE = "curvature"
-MAX_GRID = 10
+#: Root grid points of the quadtree along u and along v (the paper: "a
+#: maximum value for N or M defined as 10"; two points make one cell).
+MIN_GRID, MAX_GRID = 2, 10
 #: Target size over the maximum size d_phi of eq. 8 (see the module text).
 TARGET_FRACTION = 0.8
 _PAIRS = ((0, 1), (1, 2), (2, 3), (3, 0), (0, 2), (1, 3))
@@ -77,6 +79,24 @@ def _check_phi(phi):
         raise ValueError("phi (maximum spanning angle) must be in (0, 180) degrees, got %r"
                          % (phi,))
     return math.radians(p)
+
+
+def check_quadtree_grid(grid, what="quadtree_grid"):
+    """``grid`` as ``(N, M)`` whole numbers with MIN_GRID <= N, M <= MAX_GRID
+    (2 and 10), or None for None (the grid chosen per face by
+    :func:`grid_shape`); ValueError / TypeError otherwise.  The one rule of
+    the API, the document objects and the task panel."""
+    if grid is None:
+        return None
+    try:
+        vals = [float(k) for k in grid]
+    except (TypeError, ValueError):
+        raise TypeError("%s must be (N, M), two whole numbers, got %r" % (what, grid))
+    if len(vals) != 2 or not all(math.isfinite(k) and k == int(k) for k in vals) or not all(
+            MIN_GRID <= k <= MAX_GRID for k in vals):
+        raise ValueError("%s must be (N, M) with %d <= N, M <= %d, got %r"
+                         % (what, MIN_GRID, MAX_GRID, grid))
+    return int(vals[0]), int(vals[1])
 
 
 def spanning_angle_size(r_c, phi):
@@ -227,10 +247,7 @@ def plan_curvature(surface, bounds, phi, inside=None, min_size=0.0, max_depth=6,
     if grid is None:
         nu, nv = grid_shape(surface, bounds)
     else:
-        nu, nv = (int(g) for g in grid)
-        if not (2 <= nu <= MAX_GRID and 2 <= nv <= MAX_GRID):
-            raise ValueError("grid must be (N, M) with 2 <= N, M <= %d, got %r"
-                             % (MAX_GRID, grid))
+        nu, nv = check_quadtree_grid(grid, "grid")
     scale = 1 << max_depth
     step = np.array([(umax - umin) / ((nu - 1) * scale), (vmax - vmin) / ((nv - 1) * scale)])
     width = (nv - 1) * scale + 1
