@@ -33,6 +33,7 @@ from .core.background import METHODS, BackgroundMesh
 from .core.delaunay import spatial_order
 from .core.sources.boundary_layer import BoundaryLayer, LayerEdge, add_boundary_layers
 from .core.sources.curvature import add_curvature_vertices, check_quadtree_grid
+from .errors import BuildCancelled, SizingError
 from . import mesher as _mesher
 from .mesher import MeshResult
 
@@ -41,14 +42,6 @@ __all__ = ["SizingField", "FaceSizing", "SizingError", "BuildCancelled",
 
 #: Refuse to discretise more edge nodes than this (an absurd size, not a mesh).
 MAX_EDGE_NODES = 2_000_000
-
-
-class SizingError(ValueError):
-    """The sizing field cannot be built from the given input."""
-
-
-class BuildCancelled(RuntimeError):
-    """The build was cancelled through the ``cancel`` callback."""
 
 
 def _length(value, what, allow_none=False):
@@ -372,6 +365,13 @@ class SizingField:
     def failed(self):
         """[(face name, reason)] of the faces that were skipped."""
         return [(fs.name, fs.error) for fs in self.faces if not fs.ok]
+
+    def failures_message(self):
+        """The skipped faces as one line, ``"name: reason; ..."`` (the name
+        not repeated when the reason already gives it); "" when none.  The
+        one wording of the command line's and the mesher's errors."""
+        return "; ".join(why if name in why else "%s: %s" % (name, why)
+                         for name, why in self.failed)
 
     def summary(self):
         """A dict of counts and timings, for reports."""

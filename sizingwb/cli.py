@@ -216,9 +216,7 @@ def run_mesh(args, out=None):
     if field.failed and not args.skip_broken:
         raise CliError("%d of %d faces cannot be meshed, nothing written: %s "
                        "(--skip-broken meshes the others)"
-                       % (len(field.failed), len(field.faces), _failures(field)))
-    if len(field.failed) == len(field.faces):
-        raise CliError("no face can be meshed, nothing written: %s" % _failures(field))
+                       % (len(field.failed), len(field.faces), field.failures_message()))
     for fname, why in field.failed:
         print("  skipped %s: %s" % (fname, why), file=out)
     result = sizingwb.mesh(field, progress=progress("meshing"))
@@ -252,12 +250,6 @@ def run_mesh(args, out=None):
     print("  wrote %s, %s, %s (%.1f s)" % (mesh_path, report_path, png_path, rep["time_s"]),
           file=out)
     return rep
-
-
-def _failures(field):
-    """'name: why; ...' for the faces the field could not build."""
-    return "; ".join(why if name in why else "%s: %s" % (name, why)
-                     for name, why in field.failed)
 
 
 def _jsonable(x):

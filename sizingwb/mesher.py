@@ -17,6 +17,7 @@ import numpy as np
 
 from .core import quality as q
 from .core.triangulate import Domain, triangulate
+from .errors import BuildCancelled, SizingError
 
 __all__ = ["MeshResult", "mesh", "estimate_triangles", "MAX_TRIANGLES"]
 
@@ -148,18 +149,16 @@ def mesh(field, progress=None, cancel=None, max_triangles=MAX_TRIANGLES, **optio
     """Mesh every face of a built :class:`~sizingwb.api.SizingField`.
 
     ``progress(done, total, face_name)`` after each face; ``cancel()``
-    returning True stops with :class:`~sizingwb.api.BuildCancelled`.
+    returning True stops with :class:`~sizingwb.errors.BuildCancelled`.
     Refuses (``SizingError``, with the estimated count) a sizing function
     that would need more than ``max_triangles`` triangles.  ``options`` go
     to :func:`sizingwb.core.triangulate.triangulate`.  Faces the field
     skipped are reported in ``stats["skipped"]``.
     """
-    from .api import BuildCancelled, SizingError
     if not field.faces:
         field.build(max_triangles=max_triangles)
     if all(not fs.ok for fs in field.faces):
-        raise SizingError("no face can be meshed: %s"
-                          % "; ".join("%s: %s" % fw for fw in field.failed))
+        raise SizingError("no face can be meshed: %s" % field.failures_message())
     est = estimate_triangles(field)
     if est > max_triangles:
         raise SizingError("the sizing function asks for about %.3g triangles (limit %d): "

@@ -26,7 +26,8 @@ import FreeCADGui as Gui
 
 from . import selection_check as sc
 from .progress import Progress, busy
-from .viewproviders import FIELD_DISPLAY_MODES, attach, icon
+from .icons import icon
+from .viewproviders import FIELD_DISPLAY_MODES, attach
 
 __all__ = ["COMMAND_OBJECTS", "COMMAND_NAMES", "OVERLAY_CYCLE", "report_error",
            "default_global_size", "nice_round"]

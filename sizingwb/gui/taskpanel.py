@@ -87,7 +87,7 @@ class SizingFieldTaskPanel:
         form = QtGui.QWidget()
         form.setObjectName("SizingFieldTaskPanel")
         try:
-            from .viewproviders import icon
+            from .icons import icon
             form.setWindowIcon(QtGui.QIcon(icon("Sizing_Field")))
         except Exception:
             pass

@@ -17,14 +17,13 @@ Proxies keep no state worth saving: ``dumps``/``loads`` (and
 document object made by a macro its view provider.
 """
 
-import os
-
 import numpy as np
 import FreeCAD
 from pivy import coin
 
 from ..app.persistence import StateHooks
 from . import overlay
+from .icons import icon
 from .legend import build_legend
 from .selection_check import FIELD_TYPE, LAYER_TYPE, MESH_TYPE, sizing_type
 
@@ -46,12 +45,6 @@ LAYER_EDGES_NAME = "SizingLayer_Edges"
 LEGEND_SWITCH_NAME = "SizingField_Legend"
 # Outputs that execute() sets after a (re)build: a change means a new field.
 _RESULT_PROPS = ("BuildTime", "FaceCount", "BackgroundVertices", "FailedFaces")
-
-
-def icon(name):
-    """Path of ``resources/icons/<name>.svg``."""
-    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-    return os.path.join(root, "resources", "icons", name + ".svg")
 
 
 class _Stateless(StateHooks):

@@ -11,10 +11,11 @@ every listed command that is registered into the toolbar and the menu.
 
 import importlib
 import importlib.util
-import os
 
 import FreeCAD
 import FreeCADGui
+
+from .icons import icon_path
 
 #: Command names shown in the "Sizing" toolbar and menu, in this order
 #: (registered by :mod:`sizingwb.gui.commands`).
@@ -27,12 +28,6 @@ COMMAND_MODULES = ("sizingwb.gui.commands",)
 
 TOOLBAR_NAME = "Sizing"
 MENU_NAME = "&Sizing"
-
-
-def icon_path(name="sizingwb.svg"):
-    """Absolute path of an icon in the repository's ``resources/icons``."""
-    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-    return os.path.join(root, "resources", "icons", name)
 
 
 def _import_command_modules():

@@ -315,7 +315,8 @@ def test_a_field_of_broken_faces_is_refused_by_name():
                                                  FreeCAD.Vector(1, 0, 0))))
     field = sizingwb.SizingField(broken, global_size=1.0).build()
     assert [name for name, _ in field.failed] == ["Face"]
-    with pytest.raises(ValueError, match="no face can be meshed: Face: .*loop"):
+    # the face named once (SizingField.failures_message), with the reason
+    with pytest.raises(ValueError, match="^no face can be meshed: face Face: .*loop"):
         sizingwb.mesh(field)
 
 
