@@ -200,7 +200,7 @@ def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
     front = FrontalMesher(mesh, inside, size, grid, H, poles=poles,
                           limit=limit, max_points=max_points, growth=growth,
                           refine_limit=refine_limit, final_limit=final_limit, d1=d1,
-                          seams=seams if seam_first else ())
+                          seams=seams if seam_first else (), sites=domain.size_sites)
     fstats = front.run()
     t2 = time.perf_counter()
     inside = front.inside_flags()

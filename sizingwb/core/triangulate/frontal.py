@@ -76,8 +76,11 @@ class FrontalMesher:
     def __init__(self, mesh, inside, size, grid, H, poles=(), limit=1.3,
                  min_dist=0.7, min_bnd_dist=0.55, bin_ratio=1.5,
                  max_points=None, growth=None, refine_limit=1.5,
-                 final_limit=1.3, d1=None, seams=()):
+                 final_limit=1.3, d1=None, seams=(), sites=None):
         self.m = mesh
+        self.sites = _Sites(sites) if sites is not None and len(sites) else None
+        # mesh vertex -> size of the sizing vertex inserted there (_insert_site)
+        self.site_vertex = {}
         self.H = H
         self.poles = set(poles)
         # Lineage per vertex (None without seams): 1 for the nodes of the
@@ -161,12 +164,90 @@ class FrontalMesher:
             H = self.H
             h2 = 6.0 / (1.0 / H[a] + 1.0 / H[b] + 1.0 / H[c] + 3.0 / hc)
             if ratio * h / h2 < limit:
-                self.ST[t] = DONE
-                return DONE
+                # the sampled queries may all miss a small size: a sizing
+                # vertex inside the triangle has the last word
+                hs = self._site_size(a, b, c)
+                if not ratio * h / hs >= limit:
+                    self.ST[t] = DONE
+                    return DONE
+                h2 = hs
             ratio = ratio * h / h2
             h = h2
         self.ST[t] = WAIT
         return ratio, h
+
+    def _site_size(self, a, b, c, x=None):
+        """Smallest size of the sizing vertices (``sites``) strictly inside
+        the uv triangle of vertices a, b, c (counter-clockwise; ``x`` a uv
+        point standing for c), or inf."""
+        if self.sites is None:
+            return math.inf
+        U, V = self.m.U, self.m.V
+        cu, cv = (U[c], V[c]) if x is None else x
+        h = self.sites.smallest_inside(U[a], V[a], U[b], V[b], cu, cv)
+        sv = self.site_vertex
+        if sv:
+            for w in ((a, b) if x is not None else (a, b, c)):
+                hw = sv.get(w)
+                if hw is not None and hw < h:
+                    h = hw
+        return h
+
+    def _refine_for_site(self, t, limit, world=None):
+        """Triangle t is about to be given up (its frontal point refused)
+        or the final pass found it too large, while a sizing vertex inside
+        it or at one of its vertices asks for smaller elements than the
+        sampled queries do: insert the sizing vertex itself
+        (:meth:`_insert_site`), or, once it is a mesh vertex, t's
+        circumcenter (or its longest edge's midpoint) without asking the
+        sizing function again, until the elements at the sizing vertex have
+        its size.  Returns the changed set, or None."""
+        m = self.m
+        k = 3 * t
+        a, b, c = m.T[k], m.T[k + 1], m.T[k + 2]
+        hs = self._site_size(a, b, c)
+        if hs == math.inf:
+            return None
+        ratio, h = self._ratio(t)
+        if not (ratio * h / hs > limit) or ratio == math.inf:
+            return None
+        out = self._insert_site(t)
+        if out is None:
+            out = self._refine(t, limit, (ratio * h / hs, hs), world, force=True)
+        return out
+
+    def _insert_site(self, t):
+        """Triangle t is about to be given up (its frontal point refused)
+        while a sizing vertex inside it asks for smaller elements: insert
+        the sizing vertex's own uv point, carrying its size, so that the
+        vertex sizes (``H``) of the triangles around it see it from now on.
+        Returns the changed set, or None (nothing to do, or the point is
+        refused: outside, on a boundary segment, too near a vertex)."""
+        m = self.m
+        T = m.T
+        k = 3 * t
+        a, b, c = T[k], T[k + 1], T[k + 2]
+        found = self.sites.smallest_inside(m.U[a], m.V[a], m.U[b], m.V[b], m.U[c], m.V[c],
+                                           index=True)
+        if found is None:
+            return None
+        hs, j = found
+        ratio, h = self._ratio(t)
+        if not ratio * h / hs >= self.limit:
+            return None
+        xu, xv = self.sites.u[j], self.sites.v[j]
+        s, code = m.locate(xu, xv, t, blocked=self._blocked_view())
+        if code < 0 or (code > 0 and m.C[3 * s + code - 1]):
+            return None
+        E, F, G = self.grid.at(xu, xv)
+        if self._too_close(s, xu, xv, E, F, G, hs * REFINE_NEAR / self.min_dist):
+            return None
+        if code > 0 and not self._edge_split_ok(s, code - 1, xu, xv):
+            return None
+        self.stats["sites_inserted"] = self.stats.get("sites_inserted", 0) + 1
+        out = self._insert(s, code, xu, xv, E, F, G, hs)
+        self.site_vertex[len(m.U) - 1] = hs
+        return out
 
     def _front_edge(self, t):
         """(i, late): local index of a front edge of t (a boundary segment
@@ -256,6 +337,8 @@ class FrontalMesher:
             changed = self._advance(t, i)
             if changed is None and self.refine_limit is not None:
                 changed = self._refine(t, self.refine_limit)
+            if changed is None and self.sites is not None:
+                changed = self._refine_for_site(t, self.limit)
             if changed is None:
                 self._mark_done(t)
             elif t not in changed and ST[t] == ACTIVE:
@@ -362,6 +445,11 @@ class FrontalMesher:
         h = 5.0 / (1.0 / ha + 1.0 / hb + 1.0 / hx + 2.0 / hc)
         if h > hcap:
             h = hcap
+        # a sizing vertex inside the new element bounds its size (the
+        # sampled queries above can all miss a narrow small-size region)
+        hs = self._site_size(a, b, None, x)
+        if hs < h:
+            h = hs
         if abs(h - h0) > 0.1 * h0:
             x = self._place(t, i, h)
             if x is None:
@@ -493,6 +581,7 @@ class FrontalMesher:
                 if (ST[t] != OUTSIDE and VER[t] == ver and
                         self._refine(t, limit, r, world) is not None):
                     done += 1
+            done += self._refine_sites(limit, world)
             # insertions queue their changed triangles: nothing more to run
             self.heap.clear()
             count += done
@@ -503,7 +592,38 @@ class FrontalMesher:
                 ST[t] = DONE
         return count
 
-    def _refine(self, t, limit, ratio_h=None, world=None):
+    def _refine_sites(self, limit, world=None):
+        """The final pass's check of the sizing vertices: every triangle
+        that contains one (strictly inside, or as the mesh vertex
+        :meth:`_insert_site` made of it) and is too large for its size is
+        refined (:meth:`_refine_for_site`).  Returns the number of points
+        inserted."""
+        if self.sites is None:
+            return 0
+        m = self.m
+        ST = self.ST
+        todo = set()
+        sites = self.sites
+        t = None
+        for j in range(len(sites.h)):
+            s, code = m.locate(sites.u[j], sites.v[j], t)
+            if code < 0:
+                continue
+            t = s
+            if code == 0 and ST[s] != OUTSIDE:
+                todo.add(s)
+        for v in self.site_vertex:
+            todo.update(tt for tt in m.tris_around(v) if ST[tt] != OUTSIDE)
+        done = 0
+        for t in sorted(todo):
+            if self.max_points is not None and self.stats["inserted"] >= self.max_points:
+                break
+            if t < m.ntri and ST[t] != OUTSIDE and \
+                    self._refine_for_site(t, limit, world) is not None:
+                done += 1
+        return done
+
+    def _refine(self, t, limit, ratio_h=None, world=None, force=False):
         """Fallback for a popped triangle whose frontal point was rejected:
         when it is still much too large (ratio above ``limit``), insert
         its metric circumcenter (Delaunay refinement). The circumcircle is
@@ -538,16 +658,18 @@ class FrontalMesher:
         if det != 0.0:
             xu = U[a] + (r1 * b2 - r2 * b1) / det
             xv = V[a] + (a1 * r2 - a2 * r1) / det
-            out = self._try_point(t, xu, xv, ratio, h, limit)
+            out = self._try_point(t, xu, xv, ratio, h, limit, force=force)
         if out is None:
-            out = self._split_longest(t, ratio, h, limit, world)
+            out = self._split_longest(t, ratio, h, limit, world, force=force)
         return out or None
 
-    def _try_point(self, t, xu, xv, ratio, h, limit, at=None):
+    def _try_point(self, t, xu, xv, ratio, h, limit, at=None, force=False):
         """Insert the refinement point (xu, xv) of triangle t: the changed
         set; None when the point is refused (outside, on a boundary segment,
         too near a vertex); False when t is not too large after all.
-        ``at``: (s, code) when the caller located it."""
+        ``at``: (s, code) when the caller located it.  ``force``: (ratio, h)
+        come from a sizing vertex (:meth:`_refine_for_site`): t is too
+        large whatever the sizing function says near the new point."""
         m = self.m
         if at is None:
             s, code = m.locate(xu, xv, t, blocked=self._blocked_view())
@@ -563,7 +685,9 @@ class FrontalMesher:
         T, H = m.T, self.H
         k = 3 * t
         hm = 0.5 * ((H[T[k]] + H[T[k + 1]] + H[T[k + 2]]) / 3.0 + hx)
-        if not ratio * h / hm > limit:
+        if force:
+            hm = min(hm, h)
+        elif not ratio * h / hm > limit:
             return False
         E, F, G = self.grid.at(xu, xv)
         # a refinement point sits a circumradius or half a long edge from
@@ -577,7 +701,7 @@ class FrontalMesher:
         self.stats["refined"] = self.stats.get("refined", 0) + 1
         return self._insert(s, code, xu, xv, E, F, G, hx)
 
-    def _split_longest(self, t, ratio, h, limit, world):
+    def _split_longest(self, t, ratio, h, limit, world, force=False):
         """Split the longest unconstrained edge of t at its uv midpoint."""
         m = self.m
         T, U, V, C = m.T, m.U, m.V, m.C
@@ -602,7 +726,7 @@ class FrontalMesher:
             return None
         a, b = T[k + _NEXT[jbest]], T[k + _PREV[jbest]]
         xu, xv = 0.5 * (U[a] + U[b]), 0.5 * (V[a] + V[b])
-        out = self._try_point(t, xu, xv, ratio, h, limit, at=(t, jbest + 1))
+        out = self._try_point(t, xu, xv, ratio, h, limit, at=(t, jbest + 1), force=force)
         return out or None
 
     # ------------------------------------------------ world apex correction
@@ -717,6 +841,64 @@ class FrontalMesher:
                     if _seg_dist2(U[a], V[a], U[b], V[b], xu, xv, E, F, G) < b2min:
                         return True
         return False
+
+
+class _Sites:
+    """The sizing vertices (u, v, h) in a uniform uv bucket grid, for
+    "which of them lie inside this triangle" (about one per bucket)."""
+
+    def __init__(self, sites):
+        s = np.asarray(sites, dtype=float).reshape(-1, 3)
+        s = s[np.isfinite(s).all(axis=1) & (s[:, 2] > 0.0)]
+        self.u, self.v, self.h = s[:, 0].tolist(), s[:, 1].tolist(), s[:, 2].tolist()
+        n = len(self.h)
+        self.u0, self.v0 = (float(s[:, 0].min()), float(s[:, 1].min())) if n else (0.0, 0.0)
+        du = float(np.ptp(s[:, 0])) if n else 1.0
+        dv = float(np.ptp(s[:, 1])) if n else 1.0
+        k = max(1, int(math.sqrt(max(n, 1))))
+        self.nu = k if du > 0.0 else 1
+        self.nv = k if dv > 0.0 else 1
+        self.su = du / self.nu if du > 0.0 else 1.0
+        self.sv = dv / self.nv if dv > 0.0 else 1.0
+        cells = {}
+        for i in range(n):
+            key = (self._iu(self.u[i]), self._iv(self.v[i]))
+            cells.setdefault(key, []).append(i)
+        self.cells = cells
+
+    def _iu(self, u):
+        return min(self.nu - 1, max(0, int((u - self.u0) / self.su)))
+
+    def _iv(self, v):
+        return min(self.nv - 1, max(0, int((v - self.v0) / self.sv)))
+
+    def smallest_inside(self, ax, ay, bx, by, cx, cy, index=False):
+        """Smallest h of the sites strictly inside the counter-clockwise
+        triangle a, b, c (a site on an edge or a vertex does not count:
+        boundary nodes are vertices), or inf; with ``index`` (h, site
+        index), or None."""
+        lo_u, hi_u = min(ax, bx, cx), max(ax, bx, cx)
+        lo_v, hi_v = min(ay, by, cy), max(ay, by, cy)
+        i0, i1 = self._iu(lo_u), self._iu(hi_u)
+        j0, j1 = self._iv(lo_v), self._iv(hi_v)
+        if (hi_u < self.u0 or hi_v < self.v0 or lo_u > self.u0 + self.nu * self.su
+                or lo_v > self.v0 + self.nv * self.sv):
+            return None if index else math.inf
+        U, V, H, cells = self.u, self.v, self.h, self.cells
+        best, which = math.inf, -1
+        for i in range(i0, i1 + 1):
+            for j in range(j0, j1 + 1):
+                for k in cells.get((i, j), ()):
+                    x, y = U[k], V[k]
+                    if not (lo_u < x < hi_u and lo_v < y < hi_v) or H[k] >= best:
+                        continue
+                    if ((bx - ax) * (y - ay) - (by - ay) * (x - ax) > 0.0
+                            and (cx - bx) * (y - by) - (cy - by) * (x - bx) > 0.0
+                            and (ax - cx) * (y - cy) - (ay - cy) * (x - cx) > 0.0):
+                        best, which = H[k], k
+        if index:
+            return None if which < 0 else (best, which)
+        return best
 
 
 def _world_ratios(m, H, p):
