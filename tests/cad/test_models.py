@@ -21,7 +21,20 @@ def _models(shared_models_dir):
     return paths
 
 
+#: Faces of the public models whose FaceDomain fails today (their loops do
+#: not close in uv within tolerance).  Issue 10 (robustness on real CAD) is
+#: fixing such faces at the same time as this list was written (issue 11):
+#: the lead tightens it when merging; every face not listed must build.
+EXPECTED_FAILURES = {
+    "bug24595_281390.stp:Face7": "loop does not close in uv",
+    "bug24595_281390.stp:Face11": "loop does not close in uv",
+    "bug24595_281390.stp:Face15": "loop does not close in uv",
+    "bug24595_281390.stp:Face19": "loop does not close in uv",
+}
+
+
 def test_every_model_face_builds(shared_models_dir):
+    failures = {}
     for path in _models(shared_models_dir):
         t0 = time.perf_counter()
         shape = Part.read(str(path))
@@ -35,7 +48,9 @@ def test_every_model_face_builds(shared_models_dir):
                 domains.append(FaceDomain(f, name))
             except FaceDomainError as err:
                 assert err.face_name == name
+                assert name in str(err)
                 failed.append(str(err))
+                failures[name] = str(err)
         t_faces = time.perf_counter() - t0
         t0 = time.perf_counter()
         em = EdgeMesh(shape, diag / 40.0, max_spanning_angle=20.0)
@@ -65,4 +80,8 @@ def test_every_model_face_builds(shared_models_dir):
                  len(em.nodes), kinds, t_load, t_faces, t_edges, t_bound, worst, diag, tol))
         for msg in failed:
             print("   ", msg)
-        assert len(domains) + len(failed) == len(shape.Faces)
+    # exactly the expected faces fail, each for the expected reason (a face
+    # that raises anything but FaceDomainError fails the test above)
+    assert sorted(failures) == sorted(EXPECTED_FAILURES), failures
+    for name, why in EXPECTED_FAILURES.items():
+        assert why in failures[name], failures[name]

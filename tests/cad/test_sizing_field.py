@@ -101,8 +101,35 @@ def test_linear_interpolation_on_request():
     np.testing.assert_allclose(np.sort(fs_n.background_sizes), np.sort(fs_l.background_sizes),
                                rtol=0.2)
     assert not np.allclose(dn, dl)
-    np.testing.assert_allclose(fs_n.sizes_at(uv, method="linear"),
-                               fs_n.background.sizes_at(uv, method="linear"))
+    # linear is eq. 1 on the background triangles: an independent
+    # barycentric evaluation (brute force over every triangle) agrees with
+    # the linear field and with linear on request from the natural field
+    for fs, got in ((fs_l, dl), (fs_n, fs_n.sizes_at(uv, method="linear"))):
+        want = barycentric_oracle(fs.background_points, fs.background_triangles,
+                                  fs.background_sizes, uv)
+        np.testing.assert_allclose(got, want, rtol=1e-9)
+    assert not np.allclose(dn, barycentric_oracle(fs_n.background_points,
+                                                  fs_n.background_triangles,
+                                                  fs_n.background_sizes, uv),
+                           rtol=1e-7, atol=0.0)
+
+
+def barycentric_oracle(points, triangles, values, uv):
+    """Linear interpolation of ``values`` at the vertices: for each uv point
+    the triangle whose barycentric coordinates are all >= 0 (brute force)."""
+    p = points[triangles]                               # (m, 3, 2)
+    a, b, c = p[:, 0], p[:, 1], p[:, 2]
+    det = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (c[:, 0] - a[:, 0]) * (b[:, 1] - a[:, 1])
+    out = np.empty(len(uv))
+    for k, (x, y) in enumerate(uv):
+        l1 = ((b[:, 0] - x) * (c[:, 1] - y) - (c[:, 0] - x) * (b[:, 1] - y)) / det
+        l2 = ((c[:, 0] - x) * (a[:, 1] - y) - (a[:, 0] - x) * (c[:, 1] - y)) / det
+        l3 = 1.0 - l1 - l2
+        lam = np.column_stack([l1, l2, l3])
+        t = int(np.argmax(lam.min(axis=1)))             # the containing triangle
+        assert lam[t].min() >= -1e-9
+        out[k] = lam[t] @ values[triangles[t]]
+    return out
 
 
 def plate_with_layer(width=40.0, height=20.0):
