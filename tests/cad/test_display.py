@@ -7,8 +7,6 @@ shared as1-oc-214 model (display meshes and one batched sizing query per
 face), asserting nothing about time.
 """
 
-import math
-import time
 
 import numpy as np
 import pytest
@@ -153,55 +151,25 @@ def test_display_mesh_shape(sample_shapes):
     assert abs(total - shape.Area) < 0.01 * shape.Area
 
 
-def test_display_timing_as1(shared_models_dir, fc):
-    """Bench-style print: display meshes of as1-oc-214 (160 faces) and one
-    batched sizes_at per face on all display nodes (no refinement by size)."""
+def test_every_display_node_of_as1_gets_a_size(shared_models_dir, fc):
+    """Display meshes of as1-oc-214 (160 faces) from the real macro API: every
+    face gets one, and one batched sizes_at per face gives a finite positive
+    size within the field's bounds at every display node (the timing of
+    this: bench/display_overlay.py)."""
     path = shared_models_dir / "as1-oc-214.stp"
     if not path.exists():
         pytest.skip("%s is absent" % path)
     FreeCAD, Part = fc
+    import sizingwb
     shape = Part.read(str(path))
     diag = shape.BoundBox.DiagonalLength
-    t0 = time.perf_counter()
-    sizings = _sizings(shape, 8.0)
-    t1 = time.perf_counter()
-    nodes = tris = 0
-    t_mesh = t_sizes = 0.0
-    for fs in sizings:
-        if getattr(fs, "domain", None) is None:
-            continue
-        a = time.perf_counter()
+    field = sizingwb.SizingField(shape, global_size=8.0).build()
+    assert field.failed == [] and len(field.faces) == len(shape.Faces)
+    for fs in field:
         m = display_mesh(fs.face, 1e-3 * diag, domain=fs.domain, max_edge=diag / 40,
                          max_triangles=4000)
-        b = time.perf_counter()
+        assert len(m.triangles) > 0, fs.name
         s = fs.sizes_at(m.uv)
-        t_sizes += time.perf_counter() - b
-        t_mesh += b - a
-        assert np.all(np.isfinite(s)) and np.all(s > 0)
-        nodes += len(m.xyz)
-        tris += len(m.triangles)
-    print("\nas1-oc-214: %d faces; field %.2f s; display meshes %.2f s, sizes_at %.2f s; "
-          "%d nodes, %d triangles" % (len(sizings), t1 - t0, t_mesh, t_sizes, nodes, tris))
-    assert math.isfinite(t_mesh)
-
-
-def _sizings(shape, global_size):
-    """The macro API's face sizings, or a boundary-only stand-in."""
-    try:
-        import sizingwb
-        field = sizingwb.SizingField(shape, global_size=global_size)
-        field.build()
-        return list(field)
-    except (ImportError, AttributeError):
-        from sizingwb.cad.edges import EdgeMesh, face_boundary
-        from sizingwb.core.background import BackgroundMesh
-        em = EdgeMesh(shape, global_size)
-        out = []
-        for f in shape.Faces:
-            dom = FaceDomain(f)
-            fb = face_boundary(dom, em)
-            bm = BackgroundMesh(dom.bounds)
-            for (u, v), d in zip(fb.uv, fb.sizes):
-                bm.add_vertex(u, v, d, "boundary")
-            out.append(type("S", (), {"face": f, "domain": dom, "sizes_at": bm.sizes_at})())
-        return out
+        assert np.all(np.isfinite(s)) and np.all(s > 0), fs.name
+        lo, hi = fs.background_sizes[4:].min(), fs.background_sizes[4:].max()
+        assert np.all((s >= lo * (1 - 1e-9)) & (s <= hi * (1 + 1e-9))), fs.name

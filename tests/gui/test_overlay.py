@@ -12,7 +12,6 @@ import importlib.util
 import math
 import os
 import sys
-import time
 
 import numpy as np
 import pytest
@@ -180,37 +179,24 @@ def test_legend_labels_levels_and_units():
 
 
 @needs_coin
-def test_overlay_build_time_as1(shared_models_dir):
-    """Bench-style: overlay of as1-oc-214 (160 faces); prints, asserts nothing
-    about time."""
+def test_overlay_draws_every_face_of_as1(shared_models_dir):
+    """The overlay of as1-oc-214 (160 faces) from the real macro API draws
+    every face, with contours on it (its timing: bench/display_overlay.py)."""
     path = shared_models_dir / "as1-oc-214.stp"
     if not path.exists():
         pytest.skip("%s is absent" % path)
     importlib.import_module("FreeCAD")  # before Part
     import Part
+    import sizingwb
     from sizingwb.gui.overlay import build_overlay
     shape = Part.read(str(path))
-    t0 = time.perf_counter()
-    sizings = _sizings(shape, 8.0)
-    t1 = time.perf_counter()
-    root, info = build_overlay(sizings, modes=("Contours",))
-    print("\nas1-oc-214: %d faces, field %.2f s; overlay %.2f s (meshes+sizes %.2f s, coin %.2f s),"
-          " %d nodes, %d triangles, %d sizes_at calls, %d iso segments"
-          % (info["faces"], t1 - t0, info["time_total_s"], info["time_mesh_s"],
-             info["time_coin_s"], info["nodes"], info["triangles"], info["sizes_at_calls"],
-             info["iso_segments"]))
+    field = sizingwb.SizingField(shape, global_size=8.0).build()
+    assert field.failed == []
+    root, info = build_overlay(list(field), modes=("Contours",))
     assert info["faces_drawn"] == info["faces"] == len(shape.Faces)
-
-
-def _sizings(shape, global_size):
-    """The real macro API when it is there, else the stand-in."""
-    try:
-        import sizingwb
-        field = sizingwb.SizingField(shape, global_size=global_size)
-        field.build()
-        return list(field)
-    except (ImportError, AttributeError):
-        return _screenshot.standin_face_sizings(shape, global_size)
+    assert info["skipped"] == []
+    assert info["triangles"] >= len(shape.Faces) and info["nodes"] > 0
+    assert info["sizes_at_calls"] >= len(shape.Faces)
 
 
 # --- the real GUI ---------------------------------------------------------------
@@ -221,7 +207,7 @@ import FreeCAD, FreeCADGui as Gui
 import Part
 from pivy import coin
 
-MODEL, OUTDIR, HELPERS = @MODEL@, @OUTDIR@, @HELPERS@
+MODEL, OUTDIR = @MODEL@, @OUTDIR@
 doc = FreeCAD.newDocument("OverlayTest")
 obj = doc.addObject("Part::Feature", "Model")
 obj.Shape = Part.read(MODEL)
@@ -245,16 +231,13 @@ view.saveImage(os.path.join(OUTDIR, "overlay_before.png"), 800, 600, "White")
 
 import sizingwb
 from sizingwb.gui import overlay, legend
-try:
-    field = sizingwb.SizingField(obj.Shape, global_size=25.0, max_spanning_angle=30.0)
-    field.build()
-    sizings = list(field)
-    result["field"] = "api"
-except (ImportError, AttributeError) as exc:
-    sys.path.insert(0, HELPERS)
-    from _screenshot import standin_face_sizings
-    sizings = standin_face_sizings(obj.Shape, 25.0)
-    result["field"] = "stand-in (%s)" % exc
+# the real macro API, no stand-in: the test checks the classes it drew
+field = sizingwb.SizingField(obj.Shape, global_size=25.0, max_spanning_angle=30.0)
+field.build()
+sizings = list(field)
+result["field"] = "%s.%s" % (type(field).__module__, type(field).__name__)
+result["sizings"] = sorted({"%s.%s" % (type(s).__module__, type(s).__name__) for s in sizings})
+result["curvature_faces"] = sum(1 for s in sizings if s.curvature_report is not None)
 
 info = overlay.show_overlay(view, sizings, modes=("Contours",), title="Size", units="mm")
 Gui.updateGui()
@@ -288,17 +271,16 @@ result["removed"] = overlay.remove_overlay(view)
 result["found_after_remove"] = overlay.find_node(sg, overlay.ROOT_NAME) is not None
 
 # A boundary layer on a circular edge of the large cylinder: sizes 1:250.
-if result["field"] == "api":
-    cyl = max((f for f in obj.Shape.Faces if type(f.Surface).__name__ == "Cylinder"),
-              key=lambda f: f.Area)
-    edge = [e for e in cyl.Edges if type(e.Curve).__name__ == "Circle"][0]
-    field = sizingwb.SizingField(obj.Shape, global_size=25.0, max_spanning_angle=30.0)
-    field.add_boundary_layer([edge], first_size=0.1, layers=6, growth=1.6)
-    field.build()
-    info3 = overlay.show_overlay(view, list(field), modes=("Contours", "Sizing vertices"))
-    result["layer_range"] = [info3["dmin"], info3["dmax"]]
-    result["layer_sources"] = info3.get("sources", {})
-    view.saveImage(os.path.join(OUTDIR, "overlay_layer.png"), 800, 600, "White")
+cyl = max((f for f in obj.Shape.Faces if type(f.Surface).__name__ == "Cylinder"),
+          key=lambda f: f.Area)
+edge = [e for e in cyl.Edges if type(e.Curve).__name__ == "Circle"][0]
+field = sizingwb.SizingField(obj.Shape, global_size=25.0, max_spanning_angle=30.0)
+field.add_boundary_layer([edge], first_size=0.1, layers=6, growth=1.6)
+field.build()
+info3 = overlay.show_overlay(view, list(field), modes=("Contours", "Sizing vertices"))
+result["layer_range"] = [info3["dmin"], info3["dmax"]]
+result["layer_sources"] = info3.get("sources", {})
+view.saveImage(os.path.join(OUTDIR, "overlay_layer.png"), 800, 600, "White")
 '''
 
 @pytest.mark.gui
@@ -308,13 +290,17 @@ def test_overlay_in_the_gui(run_freecad, fc_user_home, repo_root, shared_models_
     model = _gui.sample_model(shared_models_dir)
     outdir = _gui.screenshot_dir(repo_root, *("overlay_%s.png" % name for name in
                                               ("before", "contours", "modes", "lit", "layer")))
-    body = _gui.fill(BODY, MODEL=str(model), OUTDIR=str(outdir), HELPERS=HERE)
+    body = _gui.fill(BODY, MODEL=str(model), OUTDIR=str(outdir))
     run = run_freecad(body, home=fc_user_home, gui=True, timeout=240)
     run.assert_clean()
     r = run.result
     print("\nfield:", r["field"], "| legend node:", r["legend_type"], "| overlay:",
           {k: r["info"][k] for k in ("faces", "faces_drawn", "nodes", "triangles",
                                      "iso_segments", "levels", "time_total_s")})
+    # drawn from the real macro API (no stand-in field)
+    assert r["field"] == "sizingwb.api.SizingField", r["field"]
+    assert r["sizings"] == ["sizingwb.api.FaceSizing"], r["sizings"]
+    assert r["curvature_faces"] > 0
     assert all(r["found"].values()), r["found"]
     assert r["info"]["faces_drawn"] == r["info"]["faces"] > 0
     assert r["modes"] == ["Background mesh", "Sizing vertices"]
@@ -366,15 +352,14 @@ def test_overlay_in_the_gui(run_freecad, fc_user_home, repo_root, shared_models_
     assert not np.array_equal(lit, img)
     modes = _screenshot.read_png(outdir / "overlay_modes.png")
     assert close[model_px].mean() > _screenshot.colormap_match(modes, VIRIDIS)[0][model_px].mean()
-    assert math.isfinite(r["info"]["time_total_s"])
 
-    if "layer_range" in r:  # the boundary-layer field: a 1:250 range on the legend
-        lo, hi = r["layer_range"]
-        print("boundary layer: sizes %.3g .. %.3g, sources %s" % (lo, hi, r["layer_sources"]))
-        assert hi / lo > 100
-        assert r["layer_sources"].get("layer", 0) > 0
-        layer = _screenshot.read_png(outdir / "overlay_layer.png")
-        assert _screenshot.colormap_match(layer, VIRIDIS)[0][model_px].mean() > 0.5
+    # the boundary-layer field: a 1:250 range on the legend
+    lo, hi = r["layer_range"]
+    print("boundary layer: sizes %.3g .. %.3g, sources %s" % (lo, hi, r["layer_sources"]))
+    assert hi / lo > 100
+    assert r["layer_sources"].get("layer", 0) > 0
+    layer = _screenshot.read_png(outdir / "overlay_layer.png")
+    assert _screenshot.colormap_match(layer, VIRIDIS)[0][model_px].mean() > 0.5
 
 
 def test_plateau_at_a_level_draws_no_contour():

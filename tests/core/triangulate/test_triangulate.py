@@ -374,6 +374,59 @@ def test_interior_point_source_is_not_missed():
     assert_targets(rep, "point source")
 
 
+# ------------------------------------------- narrow small-size regions (issue 11)
+COARSE, SMALL = 0.2, 0.02
+
+
+def step_disk_domain(centre, diameter, sites):
+    """Unit square, size SMALL inside a disk, COARSE outside (a step: no
+    trace of the disk outside it); ``sites``: the disk's centre is given as
+    a sizing vertex, as a background mesh gives its vertices."""
+    cu, cv = centre
+    r = 0.5 * diameter
+    size = lambda u, v: SMALL if math.hypot(u - cu, v - cv) < r else COARSE
+    sq = cases.polygon_loop([(0, 0), (1, 0), (1, 1), (0, 1)], lambda u, v: COARSE,
+                            cases.plane().xyz)
+    return Domain([sq], size, size_sites=np.array([[cu, cv, SMALL]]) if sites else None)
+
+
+def longest_edge_at(res, p):
+    """Longest uv edge of a triangle whose closure contains the point p."""
+    uv, tri = res.uv, res.triangles
+    a, b, c = (uv[tri[:, k]] for k in range(3))
+
+    def side(o, x):
+        return (x[:, 0] - o[:, 0]) * (p[1] - o[:, 1]) - (x[:, 1] - o[:, 1]) * (p[0] - o[:, 0])
+    k = np.nonzero((side(a, b) >= 0) & (side(b, c) >= 0) & (side(c, a) >= 0))[0][0]
+    q = uv[tri[k]]
+    return max(np.linalg.norm(q[i] - q[(i + 1) % 3]) for i in range(3))
+
+
+def resolved(diameter, sites, n=12, seed=11):
+    """How many of n disks (random centres) end with the triangle at the
+    disk's centre no longer than 2 SMALL (a missed disk: about 10 SMALL)."""
+    centres = np.random.default_rng(seed).uniform(0.2, 0.8, (n, 2))
+    ok = 0
+    for c in centres:
+        res = triangulate(step_disk_domain(c, diameter * COARSE, sites))
+        assert_valid(res, [res.uv[:res.n_boundary]])
+        ok += longest_edge_at(res, c) <= 2.0 * SMALL
+    return ok
+
+
+@pytest.mark.parametrize("diameter", [0.5, 0.25])
+def test_a_sizing_vertex_inside_a_triangle_is_never_missed(diameter):
+    """A small-size disk narrower than the surrounding elements (diameter
+    0.5 and 0.25 of the coarse size, bench/narrow_size.py measures 30
+    centres): the sampled queries (edge ends, new point, centroid) miss it
+    more often than not, but a sizing vertex at its centre is tested before
+    any triangle containing it is accepted, so every disk is resolved."""
+    assert resolved(diameter, sites=True) == 12
+    # the sampled queries alone (no sizing vertex) miss most of the 0.25 disks
+    if diameter == 0.25:
+        assert resolved(diameter, sites=False) <= 3
+
+
 # ----------------------------------------------------------------- nasty input
 SQ = np.array([(0, 0), (1, 0), (1, 1), (0, 1)], float)
 
