@@ -176,18 +176,17 @@ class FrontalMesher:
         self.ST[t] = WAIT
         return ratio, h
 
-    def _site_size(self, a, b, c, x=None):
+    def _site_size(self, a, b, c):
         """Smallest size of the sizing vertices (``sites``) strictly inside
-        the uv triangle of vertices a, b, c (counter-clockwise; ``x`` a uv
-        point standing for c), or inf."""
+        the uv triangle of vertices a, b, c (counter-clockwise) or made one
+        of its vertices (:meth:`_insert_site`), or inf."""
         if self.sites is None:
             return math.inf
         U, V = self.m.U, self.m.V
-        cu, cv = (U[c], V[c]) if x is None else x
-        h = self.sites.smallest_inside(U[a], V[a], U[b], V[b], cu, cv)
+        h = self.sites.smallest_inside(U[a], V[a], U[b], V[b], U[c], V[c])
         sv = self.site_vertex
         if sv:
-            for w in ((a, b) if x is not None else (a, b, c)):
+            for w in (a, b, c):
                 hw = sv.get(w)
                 if hw is not None and hw < h:
                     h = hw
@@ -445,11 +444,6 @@ class FrontalMesher:
         h = 5.0 / (1.0 / ha + 1.0 / hb + 1.0 / hx + 2.0 / hc)
         if h > hcap:
             h = hcap
-        # a sizing vertex inside the new element bounds its size (the
-        # sampled queries above can all miss a narrow small-size region)
-        hs = self._site_size(a, b, None, x)
-        if hs < h:
-            h = hs
         if abs(h - h0) > 0.1 * h0:
             x = self._place(t, i, h)
             if x is None:
@@ -592,35 +586,47 @@ class FrontalMesher:
                 ST[t] = DONE
         return count
 
-    def _refine_sites(self, limit, world=None):
+    def _refine_sites(self, limit, world=None, rounds=60):
         """The final pass's check of the sizing vertices: every triangle
         that contains one (strictly inside, or as the mesh vertex
         :meth:`_insert_site` made of it) and is too large for its size is
-        refined (:meth:`_refine_for_site`).  Returns the number of points
-        inserted."""
+        refined (:meth:`_refine_for_site`), round after round until none
+        is (at most ``rounds``: each round refines a triangle once, and the
+        elements at a sizing vertex may have to shrink tenfold).  Returns
+        the number of points inserted."""
         if self.sites is None:
             return 0
         m = self.m
         ST = self.ST
-        todo = set()
         sites = self.sites
-        t = None
-        for j in range(len(sites.h)):
-            s, code = m.locate(sites.u[j], sites.v[j], t)
-            if code < 0:
-                continue
-            t = s
-            if code == 0 and ST[s] != OUTSIDE:
-                todo.add(s)
-        for v in self.site_vertex:
-            todo.update(tt for tt in m.tris_around(v) if ST[tt] != OUTSIDE)
         done = 0
-        for t in sorted(todo):
-            if self.max_points is not None and self.stats["inserted"] >= self.max_points:
+        for _ in range(rounds):
+            todo = set()
+            t = None
+            for j in range(len(sites.h)):
+                s, code = m.locate(sites.u[j], sites.v[j], t)
+                if code < 0:
+                    continue
+                t = s
+                if code == 0 and ST[s] != OUTSIDE:
+                    todo.add(s)
+            for v in self.site_vertex:
+                todo.update(tt for tt in m.tris_around(v) if ST[tt] != OUTSIDE)
+            more = 0
+            for t in sorted(todo):
+                if self.max_points is not None and self.stats["inserted"] >= self.max_points:
+                    break
+                if t < m.ntri and ST[t] != OUTSIDE and \
+                        self._refine_for_site(t, limit, world) is not None:
+                    more += 1
+            # the insertions queued their changed triangles: nothing to run
+            self.heap.clear()
+            for tt in range(m.ntri):
+                if ST[tt] != OUTSIDE:
+                    ST[tt] = DONE
+            done += more
+            if not more:
                 break
-            if t < m.ntri and ST[t] != OUTSIDE and \
-                    self._refine_for_site(t, limit, world) is not None:
-                done += 1
         return done
 
     def _refine(self, t, limit, ratio_h=None, world=None, force=False):

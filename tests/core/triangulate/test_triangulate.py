@@ -348,32 +348,6 @@ def test_graded_boundary_layer_has_no_angle_under_20():
     assert rep["min_angle"]["min"] >= 20.0
 
 
-def test_interior_point_source_is_not_missed():
-    """A small size around an interior point, far from the coarse boundary,
-    is found and resolved (sizes are queried at the new point and the
-    element centroid, and fronts are processed smallest size first)."""
-    c = (0.43, 0.57)
-
-    def spot(u, v):
-        return min(0.2, 0.01 + 0.5 * math.hypot(u - c[0], v - c[1]))
-
-    sq = cases.polygon_loop([(0, 0), (1, 0), (1, 1), (0, 1)], lambda u, v: 0.2,
-                            cases.plane().xyz)
-    d = Domain([sq], spot)
-    res = triangulate(d)
-    assert_valid(res, [sq])
-    uv, tri = res.uv, res.triangles
-    e = Q.unique_edges(tri)
-    mid = 0.5 * (uv[e[:, 0]] + uv[e[:, 1]])
-    length = np.linalg.norm(uv[e[:, 0]] - uv[e[:, 1]], axis=1)
-    r = np.hypot(mid[:, 0] - c[0], mid[:, 1] - c[1])
-    near = r < 0.02
-    assert near.sum() >= 6
-    assert np.median(length[near]) < 0.025
-    rep = world_quality(cases.plane(), d, res)
-    assert_targets(rep, "point source")
-
-
 # ------------------------------------------- narrow small-size regions (issue 11)
 COARSE, SMALL = 0.2, 0.02
 
@@ -402,28 +376,119 @@ def longest_edge_at(res, p):
     return max(np.linalg.norm(q[i] - q[(i + 1) % 3]) for i in range(3))
 
 
-def resolved(diameter, sites, n=12, seed=11):
+def resolved(diameter, sites, n=12, seed=11, **options):
     """How many of n disks (random centres) end with the triangle at the
     disk's centre no longer than 2 SMALL (a missed disk: about 10 SMALL)."""
     centres = np.random.default_rng(seed).uniform(0.2, 0.8, (n, 2))
     ok = 0
     for c in centres:
-        res = triangulate(step_disk_domain(c, diameter * COARSE, sites))
+        res = triangulate(step_disk_domain(c, diameter * COARSE, sites), **options)
         assert_valid(res, [res.uv[:res.n_boundary]])
         ok += longest_edge_at(res, c) <= 2.0 * SMALL
     return ok
 
 
+# ------------------------------------- the paper's measures for small sizes
+# ("Additional Measures": fronts sorted by size in bins, smallest first;
+# sizes asked at the vertices and the centroid of the proposed element).
+# Each test below fails when its measure alone is taken out of the front
+# (issue 11 lists the mutations tried).
+
+def plane_report(res, size):
+    xyz = cases.plane().xyz(res.uv)
+    target = lambda mid: np.array([size(float(u), float(v)) for u, v in mid])
+    return Q.report(xyz, res.triangles, target=target, uv=res.uv)
+
+
+def test_centroid_query_finds_a_small_disk_between_the_sampled_points():
+    """A step sizing function (SMALL in a disk of 0.8 x the coarse size,
+    COARSE outside) has no trace outside the disk: the vertices of a
+    coarse element miss it, its centroid does not.  All 30 disks are
+    resolved (without the centroid query at acceptance 13, without it in
+    the new element's size 22)."""
+    assert resolved(0.8, sites=False, n=30) == 30
+
+
+def test_new_point_query_sizes_the_elements_around_an_interior_point_source():
+    """A small size around an interior point, far from the coarse boundary:
+    the front's new points, asked for their size, find it and the elements
+    follow the sizing function (edges within [0.7, 1.4] x target: 98.6 %;
+    without the new-point query 96.5 %)."""
+    c = (0.43, 0.57)
+
+    def spot(u, v):
+        return min(0.2, 0.01 + 0.5 * math.hypot(u - c[0], v - c[1]))
+
+    sq = cases.polygon_loop([(0, 0), (1, 0), (1, 1), (0, 1)], lambda u, v: 0.2,
+                            cases.plane().xyz)
+    d = Domain([sq], spot)
+    res = triangulate(d)
+    assert_valid(res, [sq])
+    uv, tri = res.uv, res.triangles
+    e = Q.unique_edges(tri)
+    mid = 0.5 * (uv[e[:, 0]] + uv[e[:, 1]])
+    length = np.linalg.norm(uv[e[:, 0]] - uv[e[:, 1]], axis=1)
+    r = np.hypot(mid[:, 0] - c[0], mid[:, 1] - c[1])
+    near = r < 0.02
+    assert near.sum() >= 6
+    assert np.median(length[near]) < 0.025
+    rep = plane_report(res, spot)
+    assert_targets(rep, "point source")
+    assert rep["frac_size_ok"] >= 0.975, rep["frac_size_ok"]
+
+
+def test_vertex_sizes_grade_the_elements_away_from_a_fine_hole():
+    """A fine hole (size 0.005) in a coarse square (0.2), the size growing
+    linearly away from the hole: the new element's size blends the front
+    edge's end sizes with the sizes ahead, so elements grow smoothly and
+    stay well shaped (mean gamma 0.952; sized by the points ahead alone,
+    0.938)."""
+    def size(u, v):
+        return min(0.2, 0.005 + 0.3 * max(0.0, math.hypot(u - 0.5, v - 0.5) - 0.05))
+
+    pl = cases.plane()
+    outer = cases.polygon_loop([(0, 0), (1, 0), (1, 1), (0, 1)], size, pl.xyz)
+    hole = cases.circle_loop(0.5, 0.5, 0.05, size, clockwise=True)
+    res = triangulate(Domain([outer, hole], size))
+    assert_valid(res, [outer, hole])
+    rep = plane_report(res, size)
+    assert rep["frac_min_angle_ok"] >= 0.995
+    assert rep["frac_size_ok"] >= 0.98, rep["frac_size_ok"]
+    assert rep["gamma"]["mean"] >= 0.945, rep["gamma"]["mean"]
+
+
+def test_fronts_in_size_bins_smallest_first():
+    """A finely divided boundary (0.004) around a coarse interior (0.3):
+    with the fronts in size bins, smallest first, the fine boundary's rows
+    are all made before any coarse front moves, and the size grades out
+    (every angle >= 20 degrees, mean gamma 0.78).  In one bin, ordered by
+    ratio alone, the coarse fronts run first and leave slivers against the
+    fine rows (77 % of the triangles >= 20 degrees, gamma 0.63)."""
+    pl = cases.plane().xyz
+    loop = cases.polygon_loop([(0, 0), (1, 0), (1, 1), (0, 1)], lambda u, v: 0.004, pl)
+    res = triangulate(Domain([loop], lambda u, v: 0.3))
+    assert_valid(res, [loop])
+    mn, _ = Q.min_max_angles(res.uv, res.triangles)
+    gamma = Q.radius_ratio(cases.plane().xyz(res.uv), res.triangles)
+    assert np.mean(mn >= 20.0) >= 0.99, np.mean(mn >= 20.0)
+    assert gamma.mean() >= 0.75, gamma.mean()
+
+
 @pytest.mark.parametrize("diameter", [0.5, 0.25])
-def test_a_sizing_vertex_inside_a_triangle_is_never_missed(diameter):
+@pytest.mark.parametrize("stage", ["all", "front", "final pass"])
+def test_a_sizing_vertex_inside_a_triangle_is_never_missed(diameter, stage):
     """A small-size disk narrower than the surrounding elements (diameter
     0.5 and 0.25 of the coarse size, bench/narrow_size.py measures 30
     centres): the sampled queries (edge ends, new point, centroid) miss it
     more often than not, but a sizing vertex at its centre is tested before
-    any triangle containing it is accepted, so every disk is resolved."""
-    assert resolved(diameter, sites=True) == 12
+    any triangle containing it is accepted, so every disk is resolved.
+    Each stage does it alone: the front (no optimiser, no final pass) and
+    the final pass (a front that accepts triangles 50x too large)."""
+    options = {"all": {}, "front": {"optimise": False, "final_limit": None},
+               "final pass": {"limit": 50.0}}[stage]
+    assert resolved(diameter, sites=True, **options) == 12
     # the sampled queries alone (no sizing vertex) miss most of the 0.25 disks
-    if diameter == 0.25:
+    if diameter == 0.25 and stage == "all":
         assert resolved(diameter, sites=False) <= 3
 
 
