@@ -16,7 +16,8 @@ the state before issue 11).
     /usr/bin/python3 bench/narrow_size.py [--trials 30] [--no-sites]
 
 Prints one line per diameter: resolved trials, the worst ratio of that
-longest edge over ``small``, CPU time.
+longest edge over ``small``, the smallest angle of all the meshes (a step
+from 0.02 to 0.2 within one element), CPU time.
 """
 
 import argparse
@@ -77,10 +78,17 @@ def longest_edge_at(res, point):
 
 
 def trial(centre, diameter, sites=True):
-    """(resolved, longest edge / small) of one run."""
+    """(resolved, longest edge / small, smallest angle in degrees) of one run."""
     res = triangulate(step_domain(centre, diameter, sites))
     ratio = longest_edge_at(res, centre) / SMALL
-    return ratio <= 2.0, ratio
+    p = res.uv[res.triangles]
+    ang = []
+    for i in range(3):
+        a, b, c = p[:, i], p[:, (i + 1) % 3], p[:, (i + 2) % 3]
+        u, w = b - a, c - a
+        cos = (u * w).sum(1) / (np.linalg.norm(u, axis=1) * np.linalg.norm(w, axis=1))
+        ang.append(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
+    return ratio <= 2.0, ratio, float(np.min(ang))
 
 
 def centres(trials, seed=11):
@@ -99,10 +107,12 @@ def main(argv=None):
     for d in DIAMETERS:
         t0 = time.process_time()
         out = [trial(c, d * COARSE, not args.no_sites) for c in cs]
-        ok = sum(r for r, _ in out)
-        worst = max(x for _, x in out)
+        ok = sum(r for r, _, _ in out)
+        worst = max(x for _, x, _ in out)
+        angle = min(a for _, _, a in out)
         print("diameter %.2f x coarse: resolved %d of %d (worst longest edge %.1f x small), "
-              "%.1f s CPU" % (d, ok, len(out), worst, time.process_time() - t0))
+              "smallest angle %.1f deg, %.1f s CPU"
+              % (d, ok, len(out), worst, angle, time.process_time() - t0))
 
 
 if __name__ == "__main__":

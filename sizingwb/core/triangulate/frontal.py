@@ -79,8 +79,6 @@ class FrontalMesher:
                  final_limit=1.3, d1=None, seams=(), sites=None):
         self.m = mesh
         self.sites = _Sites(sites) if sites is not None and len(sites) else None
-        # mesh vertex -> size of the sizing vertex inserted there (_insert_site)
-        self.site_vertex = {}
         self.H = H
         self.poles = set(poles)
         # Lineage per vertex (None without seams): 1 for the nodes of the
@@ -178,29 +176,20 @@ class FrontalMesher:
 
     def _site_size(self, a, b, c):
         """Smallest size of the sizing vertices (``sites``) strictly inside
-        the uv triangle of vertices a, b, c (counter-clockwise) or made one
-        of its vertices (:meth:`_insert_site`), or inf."""
+        the uv triangle of vertices a, b, c (counter-clockwise), or inf."""
         if self.sites is None:
             return math.inf
         U, V = self.m.U, self.m.V
-        h = self.sites.smallest_inside(U[a], V[a], U[b], V[b], U[c], V[c])
-        sv = self.site_vertex
-        if sv:
-            for w in (a, b, c):
-                hw = sv.get(w)
-                if hw is not None and hw < h:
-                    h = hw
-        return h
+        return self.sites.smallest_inside(U[a], V[a], U[b], V[b], U[c], V[c])
 
     def _refine_for_site(self, t, limit, world=None):
         """Triangle t is about to be given up (its frontal point refused)
         or the final pass found it too large, while a sizing vertex inside
-        it or at one of its vertices asks for smaller elements than the
-        sampled queries do: insert the sizing vertex itself
-        (:meth:`_insert_site`), or, once it is a mesh vertex, t's
-        circumcenter (or its longest edge's midpoint) without asking the
-        sizing function again, until the elements at the sizing vertex have
-        its size.  Returns the changed set, or None."""
+        it asks for smaller elements than the sampled queries do: insert
+        t's circumcenter (or its longest edge's midpoint, :meth:`_refine`)
+        without asking the sizing function whether t is too large, until
+        the triangle at the sizing vertex has its size.  Returns the
+        changed set, or None."""
         m = self.m
         k = 3 * t
         a, b, c = m.T[k], m.T[k + 1], m.T[k + 2]
@@ -210,43 +199,7 @@ class FrontalMesher:
         ratio, h = self._ratio(t)
         if not (ratio * h / hs > limit) or ratio == math.inf:
             return None
-        out = self._insert_site(t)
-        if out is None:
-            out = self._refine(t, limit, (ratio * h / hs, hs), world, force=True)
-        return out
-
-    def _insert_site(self, t):
-        """Triangle t is about to be given up (its frontal point refused)
-        while a sizing vertex inside it asks for smaller elements: insert
-        the sizing vertex's own uv point, carrying its size, so that the
-        vertex sizes (``H``) of the triangles around it see it from now on.
-        Returns the changed set, or None (nothing to do, or the point is
-        refused: outside, on a boundary segment, too near a vertex)."""
-        m = self.m
-        T = m.T
-        k = 3 * t
-        a, b, c = T[k], T[k + 1], T[k + 2]
-        found = self.sites.smallest_inside(m.U[a], m.V[a], m.U[b], m.V[b], m.U[c], m.V[c],
-                                           index=True)
-        if found is None:
-            return None
-        hs, j = found
-        ratio, h = self._ratio(t)
-        if not ratio * h / hs >= self.limit:
-            return None
-        xu, xv = self.sites.u[j], self.sites.v[j]
-        s, code = m.locate(xu, xv, t, blocked=self._blocked_view())
-        if code < 0 or (code > 0 and m.C[3 * s + code - 1]):
-            return None
-        E, F, G = self.grid.at(xu, xv)
-        if self._too_close(s, xu, xv, E, F, G, hs * REFINE_NEAR / self.min_dist):
-            return None
-        if code > 0 and not self._edge_split_ok(s, code - 1, xu, xv):
-            return None
-        self.stats["sites_inserted"] = self.stats.get("sites_inserted", 0) + 1
-        out = self._insert(s, code, xu, xv, E, F, G, hs)
-        self.site_vertex[len(m.U) - 1] = hs
-        return out
+        return self._refine(t, limit, (ratio * h / hs, hs), world, force=True)
 
     def _front_edge(self, t):
         """(i, late): local index of a front edge of t (a boundary segment
@@ -588,10 +541,9 @@ class FrontalMesher:
 
     def _refine_sites(self, limit, world=None, rounds=60):
         """The final pass's check of the sizing vertices: every triangle
-        that contains one (strictly inside, or as the mesh vertex
-        :meth:`_insert_site` made of it) and is too large for its size is
-        refined (:meth:`_refine_for_site`), round after round until none
-        is (at most ``rounds``: each round refines a triangle once, and the
+        that contains one and is too large for its size is refined
+        (:meth:`_refine_for_site`), round after round until none is (at
+        most ``rounds``: each round refines a triangle once, and the
         elements at a sizing vertex may have to shrink tenfold).  Returns
         the number of points inserted."""
         if self.sites is None:
@@ -610,8 +562,6 @@ class FrontalMesher:
                 t = s
                 if code == 0 and ST[s] != OUTSIDE:
                     todo.add(s)
-            for v in self.site_vertex:
-                todo.update(tt for tt in m.tris_around(v) if ST[tt] != OUTSIDE)
             more = 0
             for t in sorted(todo):
                 if self.max_points is not None and self.stats["inserted"] >= self.max_points:
@@ -878,20 +828,19 @@ class _Sites:
     def _iv(self, v):
         return min(self.nv - 1, max(0, int((v - self.v0) / self.sv)))
 
-    def smallest_inside(self, ax, ay, bx, by, cx, cy, index=False):
+    def smallest_inside(self, ax, ay, bx, by, cx, cy):
         """Smallest h of the sites strictly inside the counter-clockwise
         triangle a, b, c (a site on an edge or a vertex does not count:
-        boundary nodes are vertices), or inf; with ``index`` (h, site
-        index), or None."""
+        boundary nodes are vertices), or inf."""
         lo_u, hi_u = min(ax, bx, cx), max(ax, bx, cx)
         lo_v, hi_v = min(ay, by, cy), max(ay, by, cy)
         i0, i1 = self._iu(lo_u), self._iu(hi_u)
         j0, j1 = self._iv(lo_v), self._iv(hi_v)
         if (hi_u < self.u0 or hi_v < self.v0 or lo_u > self.u0 + self.nu * self.su
                 or lo_v > self.v0 + self.nv * self.sv):
-            return None if index else math.inf
+            return math.inf
         U, V, H, cells = self.u, self.v, self.h, self.cells
-        best, which = math.inf, -1
+        best = math.inf
         for i in range(i0, i1 + 1):
             for j in range(j0, j1 + 1):
                 for k in cells.get((i, j), ()):
@@ -901,9 +850,7 @@ class _Sites:
                     if ((bx - ax) * (y - ay) - (by - ay) * (x - ax) > 0.0
                             and (cx - bx) * (y - by) - (cy - by) * (x - bx) > 0.0
                             and (ax - cx) * (y - cy) - (ay - cy) * (x - cx) > 0.0):
-                        best, which = H[k], k
-        if index:
-            return None if which < 0 else (best, which)
+                        best = H[k]
         return best
 
 
