@@ -78,3 +78,12 @@ def test_api_names_come_from_sizingwb_api(repo_root):
     import sizingwb.api
     for name in ("SizingField", "mesh", "MeshResult"):
         assert getattr(sizingwb, name) is getattr(sizingwb.api, name)
+    # the errors live in sizingwb.errors (below api and mesher) and stay
+    # importable from sizingwb.api, the same classes
+    import sizingwb.errors
+    import sizingwb.mesher
+    for name in ("SizingError", "BuildCancelled"):
+        assert getattr(sizingwb.api, name) is getattr(sizingwb.errors, name)
+        assert getattr(sizingwb.mesher, name) is getattr(sizingwb.errors, name)
+    assert issubclass(sizingwb.errors.SizingError, ValueError)
+    assert issubclass(sizingwb.errors.BuildCancelled, RuntimeError)

@@ -41,6 +41,7 @@ never a leftover polygon to close.
 
 import heapq
 import math
+import random
 
 import numpy as np
 
@@ -56,6 +57,12 @@ WAIT, ACTIVE, DONE, OUTSIDE = 0, 1, 2, 3
 
 #: Nearest vertex distance (x the size) that refuses a refinement point.
 REFINE_NEAR = 0.5
+
+#: A sizing vertex inside a triangle overrides the sampled size queries
+#: (vertices, centroid) when it asks for less than 1 / SITE_MISS of what
+#: they found: the queries then missed a small-size region.  Nearer sizes
+#: are the sizing function's own variation, which the queries follow.
+SITE_MISS = 2.0
 
 
 class FrontalMesher:
@@ -164,10 +171,12 @@ class FrontalMesher:
             if ratio * h / h2 < limit:
                 # the sampled queries may all miss a small size: a sizing
                 # vertex inside the triangle has the last word
-                hs = self._site_size(a, b, c)
-                if not ratio * h / hs >= limit:
+                hs, j = self._site_size(a, b, c)
+                if not (ratio * h / hs >= limit and
+                        (SITE_MISS * hs < h2 or j in self.sites.missed)):
                     self.ST[t] = DONE
                     return DONE
+                self.sites.missed.add(j)
                 h2 = hs
             ratio = ratio * h / h2
             h = h2
@@ -175,30 +184,37 @@ class FrontalMesher:
         return ratio, h
 
     def _site_size(self, a, b, c):
-        """Smallest size of the sizing vertices (``sites``) strictly inside
-        the uv triangle of vertices a, b, c (counter-clockwise), or inf."""
+        """(h, j): the smallest size h of the sizing vertices (``sites``)
+        strictly inside the uv triangle of vertices a, b, c
+        (counter-clockwise) and its index j; (inf, -1) when none."""
         if self.sites is None:
-            return math.inf
+            return math.inf, -1
         U, V = self.m.U, self.m.V
         return self.sites.smallest_inside(U[a], V[a], U[b], V[b], U[c], V[c])
 
     def _refine_for_site(self, t, limit, world=None):
         """Triangle t is about to be given up (its frontal point refused)
         or the final pass found it too large, while a sizing vertex inside
-        it asks for smaller elements than the sampled queries do: insert
-        t's circumcenter (or its longest edge's midpoint, :meth:`_refine`)
+        it asks for less than 1 / SITE_MISS of what the sampled queries
+        found (its vertex sizes; once so, the sizing vertex is *missed* for
+        good, ``_Sites.missed``): insert t's circumcenter (or its longest edge's midpoint, :meth:`_refine`)
         without asking the sizing function whether t is too large, until
         the triangle at the sizing vertex has its size.  Returns the
         changed set, or None."""
         m = self.m
         k = 3 * t
         a, b, c = m.T[k], m.T[k + 1], m.T[k + 2]
-        hs = self._site_size(a, b, c)
-        if hs == math.inf:
+        hs, j = self._site_size(a, b, c)
+        if j < 0:
             return None
         ratio, h = self._ratio(t)
-        if not (ratio * h / hs > limit) or ratio == math.inf:
+        if not ratio * h / hs > limit or ratio == math.inf:
             return None
+        missed = self.sites.missed
+        if j not in missed:
+            if not SITE_MISS * hs < h:
+                return None
+            missed.add(j)
         return self._refine(t, limit, (ratio * h / hs, hs), world, force=True)
 
     def _front_edge(self, t):
@@ -528,7 +544,7 @@ class FrontalMesher:
                 if (ST[t] != OUTSIDE and VER[t] == ver and
                         self._refine(t, limit, r, world) is not None):
                     done += 1
-            done += self._refine_sites(limit, world)
+            done += self._refine_sites(limit)
             # insertions queue their changed triangles: nothing more to run
             self.heap.clear()
             count += done
@@ -539,36 +555,52 @@ class FrontalMesher:
                 ST[t] = DONE
         return count
 
-    def _refine_sites(self, limit, world=None, rounds=60):
+    def _refine_sites(self, limit, rounds=60):
         """The final pass's check of the sizing vertices: every triangle
         that contains one and is too large for its size is refined
         (:meth:`_refine_for_site`), round after round until none is (at
         most ``rounds``: each round refines a triangle once, and the
         elements at a sizing vertex may have to shrink tenfold).  Returns
-        the number of points inserted."""
+        the number of points inserted.  Edges are measured in the metric
+        (the caller's world points do not cover the points it inserts)."""
         if self.sites is None:
             return 0
         m = self.m
         ST = self.ST
+        # first the triangles at the sizing vertices, then the changed ones
+        todo = set()
         sites = self.sites
+        t = None
+        # the walks must not change the mesh's own random stream (the
+        # meshes without a sizing vertex to refine stay as they were)
+        state = m.rng.getstate()
+        rng = random.Random(7)
+        for j in sites.order:
+            s, code = m.locate(sites.u[j], sites.v[j], t)
+            tries = 0
+            while code < 0 and tries < 8:
+                # the walk stopped at a constrained edge (a hole between)
+                tries += 1
+                s, code = m.locate(sites.u[j], sites.v[j], int(rng.random() * m.ntri))
+            if code < 0:
+                continue
+            t = s
+            if code == 0 and ST[s] != OUTSIDE:
+                todo.add(s)
+        m.rng.setstate(state)
         done = 0
         for _ in range(rounds):
-            todo = set()
-            t = None
-            for j in range(len(sites.h)):
-                s, code = m.locate(sites.u[j], sites.v[j], t)
-                if code < 0:
-                    continue
-                t = s
-                if code == 0 and ST[s] != OUTSIDE:
-                    todo.add(s)
             more = 0
+            changed = set()
             for t in sorted(todo):
                 if self.max_points is not None and self.stats["inserted"] >= self.max_points:
                     break
-                if t < m.ntri and ST[t] != OUTSIDE and \
-                        self._refine_for_site(t, limit, world) is not None:
-                    more += 1
+                if t < m.ntri and ST[t] != OUTSIDE:
+                    out = self._refine_for_site(t, limit)
+                    if out is not None:
+                        more += 1
+                        changed |= out
+            todo = changed
             # the insertions queued their changed triangles: nothing to run
             self.heap.clear()
             for tt in range(m.ntri):
@@ -821,6 +853,12 @@ class _Sites:
             key = (self._iu(self.u[i]), self._iv(self.v[i]))
             cells.setdefault(key, []).append(i)
         self.cells = cells
+        # bucket by bucket, snaking: consecutive sites lie close together
+        #: indices of the sites the sampled queries missed (see SITE_MISS)
+        self.missed = set()
+        self.order = [i for a, b in sorted(cells, key=lambda c: (c[0], c[1] if c[0] % 2 == 0
+                                                                   else -c[1]))
+                      for i in cells[(a, b)]]
 
     def _iu(self, u):
         return min(self.nu - 1, max(0, int((u - self.u0) / self.su)))
@@ -829,18 +867,18 @@ class _Sites:
         return min(self.nv - 1, max(0, int((v - self.v0) / self.sv)))
 
     def smallest_inside(self, ax, ay, bx, by, cx, cy):
-        """Smallest h of the sites strictly inside the counter-clockwise
-        triangle a, b, c (a site on an edge or a vertex does not count:
-        boundary nodes are vertices), or inf."""
+        """(h, index) of the smallest site strictly inside the
+        counter-clockwise triangle a, b, c (a site on an edge or a vertex
+        does not count: boundary nodes are vertices), or (inf, -1)."""
         lo_u, hi_u = min(ax, bx, cx), max(ax, bx, cx)
         lo_v, hi_v = min(ay, by, cy), max(ay, by, cy)
         i0, i1 = self._iu(lo_u), self._iu(hi_u)
         j0, j1 = self._iv(lo_v), self._iv(hi_v)
         if (hi_u < self.u0 or hi_v < self.v0 or lo_u > self.u0 + self.nu * self.su
                 or lo_v > self.v0 + self.nv * self.sv):
-            return math.inf
+            return math.inf, -1
         U, V, H, cells = self.u, self.v, self.h, self.cells
-        best = math.inf
+        best, which = math.inf, -1
         for i in range(i0, i1 + 1):
             for j in range(j0, j1 + 1):
                 for k in cells.get((i, j), ()):
@@ -850,8 +888,8 @@ class _Sites:
                     if ((bx - ax) * (y - ay) - (by - ay) * (x - ax) > 0.0
                             and (cx - bx) * (y - by) - (cy - by) * (x - bx) > 0.0
                             and (ax - cx) * (y - cy) - (ay - cy) * (x - cx) > 0.0):
-                        best = H[k]
-        return best
+                        best, which = H[k], k
+        return best, which
 
 
 def _world_ratios(m, H, p):
