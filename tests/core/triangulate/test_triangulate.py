@@ -388,6 +388,29 @@ def resolved(diameter, sites, n=12, seed=11, **options):
     return ok
 
 
+def test_sizing_vertices_the_queries_follow_change_nothing():
+    """Sizing vertices whose size the sampled queries already see within a
+    factor 2 (a natural-neighbor field near its vertices) leave the mesh
+    exactly as without them; sizing vertices asking for a quarter of it
+    refine the mesh around them."""
+    h = 0.05
+    sq = cases.polygon_loop([(0, 0), (1, 0), (1, 1), (0, 1)], lambda u, v: h,
+                            cases.plane().xyz)
+    pts = np.random.default_rng(2).uniform(0.1, 0.9, (40, 2))
+
+    def run(factor):
+        sites = None if factor is None else np.column_stack([pts, np.full(40, factor * h)])
+        return triangulate(Domain([sq], lambda u, v: h, size_sites=sites))
+
+    plain = run(None)
+    near = run(0.6)
+    np.testing.assert_array_equal(near.uv, plain.uv)
+    np.testing.assert_array_equal(near.triangles, plain.triangles)
+    far = run(0.25)
+    assert len(far.triangles) > 1.5 * len(plain.triangles)
+    assert_valid(far, [sq])
+
+
 # ------------------------------------- the paper's measures for small sizes
 # ("Additional Measures": fronts sorted by size in bins, smallest first;
 # sizes asked at the vertices and the centroid of the proposed element).
