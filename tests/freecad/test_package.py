@@ -70,9 +70,9 @@ print(json.dumps({"missing": missing, "dir": dir(sizingwb)}))
 
 
 def test_api_names_come_from_sizingwb_api(repo_root):
-    """Once sizingwb/api.py exists, the package re-exports its objects."""
-    if not (repo_root / "sizingwb" / "api.py").exists():
-        pytest.skip("sizingwb/api.py not written yet")
+    """The package re-exports the macro API's objects (no skip: api.py exists
+    since issue 3, and a missing one is a failure)."""
+    assert (repo_root / "sizingwb" / "api.py").exists()
     pytest.importorskip("FreeCAD")
     import sizingwb
     import sizingwb.api
