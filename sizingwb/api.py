@@ -32,7 +32,8 @@ import numpy as np
 from .core.background import METHODS, BackgroundMesh
 from .core.delaunay import spatial_order
 from .core.sources.boundary_layer import BoundaryLayer, LayerEdge, add_boundary_layers
-from .core.sources.curvature import add_curvature_vertices
+from .core.sources.curvature import add_curvature_vertices, check_quadtree_grid
+from .errors import BuildCancelled, SizingError
 from . import mesher as _mesher
 from .mesher import MeshResult
 
@@ -41,14 +42,6 @@ __all__ = ["SizingField", "FaceSizing", "SizingError", "BuildCancelled",
 
 #: Refuse to discretise more edge nodes than this (an absurd size, not a mesh).
 MAX_EDGE_NODES = 2_000_000
-
-
-class SizingError(ValueError):
-    """The sizing field cannot be built from the given input."""
-
-
-class BuildCancelled(RuntimeError):
-    """The build was cancelled through the ``cancel`` callback."""
 
 
 def _length(value, what, allow_none=False):
@@ -194,8 +187,8 @@ class SizingField:
         interpolated size by more than this fraction (paper: 5 %).
     interpolation : {"natural", "linear"}
     quadtree_grid : (N, M) or None
-        Root grid of the curvature quadtree (N, M <= 10); None chooses it
-        from each face's aspect.
+        Root grid of the curvature quadtree, 2 <= N, M <= 10 (checked
+        here); None chooses it from each face's aspect.
     """
 
     def __init__(self, shape_or_faces, global_size=5.0, min_size=None,
@@ -226,12 +219,7 @@ class SizingField:
         if interpolation not in METHODS:
             raise ValueError("interpolation must be one of %s, got %r" % (METHODS, interpolation))
         self.interpolation = interpolation
-        if quadtree_grid is not None:
-            n, m = (int(k) for k in quadtree_grid)
-            if not (1 <= n <= 10 and 1 <= m <= 10):
-                raise ValueError("quadtree_grid must be (N, M) with 1 <= N, M <= 10")
-            quadtree_grid = (n, m)
-        self.quadtree_grid = quadtree_grid
+        self.quadtree_grid = check_quadtree_grid(quadtree_grid)
         named = faces_from_selection(shape_or_faces)
         self.face_names = [n for n, _ in named]
         self.input_faces = [f for _, f in named]
@@ -377,6 +365,13 @@ class SizingField:
     def failed(self):
         """[(face name, reason)] of the faces that were skipped."""
         return [(fs.name, fs.error) for fs in self.faces if not fs.ok]
+
+    def failures_message(self):
+        """The skipped faces as one line, ``"name: reason; ..."`` (the name
+        not repeated when the reason already gives it); "" when none.  The
+        one wording of the command line's and the mesher's errors."""
+        return "; ".join(why if name in why else "%s: %s" % (name, why)
+                         for name, why in self.failed)
 
     def summary(self):
         """A dict of counts and timings, for reports."""

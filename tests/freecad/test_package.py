@@ -77,11 +77,20 @@ print(json.dumps({"missing": missing, "dir": dir(sizingwb)}))
 
 
 def test_api_names_come_from_sizingwb_api(repo_root):
-    """Once sizingwb/api.py exists, the package re-exports its objects."""
-    if not (repo_root / "sizingwb" / "api.py").exists():
-        pytest.skip("sizingwb/api.py not written yet")
+    """The package re-exports the macro API's objects (no skip: api.py exists
+    since issue 3, and a missing one is a failure)."""
+    assert (repo_root / "sizingwb" / "api.py").exists()
     pytest.importorskip("FreeCAD")
     import sizingwb
     import sizingwb.api
     for name in ("SizingField", "mesh", "MeshResult"):
         assert getattr(sizingwb, name) is getattr(sizingwb.api, name)
+    # the errors live in sizingwb.errors (below api and mesher) and stay
+    # importable from sizingwb.api, the same classes
+    import sizingwb.errors
+    import sizingwb.mesher
+    for name in ("SizingError", "BuildCancelled"):
+        assert getattr(sizingwb.api, name) is getattr(sizingwb.errors, name)
+        assert getattr(sizingwb.mesher, name) is getattr(sizingwb.errors, name)
+    assert issubclass(sizingwb.errors.SizingError, ValueError)
+    assert issubclass(sizingwb.errors.BuildCancelled, RuntimeError)
