@@ -99,6 +99,94 @@ def _pole_floor(boundary, domain):
     return floor
 
 
+#: Relative distance (of the bounds' extent) outside a face's uv bounds that a
+#: size query may be and still be answered (clamped onto the bounds).
+ROUNDOFF = 1e-6
+
+
+def _clamp_roundoff(bounds, uv):
+    """uv (m, 2) with points outside ``bounds`` by at most ROUNDOFF of the
+    extent moved onto them; points further out are left (the background mesh
+    refuses them with a ValueError naming the point)."""
+    uv = np.array(uv, dtype=float).reshape(-1, 2)
+    u0, u1, v0, v1 = bounds
+    tu, tv = ROUNDOFF * (u1 - u0), ROUNDOFF * (v1 - v0)
+    for k, (lo, hi, t) in enumerate(((u0, u1, tu), (v0, v1, tv))):
+        c = uv[:, k]
+        near = ((c < lo) & (c >= lo - t)) | ((c > hi) & (c <= hi + t))
+        if near.any():
+            c[near] = np.clip(c[near], lo, hi)
+    return uv
+
+
+class FaceBudgetExceeded(RuntimeError):
+    """A face ran out of its time budget (see ``SizingField(face_budget=)``)."""
+
+
+class _Budget:
+    """Deadline for one face: ``check()`` raises FaceBudgetExceeded once
+    ``seconds`` have passed since it was made (None: never)."""
+
+    def __init__(self, seconds, what):
+        self.seconds = seconds
+        self.what = what
+        self.deadline = None if seconds is None else time.perf_counter() + seconds
+        self._calls = 0
+
+    def check(self):
+        if self.deadline is None:
+            return
+        self._calls += 1
+        if self._calls % 64 == 0 and time.perf_counter() > self.deadline:
+            raise FaceBudgetExceeded("%s ran out of its time budget (%g s)"
+                                     % (self.what, self.seconds))
+
+
+class _BudgetedSurface:
+    """The face domain's surface callables (xyz, normal, metric, d1),
+    checking a face budget at each call; everything else is the domain's."""
+
+    def __init__(self, domain, budget):
+        self._domain = domain
+        self._budget = budget
+
+    def __getattr__(self, name):
+        return getattr(self._domain, name)
+
+    def xyz(self, uv):
+        self._budget.check()
+        return self._domain.xyz(uv)
+
+    def normal(self, uv):
+        self._budget.check()
+        return self._domain.normal(uv)
+
+    def metric(self, uv):
+        self._budget.check()
+        return self._domain.metric(uv)
+
+    def d1(self, uv):
+        self._budget.check()
+        return self._domain.d1(uv)
+
+
+def _reason(exc):
+    """A one-line reason for a face failure (the face name is added by the
+    caller when the message does not carry it)."""
+    reason = getattr(exc, "reason", None)
+    if reason:
+        return str(reason)
+    msg = str(exc) or type(exc).__name__
+    if not isinstance(exc, (ValueError, FaceBudgetExceeded)):
+        msg = "%s: %s" % (type(exc).__name__, msg)
+    return msg
+
+
+#: A face whose area is below this fraction of its bounding box diagonal
+#: squared is a zero-area face: it has nothing to mesh.
+ZERO_AREA = 1e-12
+
+
 def estimate_edge_nodes(faces, size):
     """Rough count of edge nodes at a uniform ``size``: the faces' edge
     lengths over ``size``, halved since an edge usually bounds two faces."""
@@ -114,7 +202,8 @@ class FaceSizing:
     (:class:`BackgroundMesh`), ``layer_report`` and ``curvature_report``
     (None when that source is off), ``error`` (a message when the face was
     skipped because its loops could not be built; the rest is then None),
-    ``build_time`` (s).
+    ``build_time`` (s), ``warnings`` (messages about repairs: a gap closed
+    within tolerance, a pcurve built by projection, the fallback route).
     """
 
     def __init__(self, name, face):
@@ -127,6 +216,7 @@ class FaceSizing:
         self.curvature_report = None
         self.error = None
         self.build_time = 0.0
+        self.warnings = []
 
     @property
     def ok(self):
@@ -140,12 +230,17 @@ class FaceSizing:
         return self.background
 
     def size_at(self, u, v, method=None):
-        """Target size (world length) at the face's uv point (u, v)."""
-        return self._bg().size_at(u, v, method)
+        """Target size (world length) at the face's uv point (u, v); a point
+        outside the bounds by round-off (ROUNDOFF of the extent) is clamped."""
+        bm = self._bg()
+        u, v = _clamp_roundoff(bm.bounds, np.array([[float(u), float(v)]]))[0]
+        return bm.size_at(u, v, method)
 
     def sizes_at(self, uv, method=None):
-        """Target sizes (world lengths) at (m, 2) uv points (batched)."""
-        return self._bg().sizes_at(uv, method)
+        """Target sizes (world lengths) at (m, 2) uv points (batched); points
+        outside the bounds by round-off are clamped."""
+        bm = self._bg()
+        return bm.sizes_at(_clamp_roundoff(bm.bounds, uv), method)
 
     @property
     def background_points(self):
@@ -196,11 +291,20 @@ class SizingField:
     quadtree_grid : (N, M) or None
         Root grid of the curvature quadtree (N, M <= 10); None chooses it
         from each face's aspect.
+    heal : bool
+        Repair an invalid shape first with FreeCAD's own tools
+        (:func:`sizingwb.cad.heal.heal_shape`: ``fix``, ``sewShape``,
+        ``removeSplitter`` where safe); what changed is in ``heal_report``.
+        Valid shapes are left alone.
+    face_budget : float or None
+        Seconds each face may take to build (and, in :func:`mesh`, to
+        mesh); a face that runs out is a recorded failure naming the budget,
+        never a hang.  None: no limit.
     """
 
     def __init__(self, shape_or_faces, global_size=5.0, min_size=None,
                  max_spanning_angle=None, epsilon=0.05, interpolation="natural",
-                 quadtree_grid=None):
+                 quadtree_grid=None, heal=False, face_budget=None):
         from .cad.selection import faces_from_selection
         self.global_size = _length(global_size, "global_size")
         self.min_size = _length(min_size, "min_size", allow_none=True)
@@ -232,6 +336,13 @@ class SizingField:
                 raise ValueError("quadtree_grid must be (N, M) with 1 <= N, M <= 10")
             quadtree_grid = (n, m)
         self.quadtree_grid = quadtree_grid
+        self.face_budget = None if face_budget is None else _length(face_budget,
+                                                                     "face_budget")
+        self.heal_report = None
+        if heal and getattr(shape_or_faces, "ShapeType", None) not in (None, "Face") \
+                and getattr(shape_or_faces, "Faces", None):
+            from .cad.heal import heal_shape
+            shape_or_faces, self.heal_report = heal_shape(shape_or_faces)
         named = faces_from_selection(shape_or_faces)
         self.face_names = [n for n, _ in named]
         self.input_faces = [f for _, f in named]
@@ -304,6 +415,7 @@ class SizingField:
         layer_ids = {}
         for _, edge, spec in self.layers:
             layer_ids[self.edge_mesh.edge_id(edge)] = spec
+        self._layer_ids = layer_ids
         faces = []
         total = len(self.input_faces)
         for i, (name, face) in enumerate(zip(self.face_names, self.input_faces)):
@@ -312,14 +424,7 @@ class SizingField:
                                      % (i, total))
             fs = FaceSizing(name, face)
             tf = time.perf_counter()
-            try:
-                fs.domain = FaceDomain(face, name)
-                fs.boundary = face_boundary(fs.domain, self.edge_mesh)
-            except FaceDomainError as exc:
-                fs.error = str(exc)
-                fs.domain = fs.boundary = None
-            else:
-                self._build_face(fs, layer_ids)
+            self._build_one(fs, layer_ids, FaceDomain, FaceDomainError, face_boundary)
             fs.build_time = time.perf_counter() - tf
             faces.append(fs)
             if progress is not None:
@@ -328,8 +433,81 @@ class SizingField:
         self.build_time = time.perf_counter() - t0
         return self
 
-    def _build_face(self, fs, layer_ids):
+    def rebuild_projected(self, i):
+        """Rebuild face i through the fallback route only (loops projected
+        from the 3D boundary); returns its new FaceSizing, replacing the old
+        one (the mesher's second route when the triangulator refuses the
+        face's pcurve loops)."""
+        from .cad.edges import face_boundary
+        from .cad.face import FaceDomain, FaceDomainError
+        old = self.faces[i]
+        fs = FaceSizing(old.name, old.face)
+        tf = time.perf_counter()
+        self._build_one(fs, self._layer_ids, FaceDomain, FaceDomainError, face_boundary,
+                        routes=(True,))
+        fs.build_time = time.perf_counter() - tf
+        if fs.ok:
+            fs.warnings.insert(0, "loops rebuilt by projecting the 3D boundary onto the "
+                                  "surface")
+        self.faces[i] = fs
+        return fs
+
+    def _build_one(self, fs, layer_ids, FaceDomain, FaceDomainError, face_boundary,
+                   routes=(False, True)):
+        """Build one face; no per-face error escapes: it becomes ``fs.error``.
+
+        Main route: loops from the face's pcurves.  When that fails on any
+        error, the fallback route rebuilds the domain from the 3D boundary
+        (every pcurve replaced by a projection of its 3D curve onto the
+        surface, ``FaceDomain(project=True)``) and builds again."""
+        face, name = fs.face, fs.name
+        try:
+            area = float(face.Area)
+            scale = float(face.BoundBox.DiagonalLength)
+        except Exception as exc:
+            fs.error = "face %s: unreadable (%s)" % (name, exc)
+            return
+        if not area > ZERO_AREA * scale * scale:
+            fs.error = "face %s: zero-area face (area %.3g), nothing to mesh" % (name, area)
+            return
+        first = None
+        for project in routes:
+            fs.domain = fs.boundary = fs.background = None
+            fs.layer_report = fs.curvature_report = None
+            budget = _Budget(self.face_budget, "face %s" % name)
+            try:
+                fs.domain = FaceDomain(face, name, project=project)
+                fs.boundary = face_boundary(fs.domain, self.edge_mesh)
+                # the boundary nodes sit at other parameters than the loop
+                # samples: the bounds must cover them too
+                fs.domain.include(fs.boundary.uv)
+                self._build_face(fs, layer_ids, budget)
+            except BuildCancelled:
+                raise
+            except Exception as exc:
+                if first is None:
+                    first = _reason(exc)
+                    if isinstance(exc, FaceBudgetExceeded):
+                        break
+                    continue
+                fs.error = "face %s: %s (fallback through the 3D boundary: %s)" % (
+                    name, first, _reason(exc))
+                fs.domain = fs.boundary = fs.background = None
+                return
+            fs.warnings = list(fs.domain.warnings)
+            if project and first is not None:
+                fs.warnings.insert(0, "main route failed (%s); loops rebuilt by projecting "
+                                      "the 3D boundary onto the surface" % first)
+            return
+        fs.error = "face %s: %s" % (name, first)
+        fs.domain = fs.boundary = fs.background = None
+
+    _layer_ids = {}
+
+    def _build_face(self, fs, layer_ids, budget=None):
         domain, boundary = fs.domain, fs.boundary
+        if budget is not None and budget.deadline is not None:
+            domain = _BudgetedSurface(domain, budget)
         bm = BackgroundMesh(domain.bounds, interpolation=self.interpolation)
         # boundary sizes are the mean adjacent segment lengths (paper,
         # "Background Mesh"), kept within the user's [min_size, global_size]:
@@ -378,6 +556,12 @@ class SizingField:
         """[(face name, reason)] of the faces that were skipped."""
         return [(fs.name, fs.error) for fs in self.faces if not fs.ok]
 
+    @property
+    def warnings(self):
+        """[(face name, message)]: repairs made on faces that were built
+        (gaps closed within tolerance, pcurves projected, fallback route)."""
+        return [(fs.name, w) for fs in self.faces for w in fs.warnings]
+
     def summary(self):
         """A dict of counts and timings, for reports."""
         ok = [fs for fs in self.faces if fs.ok]
@@ -388,6 +572,8 @@ class SizingField:
         return {
             "faces": len(self.faces), "faces_ok": len(ok),
             "failed": self.failed,
+            "warnings": self.warnings,
+            "healed": self.heal_report,
             "background_vertices": int(sum(len(fs.background) for fs in ok)),
             "sources": sources,
             "edge_nodes": int(len(self.edge_mesh.nodes)) if self.edge_mesh is not None else 0,

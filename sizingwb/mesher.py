@@ -26,20 +26,34 @@ MAX_TRIANGLES = 5_000_000
 _SQRT3_4 = math.sqrt(3.0) / 4.0
 
 
-def estimate_triangles(field, samples=400, seed=0):
+def estimate_triangles(field, samples=400, seed=0, per_face=False):
     """Expected triangle count: the integral of 1 / (equilateral area of d)
-    over every face, by sampling each face's sizing function (world)."""
+    over every face, by sampling each face's sizing function (world).
+    With ``per_face=True`` returns (total, [(face name, count)]) too."""
     rng = np.random.default_rng(seed)
     total = 0.0
+    faces = []
     for fs in field.faces:
         if not fs.ok:
             continue
-        uv = fs.domain.sample_interior(samples, rng)
+        try:
+            uv = fs.domain.sample_interior(samples, rng)
+        except ValueError:  # a sliver the rejection sampler cannot hit
+            uv = fs.boundary.uv
         if not len(uv):
             continue
         d = fs.sizes_at(uv)
-        total += fs.face.Area * float(np.mean(1.0 / (_SQRT3_4 * d * d)))
-    return total
+        n = fs.face.Area * float(np.mean(1.0 / (_SQRT3_4 * d * d)))
+        total += n
+        faces.append((fs.name, n))
+    return (total, faces) if per_face else total
+
+
+def _worst_faces(faces, total, k=5):
+    """'Face3 41 %, Face9 12 %, ...': the faces asking for most triangles."""
+    worst = sorted(faces, key=lambda t: -t[1])[:k]
+    return ", ".join("%s %.3g (%.0f %%)" % (n, c, 100.0 * c / max(total, 1e-300))
+                     for n, c in worst)
 
 
 class MeshResult:
@@ -160,10 +174,12 @@ def mesh(field, progress=None, cancel=None, max_triangles=MAX_TRIANGLES, **optio
     if all(not fs.ok for fs in field.faces):
         raise SizingError("no face can be meshed: %s"
                           % "; ".join("%s: %s" % fw for fw in field.failed))
-    est = estimate_triangles(field)
-    if est > max_triangles:
+    est, est_faces = estimate_triangles(field, per_face=True)
+    if max_triangles is not None and est > max_triangles:
         raise SizingError("the sizing function asks for about %.3g triangles (limit %d): "
-                          "refusing; raise the sizes or max_triangles" % (est, max_triangles))
+                          "refusing; raise the sizes or max_triangles; most asked by %s"
+                          % (est, max_triangles, _worst_faces(est_faces, est)))
+    budget_s = getattr(field, "face_budget", None)
     em = field.edge_mesh
     n_edge = len(em.nodes)
     points = [np.asarray(em.nodes, dtype=float)]
@@ -182,7 +198,41 @@ def mesh(field, progress=None, cancel=None, max_triangles=MAX_TRIANGLES, **optio
                              "local_triangles": np.zeros((0, 3), dtype=np.int64)})
             continue
         tf = time.perf_counter()
-        res = _mesh_face(fs, **{**MESH_OPTIONS, **options})
+        try:
+            try:
+                res, note = _mesh_face_robust(fs, budget_s, {**MESH_OPTIONS, **options})
+            except BuildCancelled:
+                raise
+            except Exception as exc:
+                # last route: loops rebuilt from the 3D boundary (projected)
+                first_exc = exc
+                if fs.domain.project or not hasattr(field, "rebuild_projected"):
+                    raise
+                alt = field.rebuild_projected(fi)
+                if not alt.ok:
+                    raise first_exc
+                fs = alt
+                try:
+                    res, note = _mesh_face_robust(fs, budget_s, {**MESH_OPTIONS, **options})
+                except BuildCancelled:
+                    raise
+                except Exception as exc2:
+                    raise ValueError("%s (fallback through the 3D boundary: %s)"
+                                     % (_reason(first_exc), _reason(exc2)))
+                note = "loops projected from the 3D boundary" + ("; " + note if note else "")
+        except BuildCancelled:
+            raise
+        except Exception as exc:
+            why = "face %s: %s" % (fs.name, _reason(exc))
+            skipped.append((fs.name, why))
+            face_nodes.append(np.zeros(0, dtype=np.int64))
+            face_uv.append(np.zeros((0, 2)))
+            per_face.append({"name": fs.name, "skipped": why,
+                             "time_s": time.perf_counter() - tf,
+                             "local_triangles": np.zeros((0, 3), dtype=np.int64)})
+            if progress is not None:
+                progress(fi + 1, total, fs.name)
+            continue
         nb = res.n_boundary
         ids = np.concatenate([fs.boundary.node_ids,
                               np.arange(next_id, next_id + len(res.uv) - nb)])
@@ -206,6 +256,8 @@ def mesh(field, progress=None, cancel=None, max_triangles=MAX_TRIANGLES, **optio
         per_face.append({"name": fs.name, "triangles": int(len(glob)),
                          "nodes": int(len(res.uv)), "time_s": time.perf_counter() - tf,
                          "local_triangles": local})
+        if note:
+            per_face[-1]["fallback"] = note
         if progress is not None:
             progress(fi + 1, total, fs.name)
     pts = np.vstack(points)
@@ -220,7 +272,8 @@ def mesh(field, progress=None, cancel=None, max_triangles=MAX_TRIANGLES, **optio
         tri = remap[tri]
         face_nodes = [remap[n] if len(n) else n for n in face_nodes]
     stats = {"faces": per_face, "skipped": skipped, "time_s": time.perf_counter() - t0,
-             "estimated_triangles": est}
+             "estimated_triangles": est, "open": bool(skipped),
+             "fallbacks": [(p["name"], p["fallback"]) for p in per_face if "fallback" in p]}
     return MeshResult(field, pts, tri, fid, face_nodes, face_uv, stats)
 
 
@@ -237,23 +290,111 @@ def _unfolded(glob):
     return counts[inv.ravel()] == 1
 
 
-def _mesh_face(fs, **options):
-    """Triangulate one face in its uv with its metric and sizing function."""
+def _reason(exc):
+    reason = getattr(exc, "reason", None)
+    if reason:
+        return str(reason)
+    msg = str(exc) or type(exc).__name__
+    if not isinstance(exc, ValueError):
+        msg = "%s: %s" % (type(exc).__name__, msg)
+    return msg
+
+
+def _flipped(fs, res):
+    """Number of the face's triangles that are zero-area or whose world
+    normal opposes the surface normal at their centroid (in uv they are
+    counter-clockwise, so they face along Su x Sv)."""
+    tri = res.triangles
+    if not len(tri):
+        return 0
+    uv = res.uv
+    x = fs.domain.xyz(uv)
+    p = x[tri]
+    n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    c = uv[tri].mean(axis=1)
+    ns = fs.domain.normal(c)
+    if fs.domain.reversed:
+        ns = -ns
+    area = 0.5 * np.linalg.norm(n, axis=1)
+    # pole triangles (two nodes at one world point) are dropped later
+    xa = np.linalg.norm(p[:, 1] - p[:, 0], axis=1)
+    xb = np.linalg.norm(p[:, 2] - p[:, 1], axis=1)
+    xc = np.linalg.norm(p[:, 0] - p[:, 2], axis=1)
+    longest = np.maximum(np.maximum(xa, xb), xc)
+    tiny = 1e-9 * max(fs.domain.scale, 1e-300)
+    pole = np.minimum(np.minimum(xa, xb), xc) <= tiny
+    bad = (~pole) & ((np.einsum("ij,ij->i", n, ns) <= 0) | (area <= 1e-12 * longest ** 2))
+    return int(np.count_nonzero(bad))
+
+
+#: The second routes of the mesher, tried in order on a face when the first
+#: fails (an exception, or flipped / zero-area triangles): the exact sizing
+#: function instead of the size cache, and fronts from every boundary at
+#: once; then also without the world-position correction of front points.
+FALLBACKS = (
+    ("exact sizes, fronts from every boundary", {"size_cache": False, "seam_first": False}),
+    ("exact sizes, no world-position correction",
+     {"size_cache": False, "seam_first": False, "world_apex": False}),
+)
+
+
+def _mesh_face_robust(fs, budget_s, options):
+    """(TriangulationResult, note) for one face: the main route, then the
+    FALLBACKS; note names the fallback used (None for the main route).
+    Raises the main route's error when every route fails; a route that has
+    flipped or zero-area triangles counts as failed, but the best of them is
+    kept when none is clean (with a note)."""
+    from .api import BuildCancelled, FaceBudgetExceeded, _Budget
+    routes = [(None, options)] + [(name, {**options, **alt}) for name, alt in FALLBACKS]
+    first_exc, best = None, None
+    for name, opts in routes:
+        budget = _Budget(budget_s, "meshing face %s" % fs.name)
+        try:
+            res = _mesh_face(fs, budget=budget, **opts)
+        except BuildCancelled:
+            raise
+        except FaceBudgetExceeded:
+            raise
+        except Exception as exc:
+            if first_exc is None:
+                first_exc = exc
+            continue
+        bad = _flipped(fs, res)
+        if bad == 0:
+            return res, name
+        if best is None or bad < best[0]:
+            best = (bad, res, name)
+    if best is not None:
+        bad, res, name = best
+        return res, "%s; %d flipped or zero-area triangle(s) left" % (name or "main route", bad)
+    raise first_exc
+
+
+def _mesh_face(fs, budget=None, **options):
+    """Triangulate one face in its uv with its metric and sizing function;
+    ``budget`` (an api._Budget) is checked at each size query."""
     bm = fs.background
     umin, umax, vmin, vmax = bm.bounds
+    check = budget.check if budget is not None and budget.deadline is not None else None
 
     def size(u, v):
         # the triangulator may probe a hair outside the uv box (on a loop)
+        if check is not None:
+            check()
         u = umin if u < umin else (umax if u > umax else u)
         v = vmin if v < vmin else (vmax if v > vmax else v)
         return bm.size_at(u, v)
 
     def sizes(uv):
+        if check is not None:
+            check()
         return bm.sizes_at(bm.clamp(uv))
 
     size_grad = sites = None
     if bm.interpolation == "natural":
         def size_grad(u, v):
+            if check is not None:
+                check()
             u = umin if u < umin else (umax if u > umax else u)
             v = vmin if v < vmin else (vmax if v > vmax else v)
             return bm.size_and_gradient(u, v)

@@ -440,12 +440,16 @@ class LoopEdge:
     """One occurrence of an edge in a trimming loop.
 
     `edge` is the Part.Edge as found in the face's wire; `pcurve` its Geom2d
-    curve on this face (for a seam, the pcurve of *this* occurrence).  The loop
+    curve on this face (for a seam, the pcurve of *this* occurrence), or a
+    :class:`ProjectedPcurve` when the face has none or a bad one.  The loop
     runs along the pcurve from edge parameter `t_start` to `t_end` (t_start >
     t_end when it runs against the edge's parameterisation).  `shift` is a
     (du, dv) multiple of the periods added to the pcurve to make the loop
-    continuous.  `seam`: the edge occurs twice in this face; `degenerated`: the
-    edge is a pole (its whole uv segment maps to one world point).
+    continuous.  `snap_start` / `snap_end` are the uv offsets (within the
+    model's tolerance) that make this occurrence start and end exactly at the
+    loop's junction points; they are blended linearly along the occurrence.
+    `seam`: the edge occurs twice in this face; `degenerated`: the edge is a
+    pole (its whole uv segment maps to one world point).
     """
 
     def __init__(self, edge, pcurve, t_start, t_end, seam, degenerated):
@@ -456,9 +460,11 @@ class LoopEdge:
         self.seam = bool(seam)
         self.degenerated = bool(degenerated)
         self.shift = np.zeros(2)
+        self.snap_start = np.zeros(2)
+        self.snap_end = np.zeros(2)
 
-    def uv(self, t):
-        """uv (k, 2) on this occurrence's pcurve at edge parameters `t`."""
+    def raw_uv(self, t):
+        """uv (k, 2) on the pcurve plus the period shift, without snapping."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
         c = self.pcurve
         out = np.empty((len(t), 2))
@@ -467,11 +473,34 @@ class LoopEdge:
             out[i] = (p.x, p.y)
         return out + self.shift
 
+    def uv(self, t):
+        """uv (k, 2) on this occurrence's pcurve at edge parameters `t`
+        (shifted by periods and snapped onto the loop's junction points)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        out = self.raw_uv(t)
+        if self.snap_start.any() or self.snap_end.any():
+            span = self.t_end - self.t_start
+            s = (t - self.t_start) / span if span != 0 else np.zeros(len(t))
+            s = np.clip(s, 0.0, 1.0)[:, None]
+            out = out + (1.0 - s) * self.snap_start + s * self.snap_end
+        return out
+
     def uv_start(self):
         return self.uv([self.t_start])[0]
 
     def uv_end(self):
         return self.uv([self.t_end])[0]
+
+    def tolerance(self):
+        """Largest BRep tolerance (world) of the edge and its vertices."""
+        tol = 0.0
+        try:
+            tol = float(self.edge.Tolerance)
+            for v in self.edge.Vertexes:
+                tol = max(tol, float(v.Tolerance))
+        except Exception:
+            pass
+        return tol
 
     def sample_params(self):
         """Edge parameters, in loop order, to draw this pcurve as a polyline."""
@@ -482,7 +511,64 @@ class LoopEdge:
                 n = int(min(256, max(32, 4 * self.pcurve.NbKnots)))
             except Exception:
                 pass
+        elif name == "ProjectedPcurve":
+            n = 64
         return np.linspace(self.t_start, self.t_end, n + 1)
+
+
+class _UV:
+    __slots__ = ("x", "y")
+
+    def __init__(self, x, y):
+        self.x, self.y = x, y
+
+
+class ProjectedPcurve:
+    """A pcurve built by projecting the edge's 3D curve onto the surface.
+
+    ``value(t)`` (t an edge parameter) projects the 3D point ``edge.valueAt(t)``
+    with OCC (``Surface.parameter``) and picks, on a periodic surface, the
+    period whose uv is nearest the polyline through the samples taken when
+    it was built (so the pcurve is continuous).  Used when a face has no
+    pcurve for an edge or one that leaves the edge's 3D curve by more than the
+    model's tolerance."""
+
+    def __init__(self, edge, surface, periods, samples=65):
+        self.edge = edge
+        self.surface = surface
+        self.periods = periods
+        t0, t1 = float(edge.FirstParameter), float(edge.LastParameter)
+        self.first, self.last = t0, t1
+        ts = np.linspace(t0, t1, samples)
+        uv = np.empty((samples, 2))
+        prev = None
+        for i, t in enumerate(ts.tolist()):
+            q = self._project(t)
+            if prev is not None:
+                q = self._unwrap(q, prev)
+            uv[i] = q
+            prev = q
+        self._ts, self._uv = ts, uv
+
+    def _project(self, t):
+        u, v = self.surface.parameter(self.edge.valueAt(float(t)))
+        return np.array([u, v], dtype=float)
+
+    def _unwrap(self, q, ref):
+        for k, per in enumerate(self.periods):
+            if per:
+                q[k] += per * round((ref[k] - q[k]) / per)
+        return q
+
+    def value(self, t):
+        t = float(t)
+        guess = np.array([np.interp(t, self._ts, self._uv[:, 0]),
+                          np.interp(t, self._ts, self._uv[:, 1])])
+        try:
+            q = self._unwrap(self._project(t), guess)
+        except Exception:
+            q = guess
+        return _UV(float(q[0]), float(q[1]))
 
 
 class Loop:
@@ -535,13 +621,17 @@ class FaceDomain:
     scale : float                   bounding-box diagonal of the face (world)
     """
 
-    def __init__(self, face, name=None):
+    def __init__(self, face, name=None, project=False):
         if not hasattr(face, "ShapeType") or face.ShapeType != "Face":
             raise TypeError("FaceDomain needs a Part.Face, got %r"
                             % getattr(face, "ShapeType", type(face).__name__))
         self.face = face
         self.name = name or "Face(hash=%d)" % face.hashCode()
         self.reversed = face.Orientation == "Reversed"
+        self.project = bool(project)
+        #: messages about repairs made while building the loops (a pcurve
+        #: built by projection, a gap closed within tolerance), for reports
+        self.warnings = []
         try:
             self.scale = float(face.BoundBox.DiagonalLength) or 1.0
             surface = face.Surface
@@ -549,6 +639,7 @@ class FaceDomain:
                             surface.VPeriod() if surface.isVPeriodic() else None)
         except Exception as ex:
             raise FaceDomainError(self.name, "surface unreadable (%s)" % ex)
+        self._surface = surface
         self._ev = _make_evaluator(face, self.scale)
         self.evaluator_kind = self._ev.kind
         self.loops = self._build_loops()
@@ -558,9 +649,60 @@ class FaceDomain:
         u0, u1, v0, v1 = face.ParameterRange
         self.bounds = (min(u0, pts[:, 0].min()), max(u1, pts[:, 0].max()),
                        min(v0, pts[:, 1].min()), max(v1, pts[:, 1].max()))
+        self.include(pts)
         self._segs = None
 
+    #: relative margin (of the extent on each axis) by which `bounds` cover
+    #: every point given to `include`: round-off in pcurve evaluation never
+    #: puts a boundary point outside them
+    BOUNDS_MARGIN = 1e-6
+
+    def include(self, uv):
+        """Widen `bounds` so that they cover the uv points (m, 2) with a
+        margin of BOUNDS_MARGIN of the extent on each axis."""
+        uv = np.asarray(uv, dtype=float).reshape(-1, 2)
+        u0, u1, v0, v1 = self.bounds
+        if len(uv):
+            u0, u1 = min(u0, uv[:, 0].min()), max(u1, uv[:, 0].max())
+            v0, v1 = min(v0, uv[:, 1].min()), max(v1, uv[:, 1].max())
+        mu = self.BOUNDS_MARGIN * max(u1 - u0, 1e-300)
+        mv = self.BOUNDS_MARGIN * max(v1 - v0, 1e-300)
+        b = self.bounds
+        self.bounds = (min(b[0], u0 - mu) if len(uv) else b[0] - mu,
+                       max(b[1], u1 + mu) if len(uv) else b[1] + mu,
+                       min(b[2], v0 - mv) if len(uv) else b[2] - mv,
+                       max(b[3], v1 + mv) if len(uv) else b[3] + mv)
+        self._segs = None
+        return self.bounds
+
     # -- loops ---------------------------------------------------------------
+
+    def _projected(self, e, why):
+        """A ProjectedPcurve for edge `e`, recording `why` as a warning."""
+        try:
+            pc = ProjectedPcurve(e, self._surface, self.periods)
+        except Exception as ex:
+            raise FaceDomainError(self.name, "%s, and projecting the 3D curve failed (%s)"
+                                  % (why, ex))
+        if not self.project:
+            self.warnings.append("%s: pcurve built by projecting the 3D curve" % why)
+        return pc, pc.first, pc.last
+
+    def _pcurve_deviation(self, e, pcurve, first, last):
+        """Largest world distance between S(pcurve(t)) and the edge's 3D
+        curve at a few parameters (edge parameters mapped linearly onto the
+        pcurve's range)."""
+        e0, e1 = float(e.FirstParameter), float(e.LastParameter)
+        worst = 0.0
+        for s in (0.0, 0.25, 0.5, 0.75, 1.0):
+            tp = first + s * (last - first)
+            te = e0 + s * (e1 - e0)
+            q = pcurve.value(tp)
+            x = self._ev.d1_at(float(q.x), float(q.y))[0]
+            c = e.valueAt(te)
+            worst = max(worst, math.sqrt((x[0] - c.x) ** 2 + (x[1] - c.y) ** 2
+                                         + (x[2] - c.z) ** 2))
+        return worst
 
     def _occurrences(self, wire):
         face = self.face
@@ -571,13 +713,32 @@ class FaceDomain:
         if not edges:
             raise FaceDomainError(self.name, "empty wire")
         occ = []
-        for e in edges:
-            try:
-                res = face.curveOnSurface(e)
-            except Exception as ex:
-                raise FaceDomainError(self.name, "no pcurve for an edge (%s)" % ex)
+        for k, e in enumerate(edges):
+            res = None
+            why = None
+            if self.project and not e.Degenerated:
+                why = "Edge of the wire #%d" % (k + 1)
+            else:
+                try:
+                    res = face.curveOnSurface(e)
+                except Exception as ex:
+                    why = "no pcurve for an edge (%s)" % ex
+                if not res and why is None:
+                    why = "an edge has no pcurve on the face"
+            if res and not e.Degenerated:
+                try:
+                    dev = self._pcurve_deviation(e, *res)
+                except Exception:
+                    dev = 0.0
+                allowed = 10.0 * max(float(e.Tolerance), 1e-7 * self.scale)
+                if not dev <= allowed:
+                    why = ("an edge's pcurve leaves its 3D curve by %.3g (> %.3g)"
+                           % (dev, allowed))
+                    res = None
             if not res:
-                raise FaceDomainError(self.name, "an edge has no pcurve on the face")
+                if e.Degenerated:
+                    raise FaceDomainError(self.name, why or "a degenerated edge has no pcurve")
+                res = self._projected(e, why)
             pcurve, first, last = res
             # Edges explored from the face carry the face orientation composed
             # in; traverse them as in the forward face so loops are CCW in uv.
@@ -591,13 +752,48 @@ class FaceDomain:
         return occ
 
     def _uv_tolerance(self, occ):
+        """The exact-model closure tolerance in uv: 1e-5 of the uv diagonal."""
         u0, u1, v0, v1 = self.face.ParameterRange
         ext = math.hypot(u1 - u0, v1 - v0)
         return max(1e-9, 1e-5 * ext)
 
+    def _world_gap(self, a, b):
+        """World length of the straight uv segment from `a` to `b` (2,),
+        measured with the metric at three points along it (an upper bound of
+        the 3D gap the segment closes)."""
+        d = np.asarray(b, float) - np.asarray(a, float)
+        if not d.any():
+            return 0.0
+        pts = np.array([a + s * d for s in (0.0, 0.5, 1.0)])
+        try:
+            m = self.metric(pts)
+        except Exception:
+            return math.inf
+        q = m[:, 0] * d[0] ** 2 + 2.0 * m[:, 1] * d[0] * d[1] + m[:, 2] * d[1] ** 2
+        return float(np.sqrt(np.maximum(q, 0.0)).max())
+
+    def _closes(self, a, b, end, start, uv_tol):
+        """True when the junction from `a`'s end (uv `end`) to `b`'s start
+        (uv `start`) closes within tolerance: in uv within the exact-model
+        `uv_tol`, or in the world within twice the largest BRep tolerance of
+        the two edges and their vertices (each pcurve end may be anywhere in
+        its vertex's tolerance sphere).  Returns (ok, uv gap, world gap)."""
+        gap = float(np.hypot(*(start - end)))
+        if gap <= uv_tol:
+            return True, gap, 0.0
+        world = self._world_gap(end, start)
+        tol = max(a.tolerance(), b.tolerance(), 1e-7 * self.scale)
+        return world <= 2.0 * tol, gap, world
+
     def _chain(self, occ):
         """Order occurrences so each starts where the previous ends (in uv),
-        shifting pcurves by whole periods where needed.  Returns (occ, gap)."""
+        shifting pcurves by whole periods where needed, then snap every
+        junction closed.  Returns (occ, gap), gap the largest uv gap closed.
+
+        A junction closes when its uv gap is below the exact-model tolerance
+        or its world length (through the metric) is within the BRep
+        tolerances of the edges and vertices involved (see `_closes`);
+        otherwise FaceDomainError names the gap."""
         tol = self._uv_tolerance(occ)
         pu, pv = self.periods
 
@@ -613,30 +809,68 @@ class FaceDomain:
 
         rest = list(occ[1:])
         chain = [occ[0]]
-        gaps = []
         while rest:
-            end = chain[-1].uv_end()
+            last = chain[-1]
+            end = last.uv_end()
             plain = [float(np.hypot(*(end - le.uv_start()))) for le in rest]
-            if plain[0] <= tol:  # keep the wire explorer's order when it fits
-                k, d, s = 0, plain[0], np.zeros(2)
+            if self._closes(last, rest[0], end, rest[0].uv_start(), tol)[0]:
+                k, s = 0, np.zeros(2)  # keep the wire explorer's order when it fits
             else:
                 k = int(np.argmin(plain))
                 d, s = plain[k], np.zeros(2)
-                if d > tol:  # maybe a pcurve stored one period away
+                if not self._closes(last, rest[k], end, rest[k].uv_start(), tol)[0]:
+                    # maybe a pcurve stored one period away
                     shifted = [best_shift(end, le.uv_start()) for le in rest]
-                    k = int(np.argmin([c[0] for c in shifted]))
-                    d, s = shifted[k]
+                    k2 = int(np.argmin([c[0] for c in shifted]))
+                    if shifted[k2][0] < d:
+                        k, s = k2, shifted[k2][1]
             le = rest.pop(k)
             le.shift = le.shift + s
             chain.append(le)
-            gaps.append(d)
-        d, s = float(np.hypot(*(chain[-1].uv_end() - chain[0].uv_start()))), None
-        gaps.append(d)
-        gap = max(gaps)
-        if gap > tol:
+        gaps, worst = [], None
+        n = len(chain)
+        for i in range(n):
+            a, b = chain[i], chain[(i + 1) % n]
+            end, start = a.uv_end(), b.uv_start()
+            ok, gap, world = self._closes(a, b, end, start, tol)
+            gaps.append(gap)
+            if not ok and (worst is None or gap > worst[0]):
+                worst = (gap, world, max(a.tolerance(), b.tolerance()))
+        if worst is not None:
             raise FaceDomainError(
-                self.name, "loop does not close in uv (gap %.3g > %.3g)" % (gap, tol))
-        return chain, gap
+                self.name, "loop does not close in uv (gap %.3g > %.3g; world gap %.3g "
+                "> 2 x tolerance %.3g)" % (worst[0], tol, worst[1], worst[2]))
+        # close every junction exactly, at the uv whose surface point is
+        # nearest the edges' shared 3D vertex (the edge nodes are shared by
+        # the faces: trust the geometry)
+        closed = 0
+        for i in range(n):
+            a, b = chain[i], chain[(i + 1) % n]
+            end, start = a.uv_end(), b.uv_start()
+            if not (end - start).any():
+                continue
+            j = self._junction_uv(a, b, end, start)
+            a.snap_end = a.snap_end + (j - end)
+            b.snap_start = b.snap_start + (j - start)
+            if gaps[i] > tol:
+                closed += 1
+        if closed:
+            self.warnings.append("%d loop gap(s) up to %.3g in uv closed within the model's "
+                                 "tolerance" % (closed, max(gaps)))
+        return chain, max(gaps)
+
+    def _junction_uv(self, a, b, end, start):
+        """The uv, among the two pcurve ends and their midpoint, whose surface
+        point is nearest the 3D point where edge `b` starts."""
+        cands = [end, start, 0.5 * (end + start)]
+        try:
+            c = b.edge.valueAt(b.t_start) if not b.degenerated else a.edge.valueAt(a.t_end)
+            target = np.array([c.x, c.y, c.z])
+            x = self.xyz(np.array(cands))
+            k = int(np.argmin(np.linalg.norm(x - target, axis=1)))
+        except Exception:
+            k = 2
+        return np.asarray(cands[k], dtype=float)
 
     def _build_loops(self):
         face = self.face
