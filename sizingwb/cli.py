@@ -196,7 +196,13 @@ def run_mesh(args, out=None):
         args.input or "bundled sample part", len(shape.Faces), size,
         "" if args.angle is None else ", spanning angle %g deg" % args.angle), file=out)
     field = sizingwb.SizingField(shape, global_size=size, min_size=args.min_size,
-                                 max_spanning_angle=args.angle)
+                                 max_spanning_angle=args.angle, heal=not args.no_heal)
+    healed = field.heal_report
+    if healed and healed["changed"]:
+        print("  healed (%s): valid %s -> %s; faces %d -> %d, edges %d -> %d"
+              % (", ".join(healed["steps"]), healed["valid_before"], healed["valid_after"],
+                 healed["faces"][0], healed["faces"][1], healed["edges"][0],
+                 healed["edges"][1]), file=out)
     for names, kwargs in layers:
         edges = []
         for n in names:
@@ -222,6 +228,16 @@ def run_mesh(args, out=None):
     for fname, why in field.failed:
         print("  skipped %s: %s" % (fname, why), file=out)
     result = sizingwb.mesh(field, progress=progress("meshing"))
+    late = [fw for fw in result.stats["skipped"] if fw[0] not in dict(field.failed)]
+    if late and not args.skip_broken:
+        raise CliError("%d of %d faces cannot be meshed, nothing written: %s "
+                       "(--skip-broken meshes the others)"
+                       % (len(late), len(field.faces),
+                          "; ".join(why for _, why in late)))
+    for fname, why in late:
+        print("  skipped %s: %s" % (fname, why), file=out)
+    for fname, why in field.warnings:
+        print("  warning %s: %s" % (fname, why), file=out)
     rep = result.quality()
     rep["input"] = args.input or "bundled sample part"
     rep["parameters"] = {"global_size": size, "min_size": args.min_size,
@@ -290,6 +306,9 @@ def build_parser():
                    help="boundary layer: EDGE_NAMES:first=..,layers=..,growth=..")
     m.add_argument("--report", help="JSON quality report; default next to the mesh")
     m.add_argument("--png", help="PNG preview; default next to the mesh")
+    m.add_argument("--no-heal", action="store_true",
+                   help="do not repair an invalid shape first (default: Shape.fix, "
+                        "sewShape, removeSplitter where safe)")
     m.add_argument("--skip-broken", action="store_true",
                    help="mesh the other faces when some cannot be (the mesh is then "
                         "not closed); default: refuse")

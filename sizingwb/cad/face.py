@@ -709,7 +709,13 @@ class FaceDomain:
         try:
             edges = wire.OrderedEdges
         except Exception:
+            edges = []
+        # the wire explorer gives up on some wires (edges meeting at a
+        # vertex more than twice): take the plain edges, _chain orders them
+        if len(edges) < len(wire.Edges):
             edges = wire.Edges
+        # INTERNAL / EXTERNAL edges lie on the face but bound nothing
+        edges = [e for e in edges if e.Orientation in ("Forward", "Reversed")]
         if not edges:
             raise FaceDomainError(self.name, "empty wire")
         occ = []
@@ -883,6 +889,10 @@ class FaceDomain:
             raise FaceDomainError(self.name, "face has no wire")
         loops = []
         for w in wires:
+            if not any(e.Orientation in ("Forward", "Reversed") for e in w.Edges):
+                self.warnings.append("a wire of internal edges ignored (the mesh does not "
+                                     "follow it)")
+                continue
             occ, gap = self._chain(self._occurrences(w))
             uv, seg = [], []
             for k, le in enumerate(occ):
