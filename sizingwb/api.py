@@ -131,13 +131,11 @@ class _Budget:
         self.seconds = seconds
         self.what = what
         self.deadline = None if seconds is None else time.perf_counter() + seconds
-        self._calls = 0
 
     def check(self):
         if self.deadline is None:
             return
-        self._calls += 1
-        if self._calls % 64 == 0 and time.perf_counter() > self.deadline:
+        if time.perf_counter() > self.deadline:
             raise FaceBudgetExceeded("%s ran out of its time budget (%g s)"
                                      % (self.what, self.seconds))
 
