@@ -467,6 +467,10 @@ class SizingField:
             return
         if not area > ZERO_AREA * scale * scale:
             fs.error = "face %s: zero-area face (area %.3g), nothing to mesh" % (name, area)
+            try:  # a broken face also has no area: name its loops' problem
+                FaceDomain(face, name)
+            except Exception as exc:
+                fs.error = "face %s: %s (zero-area face)" % (name, _reason(exc))
             return
         first = None
         for project in routes:

@@ -533,7 +533,7 @@ class ProjectedPcurve:
     pcurve for an edge or one that leaves the edge's 3D curve by more than the
     model's tolerance."""
 
-    def __init__(self, edge, surface, periods, samples=65):
+    def __init__(self, edge, surface, periods, samples=65, tolerance=None):
         self.edge = edge
         self.surface = surface
         self.periods = periods
@@ -542,12 +542,19 @@ class ProjectedPcurve:
         ts = np.linspace(t0, t1, samples)
         uv = np.empty((samples, 2))
         prev = None
+        worst = 0.0
         for i, t in enumerate(ts.tolist()):
             q = self._project(t)
             if prev is not None:
                 q = self._unwrap(q, prev)
             uv[i] = q
             prev = q
+            if tolerance is not None:
+                c, x = edge.valueAt(t), surface.value(float(q[0]), float(q[1]))
+                worst = max(worst, (c - x).Length)
+        if tolerance is not None and not worst <= tolerance:
+            raise ValueError("the edge's 3D curve is %.3g away from the surface "
+                             "(tolerance %.3g)" % (worst, tolerance))
         self._ts, self._uv = ts, uv
 
     def _project(self, t):
@@ -680,7 +687,8 @@ class FaceDomain:
     def _projected(self, e, why):
         """A ProjectedPcurve for edge `e`, recording `why` as a warning."""
         try:
-            pc = ProjectedPcurve(e, self._surface, self.periods)
+            pc = ProjectedPcurve(e, self._surface, self.periods,
+                                 tolerance=10.0 * max(float(e.Tolerance), 1e-7 * self.scale))
         except Exception as ex:
             raise FaceDomainError(self.name, "%s, and projecting the 3D curve failed (%s)"
                                   % (why, ex))

@@ -7,6 +7,8 @@ oracles are computed independently: world points of the 3D edges, the
 BRep tolerances set by the test, the faces the test breaks on purpose.
 """
 
+import os
+
 import numpy as np
 import pytest
 
@@ -296,3 +298,50 @@ def test_shapes_without_faces_are_refused(make, what):
     with pytest.raises((TypeError, ValueError)) as err:
         sizingwb.SizingField(make(), 1.0)
     assert what in str(err.value) or "empty" in str(err.value)
+
+
+EMPTY_STEP = """ISO-10303-21;
+HEADER;
+FILE_DESCRIPTION(('empty'),'2;1');
+FILE_NAME('empty.stp','2026-01-01T00:00:00',(''),(''),'','','');
+FILE_SCHEMA(('AUTOMOTIVE_DESIGN { 1 0 10303 214 1 1 1 1 }'));
+ENDSEC;
+DATA;
+ENDSEC;
+END-ISO-10303-21;
+"""
+
+
+def _zero_area_face():
+    s = Part.BSplineSurface()
+    s.buildFromPolesMultsKnots([[V(0, 0, 0), V(0, 0, 0)], [V(10, 0, 0), V(10, 0, 0)]],
+                               [2, 2], [2, 2], [0, 1], [0, 1], False, False, 1, 1)
+    return s.toShape()
+
+
+@pytest.mark.parametrize("kind, message", [
+    ("empty_compound", "no faces"),
+    ("edges_only", "no faces"),
+    ("vertex_only", "no faces"),
+    ("zero_area", "zero-area"),
+    ("empty_step", "no faces"),
+])
+def test_bad_files_give_a_clear_error_and_write_nothing(tmp_path, capsys, kind, message):
+    from sizingwb.cli import main
+    if kind == "empty_step":
+        path = tmp_path / "empty.stp"
+        path.write_text(EMPTY_STEP)
+    else:
+        shape = {"empty_compound": lambda: Part.makeCompound([]),
+                 "edges_only": lambda: Part.makeCompound(
+                     [Part.makeLine(V(0, 0, 0), V(1, 0, 0)), Part.makeCircle(2)]),
+                 "vertex_only": lambda: Part.Vertex(V(1, 2, 3)),
+                 "zero_area": _zero_area_face}[kind]()
+        path = tmp_path / ("%s.brep" % kind)
+        shape.exportBrep(str(path))
+    before = sorted(os.listdir(tmp_path))
+    code = main(["mesh", str(path), "-o", str(tmp_path / "out" / "m.stl"), "--size", "1"])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert message in err and "Traceback" not in err
+    assert sorted(os.listdir(tmp_path)) == before
