@@ -911,11 +911,17 @@ class FaceDomain:
             if len(uv) < 3 and not any(le.degenerated for le in occ):
                 raise FaceDomainError(self.name, "loop with fewer than 3 uv points")
             loops.append(Loop(occ, w.isSame(outer), uv, np.array(seg, dtype=int), gap))
-        if sum(lp.outer for lp in loops) != 1:
-            # OuterWire not among Wires by identity: take the largest loop.
-            k = int(np.argmax([abs(lp.area) for lp in loops]))
-            for i, lp in enumerate(loops):
-                lp.outer = i == k
+        if not loops:
+            raise FaceDomainError(self.name, "face has no boundary wire")
+        # The outer loop encloses the others, so it has the largest uv area.
+        # OCC's OuterWire is a heuristic (it picked a small closed BSpline hole
+        # on a cylinder whose boundary runs along the seam): the area decides.
+        k = int(np.argmax([abs(lp.area) for lp in loops]))
+        if sum(lp.outer for lp in loops) == 1 and not loops[k].outer:
+            self.warnings.append("OCC's outer wire is not the largest loop in uv: the "
+                                 "largest is taken as the outer loop")
+        for i, lp in enumerate(loops):
+            lp.outer = i == k
         loops.sort(key=lambda lp: not lp.outer)
         if loops[0].area <= 0:
             raise FaceDomainError(self.name, "outer loop is not counter-clockwise in uv "
