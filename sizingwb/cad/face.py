@@ -786,15 +786,24 @@ class FaceDomain:
         q = m[:, 0] * d[0] ** 2 + 2.0 * m[:, 1] * d[0] * d[1] + m[:, 2] * d[1] ** 2
         return float(np.sqrt(np.maximum(q, 0.0)).max())
 
+    #: A junction whose uv gap exceeds this multiple of the exact-model uv
+    #: tolerance (1e-5 of the uv diagonal) never closes by world tolerance.
+    MAX_UV_GAP = 100.0
+
     def _closes(self, a, b, end, start, uv_tol):
         """True when the junction from `a`'s end (uv `end`) to `b`'s start
         (uv `start`) closes within tolerance: in uv within the exact-model
-        `uv_tol`, or in the world within twice the largest BRep tolerance of
-        the two edges and their vertices (each pcurve end may be anywhere in
-        its vertex's tolerance sphere).  Returns (ok, uv gap, world gap)."""
+        `uv_tol`, or, when the uv gap is below MAX_UV_GAP x `uv_tol`, in the
+        world within twice the largest BRep tolerance of the two edges and
+        their vertices (each pcurve end may be anywhere in its vertex's
+        tolerance sphere).  Returns (ok, uv gap, world gap)."""
         gap = float(np.hypot(*(start - end)))
         if gap <= uv_tol:
             return True, gap, 0.0
+        if gap > self.MAX_UV_GAP * uv_tol:
+            # at a pole a whole period of u has no world length: a gap that
+            # large in uv is a loop out of order, whatever the metric says
+            return False, gap, self._world_gap(end, start)
         world = self._world_gap(end, start)
         tol = max(a.tolerance(), b.tolerance(), 1e-7 * self.scale)
         return world <= 2.0 * tol, gap, world
