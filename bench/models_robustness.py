@@ -151,6 +151,16 @@ def run_one(args, path):
         e = np.sort(np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]]), axis=1)
         _, cnt = np.unique(e, axis=0, return_counts=True)
         row["open_edges"] = int(np.sum(cnt == 1))
+        # segments of BRep edges that bound one face: the only edges a
+        # conforming mesh of these faces may leave open
+        em, uses = field.edge_mesh, {}
+        for fs in field.faces:
+            for e in fs.face.Edges:
+                if not e.Degenerated:
+                    i = em.edge_id(e)
+                    uses[i] = uses.get(i, 0) + (2 if e.isSeam(fs.face) else 1)
+        row["free_edge_segments"] = int(sum(len(em.node_ids[i]) - 1
+                                            for i, n in uses.items() if n == 1))
         row["nonmanifold_edges"] = int(np.sum(cnt > 2))
     return row
 
@@ -196,7 +206,9 @@ def fmt_row(r):
             str(r.get("triangles", "–")),
             ("%.1f" % r["worst_angle"]) if "worst_angle" in r else "–",
             ("%.2f" % (100 * r["frac_angles_below_20"])) if "frac_angles_below_20" in r else "–",
-            ("%s" % r.get("watertight")) if "watertight" in r else "–"]
+            ("%s" % r.get("watertight")) if "watertight" in r else "–",
+            ("%d / %d" % (r["open_edges"], r["free_edge_segments"]))
+            if "free_edge_segments" in r else "–"]
 
 
 def _failures(r):
@@ -205,7 +217,8 @@ def _failures(r):
 
 
 HEADER = ["model", "faces", "valid", "failed faces", "field build ms / face", "mesh s",
-          "triangles", "worst angle", "% angles < 20", "watertight"]
+          "triangles", "worst angle", "% angles < 20", "watertight",
+          "open edges / free BRep edge segments"]
 
 
 def main(argv=None):
@@ -249,7 +262,8 @@ def report(args, rows):
                 "phi = %g degrees; %s.\n\n%s\n"
                 % ((" (%s)" % args.label) if args.label else "", C.machine_info(),
                    args.divisions, args.min_fraction, args.phi,
-                   "no healing" if args.no_heal else "healed when the API offers it",
+                   "healed (heal=True) as the command line does"
+                   if any(isinstance(r.get("healed"), dict) for r in rows) else "no healing",
                    C.md_table(HEADER, table)))
         fails = ["* %s %s: %s" % (r["name"], f[0], f[1]) for r in rows
                  for f in _failures(r)]

@@ -748,7 +748,13 @@ class FaceDomain:
                 if not dev <= allowed:
                     why = ("an edge's pcurve leaves its 3D curve by %.3g (> %.3g)"
                            % (dev, allowed))
-                    res = None
+                    try:
+                        res = self._projected(e, why)
+                    except FaceDomainError:
+                        # the 3D curve is off the surface too: the pcurve is
+                        # the face's own boundary, keep it
+                        self.warnings.append("%s; kept (the 3D curve is not on the "
+                                             "surface either)" % why)
             if not res:
                 if e.Degenerated:
                     raise FaceDomainError(self.name, why or "a degenerated edge has no pcurve")
@@ -1100,7 +1106,9 @@ class FaceDomain:
 
     def sample_interior(self, n, rng=None):
         """`n` uv points (n, 2) uniformly distributed *in uv* over the
-        trimmed domain (rejection sampling in `bounds`)."""
+        trimmed domain (rejection sampling in `bounds`); on a sliver that
+        rejection sampling cannot hit, the rest are found near the loops
+        (inside, but not uniform)."""
         if n < 0:
             raise ValueError("n must be >= 0")
         rng = np.random.default_rng(rng)
@@ -1118,8 +1126,40 @@ class FaceDomain:
             total += len(q)
         pts = np.vstack(got) if got else np.zeros((0, 2))
         if len(pts) < n:
+            # a sliver covers almost none of its uv box: sample near the
+            # loops instead, stepping inward from random boundary points
+            pts = np.vstack([pts, self._sample_near_loops(n - len(pts), rng)])
+        if len(pts) < n:
             raise ValueError("face %s: could not sample %d interior points" % (self.name, n))
         return pts[:n]
+
+    def _sample_near_loops(self, n, rng):
+        """Up to `n` inside points found by stepping from random points of
+        the loop polylines along the segment's normals (both sides, lengths
+        from 1e-1 down to 1e-9 of the segment); for slivers, not uniform."""
+        a, b = self._segments()
+        if not len(a) or n <= 0:
+            return np.zeros((0, 2))
+        d = b - a
+        ln = np.hypot(d[:, 0], d[:, 1])
+        ok = ln > 0
+        a, d, ln = a[ok], d[ok], ln[ok]
+        if not len(a):
+            return np.zeros((0, 2))
+        nrm = np.column_stack([-d[:, 1], d[:, 0]]) / ln[:, None]
+        got, total = [], 0
+        for _ in range(20):
+            if total >= n:
+                break
+            m = max(64, 4 * (n - total))
+            k = rng.integers(len(a), size=m)
+            t = rng.random(m)[:, None]
+            step = (10.0 ** -rng.uniform(1, 9, m)) * ln[k] * rng.choice([-1.0, 1.0], m)
+            q = a[k] + t * d[k] + step[:, None] * nrm[k]
+            q = q[self.inside(q)]
+            got.append(q)
+            total += len(q)
+        return np.vstack(got) if got else np.zeros((0, 2))
 
     def metric_area(self):
         """World area of the trimmed face: midpoint rule for the integral of
