@@ -8,12 +8,16 @@ any other model (open shells, IGES surface sets) gives a mesh whose only open
 edges are the segments of the BRep edges that bound one face (an independent
 count from the shape's topology: shared edges conform); fewer than 0.5 % of
 the angles below 20 degrees.  Run with -s for the per-model report (faces,
-triangles, time, worst angle).  Slow: about 5 minutes for the 13 models.
+triangles, time, worst angle).  Slow: about 8 minutes for the 13 models;
+piattello (1.2 million triangles at these settings) has its field built and
+checked, and is meshed only with SIZINGWB_SLOW_MODELS=1 (a skip with that
+reason otherwise).
 
 Known failures are marked xfail(strict=True) with the reason, so they show in
 the summary and turn into errors the day they pass.
 """
 
+import os
 import time
 
 import numpy as np
@@ -42,6 +46,11 @@ KNOWN = {
                      "quality, not robustness)",
     "M6-1x12-countersunk-screw.step": "0.58 % of angles below 20 degrees (helical thread)",
 }
+
+
+#: models whose mesh takes too long for the default test run (the field is
+#: still built and checked; the mesh runs with SIZINGWB_SLOW_MODELS=1)
+SLOW = {"bug27453_165-174_piattello.stp": "about 15 minutes"}
 
 
 def _expected_open_edges(field):
@@ -73,6 +82,13 @@ def test_model_meshes_whole(shared_models_dir, name):
     field = sizingwb.SizingField(shape, global_size=h, min_size=h / 100.0,
                                  max_spanning_angle=20.0, heal=True)
     field.build()
+    assert field.failed == [], field.failed
+    if name in SLOW and not os.environ.get("SIZINGWB_SLOW_MODELS"):
+        # the field is built and checked above; its mesh is not made here
+        est = sizingwb.mesher.estimate_triangles(field)
+        pytest.skip("%s: field built with 0 failed faces; meshing it (about %.3g "
+                    "triangles, %s) runs with SIZINGWB_SLOW_MODELS=1"
+                    % (name, est, SLOW[name]))
     res = sizingwb.mesh(field)
     elapsed = time.perf_counter() - t0
     tri = res.triangles
