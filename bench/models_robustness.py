@@ -200,8 +200,10 @@ def fmt_row(r):
         status = "%d failed" % failed
     per_face = ("%.3g" % (1e3 * r["build_s"] / max(1, faces))) if "build_s" in r and \
         isinstance(faces, int) else "–"
+    per_vertex = ("%.2g" % (1e3 * r["build_s"] / r["background_vertices"])) \
+        if r.get("background_vertices") else "–"
     return [r["name"], str(faces), "yes" if r.get("valid") else ("no" if "valid" in r else "?"),
-            status, per_face,
+            status, per_face, per_vertex,
             ("%.3g" % r["mesh_s"]) if "mesh_s" in r and "triangles" in r else "–",
             str(r.get("triangles", "–")),
             ("%.1f" % r["worst_angle"]) if "worst_angle" in r else "–",
@@ -216,7 +218,8 @@ def _failures(r):
     return r["mesh_failed"] if "mesh_failed" in r else r.get("failed", [])
 
 
-HEADER = ["model", "faces", "valid", "failed faces", "field build ms / face", "mesh s",
+HEADER = ["model", "faces", "valid", "failed faces", "field build ms / face",
+          "ms / background vertex", "mesh s",
           "triangles", "worst angle", "% angles < 20", "watertight",
           "open edges / free BRep edge segments"]
 
