@@ -195,9 +195,15 @@ def run_mesh(args, out=None):
     print("sizingwb: %s, %d faces, global size %g%s" % (
         args.input or "bundled sample part", len(shape.Faces), size,
         "" if args.angle is None else ", spanning angle %g deg" % args.angle), file=out)
+    healed = None
+    if not args.no_heal:
+        # healed here, not by SizingField(heal=True), so that --layer's edge
+        # names refer to the shape that is meshed
+        from sizingwb.cad.heal import heal_shape
+        shape, healed = heal_shape(shape)
     field = sizingwb.SizingField(shape, global_size=size, min_size=args.min_size,
-                                 max_spanning_angle=args.angle, heal=not args.no_heal)
-    healed = field.heal_report
+                                 max_spanning_angle=args.angle)
+    field.heal_report = healed
     if healed and healed["changed"]:
         print("  healed (%s): valid %s -> %s; faces %d -> %d, edges %d -> %d"
               % (", ".join(healed["steps"]), healed["valid_before"], healed["valid_after"],

@@ -345,3 +345,39 @@ def test_bad_files_give_a_clear_error_and_write_nothing(tmp_path, capsys, kind, 
     assert code == 2, err
     assert message in err and "Traceback" not in err
     assert sorted(os.listdir(tmp_path)) == before
+
+
+# ------------------------------------------------------------ healing
+def test_heal_leaves_valid_shapes_alone():
+    from sizingwb.cad.heal import heal_shape
+    box = Part.makeBox(1, 2, 3)
+    out, rep = heal_shape(box)
+    assert out is box and not rep["changed"] and rep["steps"] == []
+    field = sizingwb.SizingField(box, 1.0, heal=True)
+    assert field.heal_report["changed"] is False and len(field.input_faces) == 6
+
+
+def test_heal_repairs_the_spring_on_its_own_geometry(shared_models_dir):
+    """bug22869_Spring.igs is invalid: healing runs fix and sewing, keeps the
+    six faces, and every healed face lies on the original within the model's
+    largest tolerance (points sampled on the healed faces, distances to the
+    original shape measured by OCC)."""
+    from sizingwb import cli
+    from sizingwb.cad.heal import heal_shape
+    path = shared_models_dir / "bug22869_Spring.igs"
+    if not path.exists():
+        pytest.fail("bug22869_Spring.igs missing from %s" % shared_models_dir)
+    shape = cli.load_shape(str(path))
+    assert not shape.isValid()
+    healed, rep = heal_shape(shape)
+    assert rep["valid_before"] is False and rep["changed"] and "fix" in rep["steps"]
+    assert rep["faces"] == (6, 6)
+    tol = rep["max_tolerance"][0]
+    worst = 0.0
+    rng = np.random.default_rng(3)
+    for f in healed.Faces:
+        d = FaceDomain(f, "healed")
+        for uv in d.sample_interior(12, rng):
+            p = f.valueAt(float(uv[0]), float(uv[1]))
+            worst = max(worst, Part.Vertex(p).distToShape(shape)[0])
+    assert worst <= tol, (worst, tol)
