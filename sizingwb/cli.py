@@ -202,7 +202,8 @@ def run_mesh(args, out=None):
         from sizingwb.cad.heal import heal_shape
         shape, healed = heal_shape(shape)
     field = sizingwb.SizingField(shape, global_size=size, min_size=args.min_size,
-                                 max_spanning_angle=args.angle)
+                                 max_spanning_angle=args.angle,
+                                 face_budget=args.face_budget or None)
     field.heal_report = healed
     if healed and healed["changed"]:
         print("  healed (%s): valid %s -> %s; faces %d -> %d, edges %d -> %d"
@@ -312,6 +313,9 @@ def build_parser():
                    help="boundary layer: EDGE_NAMES:first=..,layers=..,growth=..")
     m.add_argument("--report", help="JSON quality report; default next to the mesh")
     m.add_argument("--png", help="PNG preview; default next to the mesh")
+    m.add_argument("--face-budget", type=float, default=600.0, metavar="SECONDS",
+                   help="time each face may take to build and to mesh; a face that "
+                        "runs out is a named failure (default 600, 0 = no limit)")
     m.add_argument("--no-heal", action="store_true",
                    help="do not repair an invalid shape first (default: Shape.fix, "
                         "sewShape, removeSplitter where safe)")

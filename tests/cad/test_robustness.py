@@ -381,3 +381,16 @@ def test_heal_repairs_the_spring_on_its_own_geometry(shared_models_dir):
             p = f.valueAt(float(uv[0]), float(uv[1]))
             worst = max(worst, Part.Vertex(p).distToShape(shape)[0])
     assert worst <= tol, (worst, tol)
+
+
+def test_cli_face_budget_names_the_faces(tmp_path, capsys):
+    """--face-budget far too small: the run stops with the faces named and
+    the budget given as the reason, nothing written."""
+    from sizingwb.cli import main
+    path = tmp_path / "sphere.brep"
+    Part.makeSphere(5).exportBrep(str(path))
+    code = main(["mesh", str(path), "-o", str(tmp_path / "o.stl"), "--size", "0.5",
+                 "--angle", "10", "--face-budget", "1e-9"])
+    err = capsys.readouterr().err
+    assert code == 2 and "time budget" in err and "Face1" in err
+    assert sorted(os.listdir(tmp_path)) == ["sphere.brep"]
