@@ -5,7 +5,7 @@ here and neither has to import the other for them (the names stay
 importable from ``sizingwb.api`` too).
 """
 
-__all__ = ["SizingError", "BuildCancelled"]
+__all__ = ["SizingError", "BuildCancelled", "FaceBudgetExceeded"]
 
 
 class SizingError(ValueError):
@@ -17,3 +17,7 @@ class SizingError(ValueError):
 class BuildCancelled(RuntimeError):
     """The build or the meshing was cancelled through the ``cancel``
     callback."""
+
+
+class FaceBudgetExceeded(RuntimeError):
+    """A face ran out of its time budget (see ``SizingField(face_budget=)``)."""

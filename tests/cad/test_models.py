@@ -21,16 +21,10 @@ def _models(shared_models_dir):
     return paths
 
 
-#: Faces of the public models whose FaceDomain fails today (their loops do
-#: not close in uv within tolerance).  Issue 10 (robustness on real CAD) is
-#: fixing such faces at the same time as this list was written (issue 11):
-#: the lead tightens it when merging; every face not listed must build.
-EXPECTED_FAILURES = {
-    "bug24595_281390.stp:Face7": "loop does not close in uv",
-    "bug24595_281390.stp:Face11": "loop does not close in uv",
-    "bug24595_281390.stp:Face15": "loop does not close in uv",
-    "bug24595_281390.stp:Face19": "loop does not close in uv",
-}
+#: Faces of the public models whose FaceDomain may fail, with the reason.
+#: None since issue 10: the four bug24595 faces ("loop does not close in
+#: uv") close within the model's tolerances.  Every face must build.
+EXPECTED_FAILURES = {}
 
 
 def test_every_model_face_builds(shared_models_dir):
