@@ -39,11 +39,17 @@ from .nodes import (add_colors, base_color, coordinates, f32, indexed_triangles,
 
 #: Relative size difference treated as "on the iso-level" (log space).
 LEVEL_SNAP = 1e-6
+#: An iso-level is drawn on a face only if it lies inside the face's range of
+#: sizes by more than this fraction at both ends: a level at (or within
+#: interpolation round-off of) a size the field saturates at -- the global
+#: size, the minimum size -- would trace rounding noise along the plateau's
+#: edge as a staircase.
+ISO_MARGIN = 0.03
 
 __all__ = ["MODES", "ROOT_NAME", "SWITCH_NAMES", "build_overlay", "set_modes",
            "visible_modes", "find_node", "iso_segments", "iso_polylines",
-           "chain_segments", "show_overlay",
-           "remove_overlay", "face_display_mesh"]
+           "chain_segments", "show_overlay", "face_levels", "ISO_MARGIN",
+           "remove_overlay", "face_display_mesh", "FACES_NAME", "PLAIN_NAME"]
 
 MODES = ("Contours", "Background mesh", "Sizing vertices")
 ROOT_NAME = "SizingOverlay"
@@ -52,6 +58,14 @@ SWITCH_NAMES = {"Contours": "SizingOverlay_Contours",
                 "Sizing vertices": "SizingOverlay_SizingVertices"}
 SURFACE_NAME = "SizingOverlay_Surface"
 ISOLINES_NAME = "SizingOverlay_IsoLines"
+#: Switch of the shaded (uncoloured) faces under the background mesh and the
+#: sizing vertices, shown when those modes are on without the contours.
+FACES_NAME = "SizingOverlay_Faces"
+#: Faces drawn shaded in every mode (faces of a hidden part the field does
+#: not cover).
+PLAIN_NAME = "SizingOverlay_PlainFaces"
+#: FreeCAD's default shape colour.
+FACE_COLOR = (0.8, 0.8, 0.8)
 
 # Normal offsets as fractions of the model's bounding-box diagonal.  The
 # surface is not lifted but drawn with a polygon offset smaller than the one
@@ -213,6 +227,20 @@ def iso_polylines(points, values, triangles, levels):
     return out
 
 
+def face_levels(levels, values, margin=ISO_MARGIN):
+    """The iso-`levels` (world lengths) to draw on a face whose sizes at its
+    display nodes are `values`: those strictly inside (min (1 + margin),
+    max / (1 + margin)).  Levels at the ends of the range -- where the field
+    sits at a clamp (global size, minimum size) or at a plateau -- are left
+    out, so no iso-line traces interpolation noise.  Returns a list."""
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v) & (v > 0)]
+    if len(v) == 0:
+        return []
+    lo, hi = float(v.min()) * (1.0 + margin), float(v.max()) / (1.0 + margin)
+    return [float(x) for x in levels if lo < float(x) < hi]
+
+
 def _unique_edges(triangles):
     e = np.sort(np.concatenate([triangles[:, [0, 1]], triangles[:, [1, 2]],
                                 triangles[:, [2, 0]]]), axis=1)
@@ -294,13 +322,15 @@ def _switch(name, visible):
 
 
 def surface_node(xyz, normals, colors, triangles, lit=False, polygon_offset=None,
-                 per_face=False, name=SURFACE_NAME):
+                 per_face=False, name=SURFACE_NAME, overall=False):
     """A separator drawing triangles with per-vertex colours (per-triangle
     with `per_face`); its face set is named `name` (None: unnamed).
 
     `lit=False` (default) draws the colours as they are (BASE_COLOR), so the
     surface matches the legend exactly; `lit=True` shades them (Phong,
-    per-vertex normals, two-sided)."""
+    per-vertex normals, two-sided; without `normals` Coin computes them,
+    smooth up to a 0.5 rad crease).  `overall`: one colour (``colors[0]``)
+    for everything."""
     sep = coin.SoSeparator()
     if polygon_offset is not None:
         off = coin.SoPolygonOffset()
@@ -309,18 +339,22 @@ def surface_node(xyz, normals, colors, triangles, lit=False, polygon_offset=None
     hints = coin.SoShapeHints()
     hints.vertexOrdering = coin.SoShapeHints.COUNTERCLOCKWISE
     hints.shapeType = coin.SoShapeHints.UNKNOWN_SHAPE_TYPE
+    hints.creaseAngle = 0.5
     sep.addChild(hints)
     sep.addChild(light_model(lit))
     sep.addChild(coordinates(xyz))
-    if lit:
+    if lit and normals is not None:
         nrm = coin.SoNormal()
         nrm.vector.setValues(0, len(normals), f32(normals))
         sep.addChild(nrm)
         nb = coin.SoNormalBinding()
         nb.value = coin.SoNormalBinding.PER_VERTEX_INDEXED
         sep.addChild(nb)
-    add_colors(sep, colors, coin.SoMaterialBinding.PER_FACE if per_face
-               else coin.SoMaterialBinding.PER_VERTEX_INDEXED)
+    if overall:
+        add_colors(sep, np.asarray(colors, dtype=float)[:1], coin.SoMaterialBinding.OVERALL)
+    else:
+        add_colors(sep, colors, coin.SoMaterialBinding.PER_FACE if per_face
+                   else coin.SoMaterialBinding.PER_VERTEX_INDEXED)
     faces = indexed_triangles(triangles)
     if name:
         faces.setName(name)
@@ -391,7 +425,7 @@ def build_overlay(face_sizings, levels=None, modes=("Contours",), *, scale=None,
                   n_levels=7, lit=False, build_modes=MODES, deflection=None,
                   max_edge=None, size_ratio=3.0, max_triangles=8000,
                   total_triangles=150000, adaptive=True, surface_lift=None,
-                  polygon_offset=_POLYGON_OFFSET):
+                  polygon_offset=_POLYGON_OFFSET, plain_faces=()):
     """Scene graph of the sizing functions of `face_sizings` (an iterable of
     face sizings, e.g. a built :class:`sizingwb.api.SizingField`).
 
@@ -412,11 +446,22 @@ def build_overlay(face_sizings, levels=None, modes=("Contours",), *, scale=None,
     max_triangles, total_triangles : refinement budget per face and for the
              model; a face's share of the total follows its area (at least
              400 triangles, at most `max_triangles`).
+    plain_faces : (Part.Face, rgb) pairs drawn shaded in every mode: the
+             faces of a part whose own faces are hidden that the field does
+             not cover.
+
+    Iso-lines are drawn face by face at the `levels` strictly inside that
+    face's range of sizes (:func:`face_levels`).  Under the background mesh
+    and the sizing vertices (without the contours) the faces are drawn
+    shaded in the part's grey (switch :data:`FACES_NAME`), so every mode
+    also reads with the part's own faces hidden.
 
     Returns (root SoSeparator named :data:`ROOT_NAME`, info dict with
     "faces", "faces_drawn", "skipped" [(name, reason)], "nodes",
     "triangles", "sizes_at_calls", "dmin", "dmax", "scale", "levels",
-    "iso_segments", "background_segments", "sizing_vertices" and timings
+    "face_levels" (per drawn face: name, dmin, dmax of the sizes at its
+    display nodes, the levels drawn on it and the level index of each of
+    its iso-lines), "iso_segments", "background_segments", "sizing_vertices" and timings
     "time_mesh_s" (display meshes and sizes), "time_coin_s", "time_total_s").
     """
     t_start = time.perf_counter()
@@ -442,7 +487,7 @@ def build_overlay(face_sizings, levels=None, modes=("Contours",), *, scale=None,
     share = total_triangles * areas / max(float(areas.sum()), 1e-300)
     budgets = np.clip(share, 400, max(400, int(max_triangles))).astype(int)
 
-    meshes, calls = [], 0
+    meshes, mesh_names, calls = [], [], 0
     for (name, fs), budget in zip(entries, budgets):
         if "Contours" not in build_modes:
             break
@@ -455,6 +500,7 @@ def build_overlay(face_sizings, levels=None, modes=("Contours",), *, scale=None,
         calls += c
         if len(mesh.triangles):
             meshes.append(mesh)
+            mesh_names.append((name, fs))
     t_mesh = time.perf_counter()
 
     all_values = np.concatenate([m.values for m in meshes]) if meshes else np.zeros(0)
@@ -481,6 +527,7 @@ def build_overlay(face_sizings, levels=None, modes=("Contours",), *, scale=None,
     # Contours: one face set and two line sets for all faces.
     sw = _switch(SWITCH_NAMES["Contours"], "Contours" in visible)
     root.addChild(sw)
+    faces_sw = _switch(FACES_NAME, _faces_visible(visible))
     if meshes:
         offs = np.cumsum([0] + [len(m.xyz) for m in meshes])
         xyz = np.vstack([m.xyz for m in meshes])
@@ -490,9 +537,22 @@ def build_overlay(face_sizings, levels=None, modes=("Contours",), *, scale=None,
         surf = xyz + lift["surface"] * nrm
         sw.addChild(surface_node(surf, nrm, scale.colors(vals), tri, lit=lit,
                                  polygon_offset=polygon_offset))
-        # Polylines, not loose segments: GL drops segments shorter than a
-        # pixel, which breaks iso-lines on fine meshes into dashes.
-        polys = iso_polylines(xyz + lift["lines"] * nrm, vals, tri, levels)
+        # Iso-lines face by face, each at the levels strictly inside that
+        # face's range (see face_levels).  Polylines, not loose segments:
+        # GL drops segments shorter than a pixel, which breaks iso-lines on
+        # fine meshes into dashes.
+        polys, per_face = [], []
+        for (name, _), m in zip(mesh_names, meshes):
+            lv = face_levels(levels, m.values)
+            per_face.append({"name": name, "dmin": float(np.min(m.values)),
+                             "dmax": float(np.max(m.values)), "levels": lv})
+            if not lv:
+                continue
+            index = [levels.index(x) for x in lv]
+            for p, k in iso_polylines(m.xyz + lift["lines"] * m.normals, m.values,
+                                      m.triangles, lv):
+                polys.append((p, index[k]))
+                per_face[-1].setdefault("lines", []).append(index[k])
         light_level = scale.t(np.asarray(levels)) < _DARK_END
         lines = coin.SoSeparator()
         lines.setName(ISOLINES_NAME)
@@ -501,9 +561,29 @@ def build_overlay(face_sizings, levels=None, modes=("Contours",), *, scale=None,
         lines.addChild(lines_node([p for p, k in polys if light_level[k]],
                                   (0.95, 0.95, 0.95), 1.5))
         sw.addChild(lines)
+        # The same faces shaded in the part's grey, under the background
+        # mesh and the sizing vertices (the part's own faces may be hidden).
+        faces_sw.addChild(surface_node(xyz, nrm, np.tile(FACE_COLOR, (1, 1)), tri, lit=True,
+                                       polygon_offset=(1.0, 1.0), overall=True,
+                                       name=None))
         info.update(nodes=int(len(xyz)), triangles=int(len(tri)),
                     iso_segments=int(sum(len(p) - 1 for p, _ in polys)),
-                    iso_polylines=len(polys))
+                    iso_polylines=len(polys), face_levels=per_face)
+    root.addChild(faces_sw)
+    plain = coin.SoSeparator()
+    plain.setName(PLAIN_NAME)
+    for face, rgb in plain_faces:
+        try:
+            pts, tris = face.tessellate(deflection)
+        except Exception:
+            continue
+        if not len(tris):
+            continue
+        p = np.array([(q.x, q.y, q.z) for q in pts], dtype=float)
+        plain.addChild(surface_node(p, None, np.array([rgb], dtype=float),
+                                    np.array(tris, dtype=np.int64), lit=True,
+                                    polygon_offset=(1.0, 1.0), overall=True, name=None))
+    root.addChild(plain)
 
     sw = _switch(SWITCH_NAMES["Background mesh"], "Background mesh" in visible)
     root.addChild(sw)
@@ -554,6 +634,14 @@ def set_modes(root, modes):
         sw = find_node(root, name)
         if sw is not None:
             sw.whichChild = coin.SO_SWITCH_ALL if mode in modes else coin.SO_SWITCH_NONE
+    sw = find_node(root, FACES_NAME)
+    if sw is not None:
+        sw.whichChild = coin.SO_SWITCH_ALL if _faces_visible(modes) else coin.SO_SWITCH_NONE
+
+
+def _faces_visible(modes):
+    """Whether the shaded faces show: some mode on, the contours off."""
+    return bool(modes) and "Contours" not in modes
 
 
 def visible_modes(root):

@@ -44,6 +44,14 @@ GAMMA_MODE = "Gamma"
 GAMMA_NAME = "SizingQuality_Gamma"
 LAYER_EDGES_NAME = "SizingLayer_Edges"
 LEGEND_SWITCH_NAME = "SizingField_Legend"
+#: While a field's overlay shows, the parts whose faces it covers are put in
+#: this display mode (their edges stay, their faces go), so nothing of the
+#: part's own shading can show through the overlay at any zoom.
+HIDE_MODE = "Wireframe"
+#: Hidden view property of a field: "ObjectName=PreviousDisplayMode" of each
+#: part it switched to HIDE_MODE (saved with the document, so a reopened file
+#: still restores them).
+HIDDEN_PROPERTY = "HiddenFaces"
 # Outputs that execute() sets after a (re)build: a change means a new field.
 _RESULT_PROPS = ("BuildTime", "FaceCount", "BackgroundVertices", "FailedFaces")
 
@@ -112,6 +120,11 @@ class ViewProviderSizingField(_ViewProvider):
 
     def attach(self, vobj):
         super().attach(vobj)
+        if HIDDEN_PROPERTY not in vobj.PropertiesList:
+            vobj.addProperty("App::PropertyStringList", HIDDEN_PROPERTY, "Overlay",
+                             "Parts whose faces the overlay hides while it shows, with "
+                             "their display mode to restore")
+            vobj.setEditorMode(HIDDEN_PROPERTY, 2)
         self.groups = {mode: _display_group(vobj, "SizingField_" + mode.replace(" ", ""), mode)
                        for mode in FIELD_DISPLAY_MODES}
         self.root = None
@@ -134,10 +147,18 @@ class ViewProviderSizingField(_ViewProvider):
     def onChanged(self, vobj, prop):
         if prop == "DisplayMode":
             self._apply_mode(vobj.DisplayMode)
+        elif prop == "Visibility":
+            self.sync_hidden_faces()
+
+    def onDelete(self, vobj, subelements):
+        self.restore_faces()
+        return True
 
     def updateData(self, fp, prop):
         if prop in _RESULT_PROPS:
             self.refresh()
+        elif prop == "Faces" and self._drawn is not None:
+            self.sync_hidden_faces()
 
     def claimChildren(self):
         obj = getattr(self, "Object", None)
@@ -196,7 +217,7 @@ class ViewProviderSizingField(_ViewProvider):
         try:
             mode = self.ViewObject.DisplayMode
             root, info = overlay.build_overlay(field, modes=FIELD_DISPLAY_MODES.get(
-                mode, ("Contours",)))
+                mode, ("Contours",)), plain_faces=self._plain_faces())
             legend = coin.SoSwitch()
             legend.setName(LEGEND_SWITCH_NAME)
             legend.addChild(build_legend(info["scale"], info["levels"], title="Size",
@@ -215,12 +236,107 @@ class ViewProviderSizingField(_ViewProvider):
         self.root, self.info, self._drawn = root, info, field
         self.legend_switch = legend
         self._apply_mode(mode)
+        self.sync_hidden_faces()
         return info
 
     def clear(self):
         for g in self.groups.values():
             g.removeAllChildren()
         self.root = self.info = self._drawn = None
+        self.restore_faces()
+
+    # -- the parts' own faces ---------------------------------------------
+    def _covered(self):
+        """{object: set of covered face indices (0-based), or None for all}
+        of the field's links whose view can hide its faces."""
+        from ..app.links import links_of
+        out = {}
+        for obj, subs in links_of(getattr(self.Object, "Faces", []) or []):
+            v = getattr(obj, "ViewObject", None)
+            try:
+                if v is None or HIDE_MODE not in v.listDisplayModes():
+                    continue
+            except Exception:
+                continue
+            if not subs:
+                out[obj] = None
+            elif out.get(obj, set()) is not None:
+                out.setdefault(obj, set()).update(int(n[4:]) - 1 for n in subs
+                                                  if n.startswith("Face"))
+        return out
+
+    def _plain_faces(self):
+        """(face, rgb) of the faces of hidden parts that the field does not
+        cover (the overlay draws them shaded instead)."""
+        out = []
+        for obj, covered in self._covered().items():
+            if covered is None:
+                continue
+            rgb = tuple(getattr(obj.ViewObject, "ShapeColor", overlay.FACE_COLOR))[:3]
+            out += [(f, rgb) for i, f in enumerate(obj.Shape.Faces) if i not in covered]
+        return out
+
+    def _records(self):
+        vobj = self.ViewObject
+        rec = {}
+        for item in (getattr(vobj, HIDDEN_PROPERTY, None) or []):
+            name, _, mode = item.partition("=")
+            rec[name] = mode
+        return rec
+
+    def _set_records(self, rec):
+        value = ["%s=%s" % kv for kv in sorted(rec.items())]
+        if list(getattr(self.ViewObject, HIDDEN_PROPERTY, []) or []) != value:
+            setattr(self.ViewObject, HIDDEN_PROPERTY, value)
+
+    def sync_hidden_faces(self):
+        """While the overlay shows: the covered parts in :data:`HIDE_MODE`
+        (their previous display mode recorded); otherwise: restored."""
+        vobj = getattr(self, "ViewObject", None)
+        if vobj is None or HIDDEN_PROPERTY not in vobj.PropertiesList:
+            return
+        if not (vobj.Visibility and self.root is not None):
+            self.restore_faces()
+            return
+        rec = self._records()
+        try:
+            for obj in self._covered():
+                v = obj.ViewObject
+                if v.DisplayMode != HIDE_MODE:
+                    rec[obj.Name] = v.DisplayMode
+                    v.DisplayMode = HIDE_MODE
+                else:
+                    rec.setdefault(obj.Name, _hiding_field_mode(obj, self.Object) or "Flat Lines")
+        except Exception as exc:  # the overlay still shows, over the faces
+            FreeCAD.Console.PrintWarning("sizingwb: part faces not hidden: %s\n" % exc)
+        self._set_records(rec)
+
+    def restore_faces(self):
+        """Give the parts this field hid their display mode back (unless
+        another shown field still covers them: it takes the record over)."""
+        vobj = getattr(self, "ViewObject", None)
+        if vobj is None or HIDDEN_PROPERTY not in vobj.PropertiesList:
+            return
+        rec = self._records()
+        if not rec:
+            return
+        doc = self.Object.Document
+        for name, mode in rec.items():
+            obj = doc.getObject(name) if doc is not None else None
+            v = getattr(obj, "ViewObject", None)
+            if v is None or v.DisplayMode != HIDE_MODE:
+                continue
+            other = _other_hiding_field(obj, self.Object)
+            if other is not None:
+                orec = other.Proxy._records()
+                orec.setdefault(name, mode)
+                other.Proxy._set_records(orec)
+                continue
+            try:
+                v.DisplayMode = mode or "Flat Lines"
+            except Exception:
+                pass
+        self._set_records({})
 
     def _refresh_lazily(self):
         """After a document is opened the field is not built yet: build it
@@ -248,6 +364,31 @@ class ViewProviderSizingField(_ViewProvider):
                 FreeCAD.Console.PrintWarning("sizingwb: overlay not drawn: %s\n" % exc)
 
         QtCore.QTimer.singleShot(0, later)
+
+
+def _shown_fields(obj, but):
+    doc = obj.Document
+    for o in (doc.Objects if doc is not None else []):
+        if o is but or sizing_type(o) != FIELD_TYPE:
+            continue
+        vp = getattr(getattr(o, "ViewObject", None), "Proxy", None)
+        if isinstance(vp, ViewProviderSizingField) and o.ViewObject.Visibility \
+                and vp.root is not None and obj in vp._covered():
+            yield o
+
+
+def _other_hiding_field(obj, but):
+    """Another shown field whose overlay covers `obj`, or None."""
+    return next(_shown_fields(obj, but), None)
+
+
+def _hiding_field_mode(obj, but):
+    """The display mode another field recorded for `obj`, or None."""
+    for o in _shown_fields(obj, but):
+        mode = o.ViewObject.Proxy._records().get(obj.Name)
+        if mode:
+            return mode
+    return None
 
 
 # ----------------------------------------------------------------------------
