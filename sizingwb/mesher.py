@@ -114,6 +114,19 @@ class MeshResult:
             out[pos] = bm.sizes_at(bm.clamp(mid))
         return out
 
+    def node_sizes(self):
+        """Target size (world) of the sizing function at every node (n,),
+        from the first face the node is on, at its uv there."""
+        out = np.full(len(self.points), np.nan)
+        for fi, (nodes, uv) in enumerate(zip(self.face_nodes, self.face_uv)):
+            if not len(nodes):
+                continue
+            bm = self.field.faces[fi].background
+            d = bm.sizes_at(bm.clamp(uv))
+            unset = np.isnan(out[nodes])
+            out[nodes[unset]] = d[unset]
+        return out
+
     def quality(self):
         """Quality measures (a dict): angles, gamma = 2 r_in / R_circ, size
         conformance (3D edge length / target at the midpoint) and chordal

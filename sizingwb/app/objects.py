@@ -347,6 +347,7 @@ class SizingMeshProxy(_Proxy):
     def setup(self, obj):
         added = super().setup(obj)
         obj.setEditorMode("QualityReport", HIDDEN)
+        obj.setEditorMode("NodeSizes", HIDDEN)
         return added
 
     def _reset(self):
@@ -393,6 +394,30 @@ class SizingMeshProxy(_Proxy):
         obj.Watertight = bool(rep["watertight"])
         obj.MeshTime = float(result.stats["time_s"])
         obj.QualityReport = json.dumps(rep, default=_json_default)
+        obj.NodeSizes = [float(x) for x in _mesh_order(result.node_sizes(), result.points,
+                                                       obj.Mesh)]
+
+
+def _mesh_order(values, points, mesh):
+    """Per-node `values` of `points` (n, 3) reordered to the points of the
+    FreeCAD Mesh `mesh` (which stores float32 coordinates and may number
+    its points differently): matched on the float32 coordinates; NaN where
+    a point has no match."""
+    import numpy as np
+    mp = np.array([(p.x, p.y, p.z) for p in mesh.Topology[0]], dtype=np.float32)
+    own = np.asarray(points, dtype=np.float32)
+    out = np.full(len(mp), np.nan)
+    if len(mp) == 0 or len(own) == 0:
+        return out
+    both = np.vstack([own, mp]).view(np.uint32)
+    _, first, inv = np.unique(both, axis=0, return_index=True, return_inverse=True)
+    inv = inv.reshape(-1)
+    owner = np.full(len(first), -1, dtype=np.int64)
+    owner[inv[:len(own)][::-1]] = np.arange(len(own))[::-1]
+    hit = owner[inv[len(own):]]
+    vals = np.asarray(values, dtype=float)
+    out[hit >= 0] = vals[hit[hit >= 0]]
+    return out
 
 
 def _finite(x):

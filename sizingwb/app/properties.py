@@ -92,6 +92,9 @@ MESH_PROPERTIES = (
     ("App::PropertyFloat", "MeshTime", "Quality", "Time of the last meshing (s)"),
     ("App::PropertyString", "QualityReport", "Quality",
      "The full quality report (JSON), for the quality dialog"),
+    ("App::PropertyFloatList", "NodeSizes", "Quality",
+     "Target size (mm) of the sizing function at each point of Mesh, in the mesh's "
+     "point order (colours the mesh by target size, also after a reload)"),
 )
 MESH_OUTPUTS = ("Triangles", "Nodes", "MinAngle", "MeanGamma", "FractionMinAngleOk",
                  "FractionSizeOk", "Watertight", "MeshTime")

@@ -17,8 +17,8 @@ import math
 
 import numpy as np
 
-__all__ = ["VIRIDIS", "SOURCE_COLORS", "colormap", "LogScale", "nice_levels",
-           "format_size", "source_color"]
+__all__ = ["VIRIDIS", "GAMMA_TABLE", "RATIO_TABLE", "SOURCE_COLORS", "colormap",
+           "LogScale", "LinearScale", "nice_levels", "format_size", "source_color"]
 
 
 def _hex_table(codes):
@@ -65,6 +65,42 @@ def colormap(t, table=None):
     out = (1.0 - f) * table[i] + f * table[i + 1]
     out[nan] = NAN_COLOR
     return out
+
+
+#: Quality gamma: red (0) through yellow (0.5) to green (1), linear in RGB.
+GAMMA_TABLE = np.array([[1.0, 0.0, 0.1], [1.0, 0.8, 0.1], [0.0, 0.8, 0.1]])
+#: Size conformance (edge length / target, on a log axis centred on 1):
+#: blue (too small) through light grey (on target) to red (too long).
+RATIO_TABLE = np.array([[0.23, 0.30, 0.75], [0.87, 0.87, 0.87], [0.71, 0.02, 0.15]])
+
+
+class LinearScale:
+    """A linear axis from `dmin` to `dmax`: ``t(x) = (x - dmin) / (dmax -
+    dmin)`` clipped to [0, 1]; the same interface as :class:`LogScale` (for
+    quality measures: gamma, angles)."""
+
+    def __init__(self, dmin, dmax):
+        lo, hi = float(dmin), float(dmax)
+        if not (math.isfinite(lo) and math.isfinite(hi) and hi > lo):
+            raise ValueError("a linear scale needs finite dmin < dmax, got %r, %r"
+                             % (dmin, dmax))
+        self.dmin, self.dmax = lo, hi
+
+    def t(self, x):
+        """Positions in [0, 1] (array) of values x; NaN stays NaN."""
+        return np.clip((np.asarray(x, dtype=float) - self.dmin) / (self.dmax - self.dmin),
+                       0.0, 1.0)
+
+    def size(self, t):
+        """Inverse of :meth:`t`."""
+        return self.dmin + np.asarray(t, dtype=float) * (self.dmax - self.dmin)
+
+    def colors(self, x, table=None):
+        """RGB colours (m, 3) of values x (m,)."""
+        return colormap(self.t(np.atleast_1d(x)), table)
+
+    def __repr__(self):
+        return "LinearScale(%g, %g)" % (self.dmin, self.dmax)
 
 
 class LogScale:

@@ -207,9 +207,24 @@ class MeshCommand(_Command):
         from ..app.objects import make_sizing_mesh
         field = sc.selected_field(selection, "meshing")
         obj = _build("Meshing %s" % field.Label, lambda: make_sizing_mesh(field))
+        _show_only_mesh(field)
         _status("%s: %d triangles, min angle %.1f deg" % (obj.Label, obj.Triangles,
                                                           obj.MinAngle))
         return obj
+
+
+def _show_only_mesh(field):
+    """After meshing: hide the field's overlay and the parts under it, so
+    the new mesh (coloured by target size) is seen alone; Space (or the
+    overlay command) shows them again."""
+    from ..app.links import links_of
+    try:
+        field.ViewObject.Visibility = False
+        for obj, _ in links_of(field.Faces):
+            if getattr(obj, "ViewObject", None) is not None:
+                obj.ViewObject.Visibility = False
+    except Exception as exc:
+        FreeCAD.Console.PrintWarning("sizingwb: could not hide the field: %s\n" % exc)
 
 
 class OverlayCommand(_Command):

@@ -45,8 +45,8 @@ def bar_pixel_box(width, height):
 
 
 def _as_scale(colors):
-    if isinstance(colors, LogScale):
-        return colors
+    if hasattr(colors, "t") and hasattr(colors, "dmin") and hasattr(colors, "dmax"):
+        return colors  # a LogScale, a LinearScale
     try:
         lo, hi = colors
     except (TypeError, ValueError):
@@ -84,7 +84,9 @@ def build_legend(scale, levels, title="Size", units="mm", table=None, steps=64,
                  font_size=14.0):
     """A screen-space legend node (named :data:`LEGEND_NAME`).
 
-    scale : LogScale or (dmin, dmax), the overlay's colour range (world).
+    scale : LogScale or (dmin, dmax), the overlay's colour range (world);
+            or a LinearScale (quality measures).
+    table : the colour table (default viridis).
     levels : sizes labelled on the bar (those outside the range are dropped;
              none left: the two ends are labelled).
     title, units : the heading, drawn as "title [units]".

@@ -2,8 +2,9 @@
 
 Shows the summary figures, three histograms (minimum angle, gamma, size
 conformance = edge length / target size), a table of the worst triangles
-(index, minimum angle, gamma) and a check box that switches the mesh to the
-"Gamma" display mode (every triangle coloured by its gamma).
+(index, minimum angle, gamma) and a check box that colours the mesh by gamma
+(its view property ``ColorBy`` = Gamma: every triangle coloured by its
+gamma; unchecked, the colouring it had before).
 
 Minimum angle and gamma are measured here on the object's ``Mesh`` (so the
 table's triangle indices are the mesh's facet indices, also after a
@@ -20,7 +21,7 @@ import FreeCAD
 from PySide import QtCore, QtGui
 
 from ..core.quality import min_max_angles
-from .viewproviders import GAMMA_MODE, facet_gamma
+from .viewproviders import facet_gamma
 
 __all__ = ["QualityDialog", "measure", "histogram_png", "N_WORST"]
 
@@ -106,9 +107,9 @@ class QualityDialog(QtGui.QDialog):
         self.gamma_box = QtGui.QCheckBox("Colour the mesh by gamma (red 0, yellow 0.5, green 1)")
         self.gamma_box.setObjectName("SizingColorByGamma")
         vobj = getattr(obj, "ViewObject", None)
-        self.gamma_box.setChecked(vobj is not None and vobj.DisplayMode == GAMMA_MODE)
-        self.gamma_box.setEnabled(vobj is not None
-                                  and GAMMA_MODE in vobj.getEnumerationsOfProperty("DisplayMode"))
+        has = vobj is not None and "ColorBy" in vobj.PropertiesList
+        self.gamma_box.setChecked(has and vobj.ColorBy == "Gamma")
+        self.gamma_box.setEnabled(has)
         self.gamma_box.toggled.connect(self.color_by_gamma)
         layout.addWidget(self.gamma_box)
         buttons = QtGui.QDialogButtonBox(QtGui.QDialogButtonBox.Close)
@@ -158,16 +159,17 @@ class QualityDialog(QtGui.QDialog):
         return table
 
     def color_by_gamma(self, on=True):
-        """Switch the mesh's display mode to "Gamma" (or back)."""
+        """Colour the mesh by gamma (``ColorBy`` = Gamma), or give it back
+        the colouring it had before."""
         vobj = getattr(self.obj, "ViewObject", None)
-        if vobj is None:
+        if vobj is None or "ColorBy" not in vobj.PropertiesList:
             return
         try:
             if on:
-                if vobj.DisplayMode != GAMMA_MODE:
-                    self._mode_before = vobj.DisplayMode
-                vobj.DisplayMode = GAMMA_MODE
+                if vobj.ColorBy != "Gamma":
+                    self._mode_before = vobj.ColorBy
+                vobj.ColorBy = "Gamma"
             else:
-                vobj.DisplayMode = self._mode_before or "Flat Lines"
+                vobj.ColorBy = self._mode_before or "None"
         except Exception as exc:
             FreeCAD.Console.PrintError("sizingwb: cannot colour by gamma: %s\n" % exc)

@@ -9,8 +9,10 @@
   overlay is rebuilt when a recompute gives the object a new
   ``Proxy.field``; double-clicking opens the task panel.
 * :class:`ViewProviderBoundaryLayer` draws the layer's edges.
-* :class:`ViewProviderSizingMesh` adds a "Gamma" display mode to FreeCAD's
-  mesh display: every triangle coloured by gamma = 2 r_in / R_circ.
+* :class:`ViewProviderSizingMesh` adds a "Colored" display mode to FreeCAD's
+  mesh display, chosen by the view property ``ColorBy``: the target size
+  (per node, log scale, as the field), gamma = 2 r_in / R_circ, the minimum
+  angle or edge length / target (per triangle), with a legend.
 
 Proxies keep no state worth saving: ``dumps``/``loads`` (and
 ``__getstate__``/``__setstate__``) return None.  :func:`attach` gives a
@@ -28,7 +30,9 @@ from . import overlay
 from .legend import build_legend
 from .selection_check import FIELD_TYPE, LAYER_TYPE, MESH_TYPE, sizing_type
 
-__all__ = ["FIELD_DISPLAY_MODES", "GAMMA_MODE", "GAMMA_NAME", "ViewProviderSizingField",
+__all__ = ["FIELD_DISPLAY_MODES", "COLOR_BY", "COLOR_MODE", "MESH_COLOR_NAME",
+           "MESH_LEGEND_NAME", "mesh_coloring", "facet_min_angle", "facet_size_ratio",
+           "GAMMA_MODE", "GAMMA_NAME", "ViewProviderSizingField",
            "attach_field", "attach_layer", "attach_mesh",
            "ViewProviderBoundaryLayer", "ViewProviderSizingMesh", "attach", "icon",
            "gamma_colors", "facet_gamma"]
@@ -40,6 +44,7 @@ FIELD_DISPLAY_MODES = {
     "Sizing vertices": ("Sizing vertices",),
     "All": overlay.MODES,
 }
+#: Kept for macros: colouring by gamma is now ``ColorBy = "Gamma"``.
 GAMMA_MODE = "Gamma"
 GAMMA_NAME = "SizingQuality_Gamma"
 LAYER_EDGES_NAME = "SizingLayer_Edges"
@@ -459,53 +464,184 @@ def gamma_colors(gamma):
     return np.column_stack([r, gr, np.full_like(g, 0.1)])
 
 
+def facet_min_angle(pts, tri):
+    """Smallest angle (degrees) of each triangle (m,)."""
+    from ..core.quality import min_max_angles
+    if not len(tri):
+        return np.zeros(0)
+    return np.nan_to_num(np.asarray(min_max_angles(pts, tri)[0], dtype=float), nan=0.0)
+
+
+def facet_size_ratio(pts, tri, node_sizes):
+    """Size conformance of each triangle (m,): of its three edges, the ratio
+    edge length / target farthest from 1 (in log), the target at an edge
+    being the geometric mean of the target sizes at its two ends (world)."""
+    h = np.asarray(node_sizes, dtype=float)
+    ratios = []
+    for a, b in ((0, 1), (1, 2), (2, 0)):
+        length = np.linalg.norm(pts[tri[:, a]] - pts[tri[:, b]], axis=1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ratios.append(length / np.sqrt(h[tri[:, a]] * h[tri[:, b]]))
+    r = np.column_stack(ratios) if ratios else np.zeros((0, 3))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        worst = np.argmax(np.abs(np.log(np.where(r > 0, r, np.nan))), axis=1) \
+            if len(r) else np.zeros(0, dtype=int)
+    return r[np.arange(len(r)), worst] if len(r) else np.zeros(0)
+
+
+#: ColorBy values of a SizingMesh (view property) and what each shows:
+#: (title, units, per-node values?).
+COLOR_BY = ("None", "TargetSize", "Gamma", "MinAngle", "SizeRatio")
+COLOR_MODE = "Colored"
+MESH_COLOR_NAME = "SizingMesh_Colored"
+MESH_LEGEND_NAME = "SizingMesh_Legend"
+
+
+def mesh_coloring(obj, color_by):
+    """What the mesh of SizingMesh `obj` looks like coloured by `color_by`
+    (one of :data:`COLOR_BY` but "None"): dict with "points" (n, 3),
+    "triangles" (m, 3), "values" (n,) per node for TargetSize else (m,)
+    per triangle, "per_node", "scale", "table", "levels", "title", "units".
+    Target sizes come from the object's ``NodeSizes`` (saved with it);
+    raises ValueError when it does not match the mesh (remesh)."""
+    from .colors import (GAMMA_TABLE, RATIO_TABLE, LinearScale, LogScale, nice_levels)
+    pts, tri, gamma = facet_gamma(obj.Mesh)
+    out = {"points": pts, "triangles": tri, "per_node": False, "table": None, "units": ""}
+
+    def node_sizes():
+        h = np.asarray(getattr(obj, "NodeSizes", []) or [], dtype=float)
+        if len(h) != len(pts) or not np.all(np.isfinite(h) & (h > 0)):
+            raise ValueError("%s has no target sizes for its %d nodes (mesh it again)"
+                             % (obj.Label, len(pts)))
+        return h
+
+    if color_by == "TargetSize":
+        h = node_sizes()
+        scale = LogScale.of(h)
+        out.update(values=h, per_node=True, scale=scale, title="Target size", units="mm",
+                   levels=nice_levels(scale.dmin, scale.dmax, 7))
+    elif color_by == "Gamma":
+        out.update(values=gamma, scale=LinearScale(0.0, 1.0), table=GAMMA_TABLE,
+                   title="Gamma", levels=[0.0, 0.25, 0.5, 0.75, 1.0])
+    elif color_by == "MinAngle":
+        out.update(values=facet_min_angle(pts, tri), scale=LinearScale(0.0, 60.0),
+                   title="Min. angle", units="deg", levels=[0, 10, 20, 30, 40, 50, 60])
+    elif color_by == "SizeRatio":
+        out.update(values=facet_size_ratio(pts, tri, node_sizes()),
+                   scale=LogScale(0.5, 2.0), table=RATIO_TABLE,
+                   title="Length / target", levels=[0.5, 0.7, 1.0, 1.4, 2.0])
+    else:
+        raise ValueError("unknown ColorBy %r (one of %s)" % (color_by, ", ".join(COLOR_BY)))
+    return out
+
+
 class ViewProviderSizingMesh(_ViewProvider):
-    """FreeCAD's mesh display plus a "Gamma" display mode (per-triangle
-    colours by gamma, element edges on top)."""
+    """FreeCAD's mesh display plus a "Colored" display mode: the mesh
+    coloured by the view property ``ColorBy`` (TargetSize per node on the
+    field's log scale, or per triangle Gamma, MinAngle, SizeRatio), element
+    edges on top and a legend.  ``ColorBy`` = None shows FreeCAD's own
+    display modes; a new mesh starts with TargetSize.  The choice is a view
+    property, saved with the document."""
 
     ICON = "Sizing_Mesh"
 
+    def __init__(self, vobj, color_by="TargetSize"):
+        super().__init__(vobj)
+        if color_by and getattr(vobj, "ColorBy", None) != color_by:
+            vobj.ColorBy = color_by
+
     def attach(self, vobj):
         super().attach(vobj)
-        self.group = _display_group(vobj, GAMMA_NAME, GAMMA_MODE)
+        if "ColorBy" not in vobj.PropertiesList:
+            vobj.addProperty("App::PropertyEnumeration", "ColorBy", "Display Options",
+                             "Colour the mesh by the target size of the sizing function "
+                             "(log scale), gamma, minimum angle or edge length / target "
+                             "size; None: FreeCAD's mesh display")
+            vobj.ColorBy = list(COLOR_BY)
+        self.group = _display_group(vobj, MESH_COLOR_NAME, COLOR_MODE)
         self._drawn_for = None
+        self._mode_before = None
+        self.coloring = None
 
     def getDisplayModes(self, vobj):
-        return [GAMMA_MODE]
+        return [COLOR_MODE]
 
     def getDefaultDisplayMode(self):
         return "Flat Lines"
 
     def setDisplayMode(self, mode):
-        if mode == GAMMA_MODE:
-            self.draw_gamma()
+        if mode == COLOR_MODE:
+            self.draw()
         return mode
 
-    def updateData(self, fp, prop):
-        if prop == "Mesh":
-            self._drawn_for = None
-            if getattr(self.ViewObject, "DisplayMode", None) == GAMMA_MODE:
-                self.draw_gamma()
+    def onChanged(self, vobj, prop):
+        if prop == "ColorBy":
+            by = vobj.ColorBy
+            if by != "None":
+                self.draw()
+                if vobj.DisplayMode != COLOR_MODE:
+                    self._mode_before = vobj.DisplayMode
+                    vobj.DisplayMode = COLOR_MODE
+            elif vobj.DisplayMode == COLOR_MODE:
+                vobj.DisplayMode = self._mode_before or "Flat Lines"
+        elif prop == "DisplayMode":
+            by = getattr(vobj, "ColorBy", "None")
+            if vobj.DisplayMode == COLOR_MODE and by == "None":
+                vobj.ColorBy = "TargetSize"
+            elif vobj.DisplayMode != COLOR_MODE and by != "None":
+                self._mode_before = vobj.DisplayMode
+                vobj.ColorBy = "None"
 
-    def draw_gamma(self):
-        """Build the Gamma display mode's nodes from the object's mesh;
-        returns the per-facet gamma array."""
+    def updateData(self, fp, prop):
+        if prop in ("Mesh", "NodeSizes"):
+            self._drawn_for = None
+            if getattr(self.ViewObject, "DisplayMode", None) == COLOR_MODE:
+                self.draw()
+
+    def draw(self):
+        """Build the Colored display mode's nodes for the current
+        ``ColorBy``; returns :func:`mesh_coloring`'s dict (None when
+        ColorBy is None or the colouring failed)."""
+        from .legend import build_legend
+        by = getattr(getattr(self, "ViewObject", None), "ColorBy", "None")
+        if by == "None" or not hasattr(self, "group"):
+            return None
         mesh = self.Object.Mesh
-        if self._drawn_for is not None and self._drawn_for[0] == mesh.CountFacets:
-            return self._drawn_for[1]
-        pts, tri, g = facet_gamma(mesh)
+        key = (by, mesh.CountFacets, mesh.CountPoints, len(getattr(self.Object, "NodeSizes", [])))
+        if self._drawn_for == key:
+            return self.coloring
         self.group.removeAllChildren()
+        self._drawn_for = key
+        try:
+            c = mesh_coloring(self.Object, by)
+        except ValueError as exc:
+            FreeCAD.Console.PrintWarning("sizingwb: %s\n" % exc)
+            self.coloring = None
+            return None
+        pts, tri = c["points"], c["triangles"]
         if len(tri):
-            # unlit, one colour a triangle; the polygon offset puts it behind
-            # the element edges, in front of the CAD faces' (1, 1)
+            # unlit, exact legend colours; the polygon offset puts the
+            # triangles behind the element edges, in front of the CAD
+            # faces' (1, 1)
             self.group.addChild(overlay.surface_node(
-                pts, None, gamma_colors(g), tri, polygon_offset=(0.5, 0.5),
-                per_face=True, name=None))
+                pts, None, c["scale"].colors(c["values"], c["table"]), tri,
+                polygon_offset=(0.5, 0.5), per_face=not c["per_node"], name=None))
             e = np.sort(np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]]), axis=1)
             e = np.unique(e, axis=0)
             self.group.addChild(overlay.lines_node(pts[e], (0.1, 0.1, 0.1), 1.0))
-        self._drawn_for = (mesh.CountFacets, g)
-        return g
+            legend = build_legend(c["scale"], c["levels"], title=c["title"], units=c["units"],
+                                  table=c["table"])
+            legend.setName(MESH_LEGEND_NAME)
+            self.group.addChild(legend)
+        self.coloring = c
+        return c
+
+    def draw_gamma(self):
+        """Colour by gamma (``ColorBy`` = Gamma); returns the per-facet
+        gamma array."""
+        self.ViewObject.ColorBy = "Gamma"
+        c = self.draw()
+        return None if c is None else c["values"]
 
 
 # ----------------------------------------------------------------------------
@@ -541,5 +677,6 @@ def attach_layer(vobj):
 
 
 def attach_mesh(vobj):
-    """Give a SizingMesh's ViewObject its view provider."""
+    """Give a SizingMesh's ViewObject its view provider (coloured by target
+    size)."""
     return ViewProviderSizingMesh(vobj)
