@@ -33,8 +33,8 @@ import numpy as np
 importlib.import_module("FreeCAD")  # before Part: the other order crashes 0.20
 importlib.import_module("Part")
 
-__all__ = ["DisplayMesh", "display_mesh", "display_mesh_shape", "triangle_areas",
-           "triangle_normals"]
+__all__ = ["DisplayMesh", "display_mesh", "display_mesh_shape", "refine_at_levels",
+           "triangle_areas", "triangle_normals"]
 
 
 class DisplayMesh:
@@ -266,16 +266,29 @@ def _refine(domain, uv, tri, max_edge, size_fn, size_ratio, min_edge, max_triang
     """Split every edge longer than its target at its uv midpoint, a few
     rounds, until none is too long or the triangle budget is spent.  Edges
     within their target are never split, so slivers are not cut across."""
-    xyz = domain.xyz(uv)
-    values = None if size_fn is None else np.asarray(size_fn(uv), dtype=float)
-    for _ in range(40):
-        edges, te = _edges(tri)
-        length = np.linalg.norm(xyz[edges[:, 0]] - xyz[edges[:, 1]], axis=1)
+    def excess(edges, length, values, tri, te):
         target = np.full(len(edges), np.inf if max_edge is None else float(max_edge))
         if values is not None:
             target = np.minimum(target, size_ratio * np.minimum(values[edges[:, 0]],
                                                                 values[edges[:, 1]]))
-        excess = length / np.maximum(target, min_edge)
+        return length / np.maximum(target, min_edge)
+    return _split_rounds(domain, uv, tri, excess, size_fn, max_triangles)
+
+
+def _split_rounds(domain, uv, tri, excess_fn, size_fn, max_triangles, values=None,
+                  rounds=40):
+    """Split, round after round, every edge whose ``excess_fn(edges (k, 2),
+    world lengths (k,), node values or None, triangles (m, 3), edge ids of
+    the triangles' sides (m, 3)) (k,)`` exceeds 1 at its uv
+    midpoint (the most excessive first when the triangle budget runs out).
+    Returns (uv, xyz, triangles, values)."""
+    xyz = domain.xyz(uv)
+    if values is None and size_fn is not None:
+        values = np.asarray(size_fn(uv), dtype=float)
+    for _ in range(rounds):
+        edges, te = _edges(tri)
+        length = np.linalg.norm(xyz[edges[:, 0]] - xyz[edges[:, 1]], axis=1)
+        excess = excess_fn(edges, length, values, tri, te)
         mark = excess > 1.0
         n_mark = int(mark.sum())
         if n_mark == 0:
@@ -297,6 +310,41 @@ def _refine(domain, uv, tri, max_edge, size_fn, size_ratio, min_edge, max_triang
         if values is not None:
             values = np.concatenate([values, np.asarray(size_fn(new_uv), dtype=float)])
     return uv, xyz, tri, values
+
+
+def refine_at_levels(mesh, domain, size_fn, levels, max_length, max_triangles):
+    """Refine a :class:`DisplayMesh` with ``values`` (positive sizes from
+    `size_fn`) where iso-lines at `levels` cross it: every triangle whose
+    node values straddle a level has its sides split at their uv midpoints
+    until its longest side is at most ``min(max_length, level)`` long
+    (world), within about `max_triangles` triangles.  Marching triangles on
+    the result then follows the level set closely, without the kinks of a coarse triangulation.  Returns a new
+    DisplayMesh (the same one when nothing is split)."""
+    lv = np.sort(np.asarray(list(levels), dtype=float))
+    if len(lv) == 0 or len(mesh.triangles) == 0 or mesh.values is None:
+        return mesh
+
+    def excess(edges, length, values, tri, te):
+        v = values[tri]
+        lo, hi = v.min(axis=1), v.max(axis=1)
+        # the smallest level in (lo, hi] of each triangle, if any
+        k = np.minimum(np.searchsorted(lv, lo, side="right"), len(lv) - 1)
+        level = lv[k]
+        crossed = (lo < level) & (level <= hi)
+        longest = length[te].max(axis=1)
+        tri_excess = np.where(crossed, longest / np.minimum(float(max_length), level), 0.0)
+        # every side of a crossed triangle that is too long: the children
+        # stay well shaped (no slivers cut along the line)
+        out = np.zeros(len(edges))
+        np.maximum.at(out, te.ravel(), np.repeat(tri_excess, 3))
+        return out
+
+    n0 = len(mesh.triangles)
+    uv, xyz, tri, values = _split_rounds(domain, mesh.uv, mesh.triangles, excess, size_fn,
+                                         int(max_triangles), values=mesh.values, rounds=12)
+    if len(tri) == n0:
+        return mesh
+    return DisplayMesh(xyz, uv, tri, domain.normal(uv), values)
 
 
 # ----------------------------------------------------------------------------

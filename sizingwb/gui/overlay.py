@@ -32,7 +32,7 @@ import time
 import numpy as np
 from pivy import coin
 
-from ..cad.display import display_mesh
+from ..cad.display import display_mesh, refine_at_levels
 from .colors import LogScale, nice_levels, source_color
 from .nodes import (add_colors, base_color, coordinates, f32, indexed_triangles,
                     light_model, line_set, unpickable)
@@ -425,7 +425,8 @@ def build_overlay(face_sizings, levels=None, modes=("Contours",), *, scale=None,
                   n_levels=7, lit=False, build_modes=MODES, deflection=None,
                   max_edge=None, size_ratio=3.0, max_triangles=8000,
                   total_triangles=150000, adaptive=True, surface_lift=None,
-                  polygon_offset=_POLYGON_OFFSET, plain_faces=()):
+                  polygon_offset=_POLYGON_OFFSET, plain_faces=(), iso_length=None,
+                  iso_triangles=3000):
     """Scene graph of the sizing functions of `face_sizings` (an iterable of
     face sizings, e.g. a built :class:`sizingwb.api.SizingField`).
 
@@ -446,6 +447,10 @@ def build_overlay(face_sizings, levels=None, modes=("Contours",), *, scale=None,
     max_triangles, total_triangles : refinement budget per face and for the
              model; a face's share of the total follows its area (at least
              400 triangles, at most `max_triangles`).
+    iso_length, iso_triangles : display edges crossed by an iso-line are
+             split until at most min(iso_length, level) long (world; default
+             1/400 of the diagonal), with at most `iso_triangles` more
+             triangles per face (0: no such refinement).
     plain_faces : (Part.Face, rgb) pairs drawn shaded in every mode: the
              faces of a part whose own faces are hidden that the field does
              not cover.
@@ -501,7 +506,6 @@ def build_overlay(face_sizings, levels=None, modes=("Contours",), *, scale=None,
         if len(mesh.triangles):
             meshes.append(mesh)
             mesh_names.append((name, fs))
-    t_mesh = time.perf_counter()
 
     all_values = np.concatenate([m.values for m in meshes]) if meshes else np.zeros(0)
     if scale is None:
@@ -514,6 +518,22 @@ def build_overlay(face_sizings, levels=None, modes=("Contours",), *, scale=None,
     if levels is None:
         levels = nice_levels(scale.dmin, scale.dmax, n_levels)
     levels = [float(x) for x in levels]
+    # Finer display triangles where the iso-lines run, so they come out smooth.
+    if iso_length is None:
+        iso_length = diag / 400.0
+    if iso_length and iso_triangles:
+        for i, ((name, fs), m) in enumerate(zip(mesh_names, meshes)):
+            lv = face_levels(levels, m.values)
+            if not lv:
+                continue
+
+            def sizes(uv, fs=fs):
+                return np.asarray(fs.sizes_at(uv), dtype=float)
+            before = len(m.uv)
+            meshes[i] = refine_at_levels(m, fs.domain, sizes, lv, iso_length,
+                                         len(m.triangles) + int(iso_triangles))
+            calls += int(len(meshes[i].uv) > before)
+    t_mesh = time.perf_counter()
 
     root = coin.SoSeparator()
     root.setName(ROOT_NAME)

@@ -607,6 +607,10 @@ class ViewProviderSizingMesh(_ViewProvider):
         if by == "None" or not hasattr(self, "group"):
             return None
         mesh = self.Object.Mesh
+        if mesh.CountFacets == 0:   # a new object, not meshed yet
+            self.group.removeAllChildren()
+            self._drawn_for = None
+            return None
         key = (by, mesh.CountFacets, mesh.CountPoints, len(getattr(self.Object, "NodeSizes", [])))
         if self._drawn_for == key:
             return self.coloring

@@ -180,10 +180,10 @@ log('grab')
 dlg.grab().save(os.path.join(OUTDIR, "cmd_quality_dialog.png"))
 log('gamma')
 dlg.gamma_box.setChecked(True)
-result["mesh_mode"] = mesh.ViewObject.DisplayMode
+result["mesh_mode"] = [mesh.ViewObject.ColorBy, mesh.ViewObject.DisplayMode]
 shot("cmd_mesh_gamma.png")
 dlg.gamma_box.setChecked(False)
-result["mesh_mode_after"] = mesh.ViewObject.DisplayMode
+result["mesh_mode_after"] = mesh.ViewObject.ColorBy
 dlg.close()
 
 log('cancel')
@@ -303,7 +303,8 @@ def test_commands_in_the_gui(run_freecad, fc_user_home, repo_root, shared_models
     assert abs(m["MinAngle"] - angles.min()) < 0.05, (m["MinAngle"], angles.min())
     assert np.allclose([float(row[2]) for row in rows], gamma[idx], atol=1e-3)
     assert all(float(x[2]) <= float(y[2]) for x, y in zip(rows, rows[1:]))
-    assert r["mesh_mode"] == "Gamma" and r["mesh_mode_after"] != "Gamma"
+    # the check box colours by gamma, unchecked back to the target size
+    assert r["mesh_mode"] == ["Gamma", "Colored"] and r["mesh_mode_after"] == "TargetSize"
 
     # cancel: Esc while meshing adds no object; no error box for it
     assert r["objects_after_cancel"][0] == r["objects_after_cancel"][1]
