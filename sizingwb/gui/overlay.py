@@ -15,7 +15,12 @@ can be toggled with :func:`set_modes`.  The coloured surface is drawn with a
 polygon offset that puts it in front of the CAD face but behind the CAD
 edges; lines and points are lifted off the face along its outward normal by a
 small fraction of the model size (iso-lines < background mesh < points), so
-nothing z-fights.
+nothing z-fights.  The offset alone cannot keep the surface in front of the
+part's *own* faces on curved faces (two tessellations of one surface differ
+by their chordal deflection, in either direction): the field's view provider
+therefore hides the covered parts' faces while the overlay shows, and the
+"Background mesh" and "Sizing vertices" modes draw the faces shaded
+themselves (:data:`FACES_NAME`).
 
 Face sizings are duck-typed: anything with ``face`` (Part.Face), ``domain``
 (a :class:`~sizingwb.cad.face.FaceDomain`), ``sizes_at(uv (m, 2)) -> (m,)``
@@ -447,10 +452,11 @@ def build_overlay(face_sizings, levels=None, modes=("Contours",), *, scale=None,
     max_triangles, total_triangles : refinement budget per face and for the
              model; a face's share of the total follows its area (at least
              400 triangles, at most `max_triangles`).
-    iso_length, iso_triangles : display edges crossed by an iso-line are
-             split until at most min(iso_length, level) long (world; default
-             1/400 of the diagonal), with at most `iso_triangles` more
-             triangles per face (0: no such refinement).
+    iso_length, iso_triangles : display triangles crossed by an iso-line
+             have their sides split until the longest is at most
+             min(iso_length, level) long (world; default 1/400 of the
+             diagonal), with at most `iso_triangles` more triangles per face
+             (0: no such refinement).
     plain_faces : (Part.Face, rgb) pairs drawn shaded in every mode: the
              faces of a part whose own faces are hidden that the field does
              not cover.
