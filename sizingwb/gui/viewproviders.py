@@ -595,8 +595,12 @@ class ViewProviderSizingMesh(_ViewProvider):
     def updateData(self, fp, prop):
         if prop in ("Mesh", "NodeSizes"):
             self._drawn_for = None
-            if getattr(self.ViewObject, "DisplayMode", None) == COLOR_MODE:
-                self.draw()
+            if getattr(self.ViewObject, "DisplayMode", None) != COLOR_MODE:
+                return
+            if prop == "Mesh" and self.ViewObject.ColorBy in ("TargetSize", "SizeRatio") \
+                    and len(getattr(fp, "NodeSizes", [])) != fp.Mesh.CountPoints:
+                return  # a remesh: its NodeSizes come next
+            self.draw()
 
     def draw(self):
         """Build the Colored display mode's nodes for the current

@@ -20,8 +20,8 @@ overlays*, *Mesh*.  Checked:
 * the mesh's ``ColorBy`` survives a save and a reopen.
 
 Screenshots (gitignored) in ``out/screenshots/real_<model>_*.png``; the
-README's ``docs/images/gui_overlay.png``, ``gui_mesh.png`` and
-``gui_quality.png`` are CrankArm's ``layer``, ``mesh`` and ``quality``.
+README's pictures come from the same commands in
+``scripts/gui_docs_images.py``.
 """
 
 import os
