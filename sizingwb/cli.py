@@ -127,20 +127,6 @@ def _default_size(shape):
     return shape.BoundBox.DiagonalLength / 40.0
 
 
-def _node_sizes(result):
-    """Target size (world) at every mesh node, from a face the node is on."""
-    import numpy as np
-    out = np.full(len(result.points), np.nan)
-    for fi, (nodes, uv) in enumerate(zip(result.face_nodes, result.face_uv)):
-        if not len(nodes):
-            continue
-        bm = result.field.faces[fi].background
-        d = bm.sizes_at(bm.clamp(uv))
-        unset = np.isnan(out[nodes])
-        out[nodes[unset]] = d[unset]
-    return out
-
-
 def _write_all(writers):
     """Run each (path, writer(tmp_path)) into a temporary file, then rename
     them all: either every output appears or none does."""
@@ -260,7 +246,7 @@ def run_mesh(args, out=None):
     rep["field"] = field.summary()
     rep["time_s"] = time.perf_counter() - t0
     rep["outputs"] = {"mesh": mesh_path, "report": report_path, "png": png_path}
-    node_sizes = _node_sizes(result)
+    node_sizes = result.node_sizes()
     title = ("%s: %d triangles, min angle %.1f deg, mean gamma %.3f"
              % (name, len(result.triangles), rep["min_angle"]["min"], rep["gamma"]["mean"]))
 
