@@ -395,9 +395,22 @@ class SizingField:
         }
 
 
-def mesh(field, progress=None, cancel=None, **options):
+def mesh(field, progress=None, cancel=None, mesher="sizingwb", volume=False, order=1,
+         **options):
     """Mesh a :class:`SizingField` (built on demand); returns a MeshResult.
 
-    See :func:`sizingwb.mesher.mesh`.
+    ``mesher="sizingwb"``: our triangulator (:func:`sizingwb.mesher.mesh`);
+    ``"gmsh"``: the gmsh module sized by the field
+    (:func:`sizingwb.gmsh.mesh_gmsh`; ``volume=True`` adds ``tetrahedra``,
+    ``order`` 1 or 2).
     """
+    if mesher == "gmsh":
+        from .gmsh import mesh_gmsh
+        if not field.faces:
+            field.build()
+        return mesh_gmsh(field, volume=volume, order=order, **options)
+    if mesher not in ("sizingwb", "ours"):
+        raise ValueError("mesher must be 'sizingwb' or 'gmsh', got %r" % (mesher,))
+    if volume or order != 1:
+        raise ValueError("volume and order 2 need mesher='gmsh'")
     return _mesher.mesh(field, progress=progress, cancel=cancel, **options)

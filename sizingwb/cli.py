@@ -6,6 +6,7 @@
                   [--size H] [--min-size H] [--angle DEG]
                   [--layer EDGE_NAMES:first=..,layers=..,growth=..]
                   [--report report.json] [--png preview.png]
+                  [--mesher sizingwb|gmsh] [--volume]
 
 Without INPUT it meshes the bundled sample part (planes, cylinders, fillets
 and a BSpline face, built by :mod:`sizingwb.cad.sample`).  It prints progress
@@ -221,8 +222,11 @@ def run_mesh(args, out=None):
         raise CliError("no face can be meshed, nothing written: %s" % _failures(field))
     for fname, why in field.failed:
         print("  skipped %s: %s" % (fname, why), file=out)
-    result = sizingwb.mesh(field, progress=progress("meshing"))
+    result = _run_mesher(sizingwb, field, args, progress("meshing"))
     rep = result.quality()
+    if getattr(result, "tetrahedra", None) is not None:
+        rep["n_tetrahedra"] = int(len(result.tetrahedra))
+        rep["mesher"] = args.mesher
     rep["input"] = args.input or "bundled sample part"
     rep["parameters"] = {"global_size": size, "min_size": args.min_size,
                          "max_spanning_angle": args.angle,
@@ -252,6 +256,23 @@ def run_mesh(args, out=None):
     print("  wrote %s, %s, %s (%.1f s)" % (mesh_path, report_path, png_path, rep["time_s"]),
           file=out)
     return rep
+
+
+def _run_mesher(sizingwb, field, args, progress):
+    """Our triangulator or Gmsh (``--mesher``); ``--volume`` adds Gmsh's
+    tetrahedra (with our mesher: bounded by our surface mesh)."""
+    mesher = getattr(args, "mesher", "sizingwb")
+    volume = getattr(args, "volume", False)
+    try:
+        if mesher == "gmsh":
+            return sizingwb.mesh(field, mesher="gmsh", volume=volume)
+        result = sizingwb.mesh(field, progress=progress)
+        if volume:
+            from sizingwb.gmsh import volume_from_surface
+            result = volume_from_surface(result)
+        return result
+    except ImportError as exc:
+        raise CliError(str(exc))
 
 
 def _failures(field):
@@ -290,6 +311,10 @@ def build_parser():
                    help="boundary layer: EDGE_NAMES:first=..,layers=..,growth=..")
     m.add_argument("--report", help="JSON quality report; default next to the mesh")
     m.add_argument("--png", help="PNG preview; default next to the mesh")
+    m.add_argument("--mesher", choices=("sizingwb", "gmsh"), default="sizingwb",
+                   help="surface mesher: ours (default) or Gmsh sized by our field")
+    m.add_argument("--volume", action="store_true",
+                   help="also tetrahedra by Gmsh (with our mesher: inside our surface)")
     m.add_argument("--skip-broken", action="store_true",
                    help="mesh the other faces when some cannot be (the mesh is then "
                         "not closed); default: refuse")
