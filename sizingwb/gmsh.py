@@ -34,7 +34,7 @@ import numpy as np
 
 __all__ = ["INSTALL_HINT", "import_gmsh", "write_background", "field_geo_lines",
            "mesh_gmsh", "volume_from_surface", "tetra_femmesh", "sample_view",
-           "GmshMeshError"]
+           "GmshMeshError", "result_from_femmesh"]
 
 INSTALL_HINT = ("the gmsh Python module is not installed: install it with "
                 "`apt-get install python3-gmsh` (Debian/Ubuntu) or `pip install gmsh`")
@@ -560,3 +560,45 @@ def tetra_femmesh(result):
     for k, t in enumerate((tets[:, perm] + 1).tolist()):
         fm.addVolume(t, k + 1)
     return fm
+
+
+def result_from_femmesh(field, femmesh):
+    """A MeshResult (corner triangles, face ids, uv by OCC projection) of the
+    surface triangles of a FEM mesh of the field's shape, found face by face
+    with ``FemMesh.getFacesByFace`` (e.g. FEM's Gmsh mesher's output), so
+    that ``quality()`` and ``target_sizes()`` apply to it."""
+    from FreeCAD import Vector
+    from .mesher import MeshResult
+    node_ids = sorted(femmesh.Nodes.keys())
+    index = {nid: i for i, nid in enumerate(node_ids)}
+    pts = np.array([tuple(femmesh.Nodes[n]) for n in node_ids], dtype=float)
+    tris, fids, face_nodes, face_uv, per_face = [], [], [], [], []
+    for fi, fs in enumerate(field.faces):
+        conn = np.array([[index[n] for n in femmesh.getElementNodes(e)[:3]]
+                         for e in femmesh.getFacesByFace(fs.face)], dtype=np.int64)
+        conn = conn.reshape(-1, 3)
+        loc = np.zeros((0, 3), dtype=np.int64)
+        nodes, uv = np.zeros(0, dtype=np.int64), np.zeros((0, 2))
+        if len(conn) and fs.ok:
+            srf = fs.face.Surface
+            uvt = np.array([srf.parameter(Vector(*p)) for p in pts[conn.ravel()].tolist()],
+                           dtype=float).reshape(-1, 3, 2)
+            uvt = _unwrap(fs.face, uvt)
+            p = pts[conn]
+            n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+            dots = np.einsum("ij,ij->i", n, fs.domain.normal(uvt.mean(axis=1)))
+            if np.sum(dots < 0) > np.sum(dots > 0):
+                conn, uvt = conn[:, ::-1], uvt[:, ::-1]
+            key = np.column_stack([conn.reshape(-1, 1).astype(float),
+                                   np.round(uvt.reshape(-1, 2), 9)])
+            _, first, inv = np.unique(key, axis=0, return_index=True, return_inverse=True)
+            nodes, uv, loc = conn.ravel()[first], uvt.reshape(-1, 2)[first], \
+                inv.ravel().reshape(-1, 3)
+        tris.append(conn)
+        fids.append(np.full(len(conn), fi, dtype=np.int64))
+        face_nodes.append(nodes)
+        face_uv.append(uv)
+        per_face.append({"name": fs.name, "triangles": int(len(conn)), "local_triangles": loc})
+    tri = np.vstack(tris)
+    stats = {"faces": per_face, "skipped": [], "time_s": 0.0, "mesher": "FEM gmsh"}
+    return MeshResult(field, pts, tri, np.concatenate(fids), face_nodes, face_uv, stats)
