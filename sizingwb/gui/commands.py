@@ -7,6 +7,7 @@
 ``Sizing_Overlay``    cycle the field's overlay: contours, background mesh,
                       sizing vertices, all, hidden
 ``Sizing_Quality``    quality report of the selected SizingMesh
+``Sizing_GmshMesh``   FEM Gmsh tetrahedra of the field's part, sized by it
 ==================== =====================================================
 
 Each command checks the selection itself and reports a bad one in a message
@@ -212,6 +213,23 @@ class MeshCommand(_Command):
         return obj
 
 
+class GmshMeshCommand(_Command):
+    name = "Sizing_GmshMesh"
+    menu = "FEM Gmsh mesh with sizing field"
+    tip = ("Mesh the selected sizing field's part with FEM's Gmsh mesher (second-order "
+           "tetrahedra), the sizing field as Gmsh's background size")
+
+    def run(self, doc, selection):
+        from ..app.gmshmesh import make_gmsh_mesh
+        field = sc.selected_field(selection, "Gmsh meshing")
+        with Progress("Gmsh meshing %s" % field.Label):
+            obj = make_gmsh_mesh(field, dim=3, order=2)
+        _select(obj)
+        _status("%s: %d tetrahedra, %d nodes" % (obj.Label, obj.FemMesh.VolumeCount,
+                                                obj.FemMesh.NodeCount))
+        return obj
+
+
 class OverlayCommand(_Command):
     name = "Sizing_Overlay"
     menu = "Toggle overlays"
@@ -259,7 +277,7 @@ class QualityCommand(_Command):
 
 
 COMMAND_OBJECTS = {c.name: c for c in (FieldCommand(), BoundaryLayerCommand(), MeshCommand(),
-                                       OverlayCommand(), QualityCommand())}
+                                       OverlayCommand(), QualityCommand(), GmshMeshCommand())}
 COMMAND_NAMES = tuple(COMMAND_OBJECTS)
 
 for _name, _cmd in COMMAND_OBJECTS.items():

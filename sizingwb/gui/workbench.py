@@ -19,7 +19,7 @@ import FreeCADGui
 #: Command names shown in the "Sizing" toolbar and menu, in this order
 #: (registered by :mod:`sizingwb.gui.commands`).
 COMMANDS = ("Sizing_Field", "Sizing_BoundaryLayer", "Sizing_Mesh", "Sizing_Overlay",
-            "Sizing_Quality")
+            "Sizing_Quality", "Sizing_GmshMesh")
 
 #: Modules that register the commands above when imported (absent ones are
 #: skipped, so the workbench loads before they are written).

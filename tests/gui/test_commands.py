@@ -222,7 +222,7 @@ def test_commands_in_the_gui(run_freecad, fc_user_home, repo_root, shared_models
     r = run.result
 
     # workbench: every command on the toolbar, with a tooltip and an icon that resolves
-    assert r["toolbar"] == list(NAMES)
+    assert r["toolbar"] == list(NAMES) + ["Sizing_GmshMesh"]
     assert "&Sizing" in r["menus"]
     for n in NAMES:
         info = r["info"][n]
