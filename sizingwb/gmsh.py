@@ -71,32 +71,53 @@ def _face_view(fs, tol, max_triangles):
         return np.asarray(bm.sizes_at(bm.clamp(uv)), dtype=float)
 
     hmin = float(np.min(bm.sizes[4:])) if len(bm.sizes) > 4 else float(np.min(bm.sizes))
-    dm = display_mesh(fs.face, domain=fs.domain, size_fn=sizes, size_ratio=2.0,
+    dm = display_mesh(fs.face, domain=fs.domain, size_fn=sizes, size_ratio=8.0,
                       min_edge=0.05 * hmin, max_triangles=max_triangles)
     uv, xyz, tri, h = dm.uv, dm.xyz, dm.triangles, dm.values
     if not len(tri):
         return xyz, tri, h
     half = 0.5 * tol
-    for _ in range(30):
+    big = np.int64(1 << 21)              # node ids stay below 2**21 (budget)
+    ok_edges = np.zeros(0, dtype=np.int64)     # keys of edges already accepted
+    ok_tris = np.zeros(0, dtype=np.int64)
+    for _ in range(60):
         edges, te = _edges(tri)
-        mid_uv = 0.5 * (uv[edges[:, 0]] + uv[edges[:, 1]])
-        mid_h = sizes(mid_uv)
-        lin = 0.5 * (h[edges[:, 0]] + h[edges[:, 1]])
-        mark = np.abs(lin - mid_h) > half * mid_h
-        cen = sizes(uv[tri].mean(axis=1))
-        bad = np.abs(h[tri].mean(axis=1) - cen) > half * cen
-        mark[te[bad].ravel()] = True
-        # an edge is never split below 1/50 of the smallest size
+        ekey = edges[:, 0] * big + edges[:, 1]
+        todo = ~np.isin(ekey, ok_edges)
+        st = np.sort(tri, axis=1)
+        tkey = (st[:, 0] * big + st[:, 1]) * big + st[:, 2]
+        tnew = ~np.isin(tkey, ok_tris)
+        mark = np.zeros(len(edges), dtype=bool)
+        mid_uv = 0.5 * (uv[edges[todo, 0]] + uv[edges[todo, 1]])
+        mid_h = np.full(len(edges), np.nan)
+        mid_h[todo] = sizes(mid_uv)
+        lin = 0.5 * (h[edges[todo, 0]] + h[edges[todo, 1]])
+        mark[todo] = np.abs(lin - mid_h[todo]) > half * mid_h[todo]
+        cen = sizes(uv[tri[tnew]].mean(axis=1))
+        bad = np.zeros(len(tri), dtype=bool)
+        bad[tnew] = np.abs(h[tri[tnew]].mean(axis=1) - cen) > half * cen
         length = np.linalg.norm(xyz[edges[:, 0]] - xyz[edges[:, 1]], axis=1)
+        # a centroid off: split the triangle's longest side only (the field's
+        # gradient is often one-sided, e.g. across a boundary layer)
+        tb = te[bad]
+        mark[tb[np.arange(len(tb)), np.argmax(length[tb], axis=1)]] = True
+        # an edge is never split below 1/50 of the smallest size
         mark &= length > 0.02 * hmin
+        ok_edges = np.union1d(ok_edges, ekey[todo & ~mark])
+        ok_tris = np.union1d(ok_tris, tkey[tnew & ~bad])
         n_mark = int(mark.sum())
         if n_mark == 0 or len(tri) + 2 * n_mark > max_triangles:
             break
         mid = np.full(len(edges), -1, dtype=np.int64)
         mid[mark] = len(uv) + np.arange(n_mark)
-        uv = np.vstack([uv, mid_uv[mark]])
-        xyz = np.vstack([xyz, fs.domain.xyz(mid_uv[mark])])
-        h = np.concatenate([h, mid_h[mark]])
+        new_uv = 0.5 * (uv[edges[mark, 0]] + uv[edges[mark, 1]])
+        new_h = mid_h[mark]
+        need = np.isnan(new_h)
+        if need.any():
+            new_h[need] = sizes(new_uv[need])
+        uv = np.vstack([uv, new_uv])
+        xyz = np.vstack([xyz, fs.domain.xyz(new_uv)])
+        h = np.concatenate([h, new_h])
         tri = _split(tri, te, xyz, mid)
     return xyz, tri, h
 
@@ -114,6 +135,8 @@ def write_background(field, path, tol=VIEW_TOL, max_triangles=400000):
     if not field.faces:
         field.build()
     counts = []
+    fmt = "ST(" + ",".join(["%.10g"] * 9) + "){" + ",".join(["%.8g"] * 3) + "};"
+    lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
     tmp = path + ".part"
     with open(tmp, "w") as f:
         f.write('View "sizingwb sizing field" {\n')
@@ -125,9 +148,26 @@ def write_background(field, path, tol=VIEW_TOL, max_triangles=400000):
             counts.append(int(len(tri)))
             if not len(tri):
                 continue
+            # no zero-area triangle (Gmsh's octree refuses them)
+            pt = xyz[tri]
+            cr = np.linalg.norm(np.cross(pt[:, 1] - pt[:, 0], pt[:, 2] - pt[:, 0]), axis=1)
+            ln = np.max(np.linalg.norm(pt - np.roll(pt, 1, axis=1), axis=2), axis=1)
+            tri = tri[cr > 1e-8 * ln * ln]
             rows = np.hstack([xyz[tri].reshape(-1, 9), h[tri]])
-            np.savetxt(f, rows, fmt="ST(" + ",".join(["%.10g"] * 9) + "){"
-                       + ",".join(["%.8g"] * 3) + "};")
+            np.savetxt(f, rows, fmt=fmt)
+            lo = np.minimum(lo, xyz.min(axis=0))
+            hi = np.maximum(hi, xyz.max(axis=0))
+        if np.all(hi >= lo):
+            # Gmsh's octree of a view whose bounding box is flat (a planar
+            # model) throws "Null bucket in octree" (an uncaught C++ string,
+            # which aborts the process): two tiny triangles just outside
+            # opposite corners of the box give it thickness
+            m = 0.02 * max(float(np.linalg.norm(hi - lo)), 1e-9)
+            for c, sgn in ((lo - m, 1.0), (hi + m, -1.0)):
+                e = 0.1 * m * sgn
+                tri3 = np.array([c, c + [e, 0, 0], c + [0, e, 0]])
+                np.savetxt(f, np.concatenate([tri3.ravel(), [field.global_size] * 3])[None],
+                           fmt=fmt)
         f.write("};\n")
     os.replace(tmp, path)
     return {"triangles": int(sum(counts)), "faces": counts}
@@ -165,9 +205,10 @@ def _set_field_options(gmsh, field, dim_pass):
     gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 1 if dim_pass == 3 else 0)
 
 
-def sample_view(pos_path, xyz):
+def sample_view(pos_path, xyz, tol=1e-3):
     """Values (m,) of the first view in ``pos_path`` probed by Gmsh at world
-    points ``xyz`` (m, 3) (NaN where no element is found), and Gmsh's log."""
+    points ``xyz`` (m, 3) (NaN where no element is found within ``tol``,
+    world length), and Gmsh's log."""
     gmsh = import_gmsh()
     gmsh.initialize(readConfigFiles=False)
     try:
@@ -176,14 +217,21 @@ def sample_view(pos_path, xyz):
         gmsh.merge(pos_path)
         tag = gmsh.view.getTags()[0]
         out = np.full(len(xyz), np.nan)
+        errors = []
         for i, (x, y, z) in enumerate(np.asarray(xyz, dtype=float).tolist()):
             try:
-                val, _ = gmsh.view.probe(tag, x, y, z, distanceMax=1e-3)[:2]
-            except Exception:
+                try:      # Gmsh >= 4.11: distanceMax, returns (values, distance)
+                    val = gmsh.view.probe(tag, x, y, z, distanceMax=tol)
+                except TypeError:       # Gmsh 4.8: tolerance, returns values
+                    val = gmsh.view.probe(tag, x, y, z, tolerance=tol)
+            except Exception as exc:    # no element there
+                errors.append(str(exc))
                 continue
+            if isinstance(val, tuple):
+                val = val[0]
             if len(val):
                 out[i] = val[0]
-        log = gmsh.logger.get()
+        log = gmsh.logger.get() + errors
         gmsh.logger.stop()
     finally:
         gmsh.finalize()
