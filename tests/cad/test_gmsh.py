@@ -181,8 +181,10 @@ def test_fem_geo_has_the_field_and_no_clamp(tmp_path):
             geo = f.read()
         pos = re.search(r'Merge "([^"]*sizingwb_field\.pos)";', geo).group(1)
         assert open(pos).read().endswith("\n")
-        i_bg = geo.index("Background Field = %d;" % gmshmesh.FIELD_NUMBER)
-        assert geo.index("Field[%d] = PostView;" % gmshmesh.FIELD_NUMBER) < i_bg
+        i_bg = re.search(r"(?m)^Background Field = %d;" % gmshmesh.FIELD_NUMBER, geo).start()
+        assert re.search(r"(?m)^Field\[%d\] = PostView;" % gmshmesh.FIELD_NUMBER,
+                         geo).start() < i_bg
+        assert re.search(r"(?m)^Field\[%d\]\.ViewIndex = 0;" % gmshmesh.FIELD_NUMBER, geo)
         assert i_bg < geo.index("Mesh 2;") < re.search(r"(?m)^Mesh\s+3;", geo).start()
         assert "Mesh.MeshSizeExtendFromBoundary = 0;" in geo[:geo.index("Mesh 2;")]
         assert "Mesh.MeshSizeExtendFromBoundary = 1;" in geo[geo.index("Mesh 2;"):]
@@ -204,7 +206,9 @@ def _ccx_max_displacement(doc, part, femmesh, workdir):
     ObjectsFem = import_objects_fem()
     from femtools import ccxtools
     analysis = ObjectsFem.makeAnalysis(doc, "Analysis")
-    solver = ObjectsFem.makeSolverCalculixCcxTools(doc, "Solver")
+    make_solver = (getattr(ObjectsFem, "makeSolverCalculixCcxTools", None)      # 0.20
+                   or getattr(ObjectsFem, "makeSolverCalculiXCcxTools"))         # 1.0
+    solver = make_solver(doc, "Solver")
     analysis.addObject(solver)
     mat = ObjectsFem.makeMaterialSolid(doc, "Steel")
     m = mat.Material
