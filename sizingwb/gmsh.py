@@ -239,19 +239,46 @@ def sample_view(pos_path, xyz, tol=1e-3):
 
 
 # ---------------------------------------------------------------- gmsh module
-def _shape_of(field, volume):
+def _shape_of(field, volume=False):
+    """A compound of the field's faces (their shared edges stay shared);
+    with ``volume``, of the solids they bound: faces grouped by shared edges,
+    one solid per group (ValueError when a group bounds no solid)."""
     import Part
     faces = list(field.input_faces)
-    if volume:
+    if not volume:
+        return Part.Compound(faces)
+    parent = list(range(len(faces)))
+
+    def find(a):
+        while parent[a] != a:
+            a = parent[a]
+        return a
+    owner = {}
+    for i, f in enumerate(faces):
+        for e in f.Edges:
+            k = e.hashCode()
+            if k in owner:
+                parent[find(i)] = find(owner[k])
+            else:
+                owner[k] = i
+    groups = {}
+    for i in range(len(faces)):
+        groups.setdefault(find(i), []).append(faces[i])
+    solids = []
+    for g in groups.values():
         try:
-            shell = Part.Shell(faces)
-            solid = Part.Solid(shell)
-            if solid.isValid() and solid.Volume > 0:
-                return solid
+            solid = Part.Solid(Part.Shell(g))
+            ok = solid.isValid() and abs(solid.Volume) > 0
         except Exception:
-            pass
-        raise ValueError("volume=True needs the field's faces to bound a closed solid")
-    return Part.Compound(faces)
+            ok = False
+        if not ok:
+            raise ValueError("volume=True needs the field's faces to bound closed solids "
+                             "(%d faces starting with one of area %.4g bound none)"
+                             % (len(g), g[0].Area))
+        if solid.Volume < 0:
+            solid.reverse()
+        solids.append(solid)
+    return Part.Compound(solids)
 
 
 def _surface_to_face(gmsh, field):
