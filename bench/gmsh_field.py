@@ -97,7 +97,10 @@ def gmsh_native(field, layer_edges, phi, volume):
                     curves.append(tag)
             d = gmsh.model.mesh.field.add("Distance")
             gmsh.model.mesh.field.setNumbers(d, "CurvesList", curves)
-            gmsh.model.mesh.field.setNumber(d, "Sampling", 2000)
+            try:
+                gmsh.model.mesh.field.setNumber(d, "Sampling", 2000)           # >= 4.11
+            except Exception:
+                gmsh.model.mesh.field.setNumber(d, "NumPointsPerCurve", 2000)  # 4.8
             th = gmsh.model.mesh.field.add("Threshold")
             gmsh.model.mesh.field.setNumber(th, "InField", d)
             gmsh.model.mesh.field.setNumber(th, "SizeMin", alpha)
