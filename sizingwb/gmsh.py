@@ -644,9 +644,10 @@ def result_from_femmesh(field, femmesh):
     that ``quality()`` and ``target_sizes()`` apply to it."""
     from FreeCAD import Vector
     from .mesher import MeshResult
-    node_ids = sorted(femmesh.Nodes.keys())
+    nodes_by_id = femmesh.Nodes          # a fresh dict on every access: read once
+    node_ids = sorted(nodes_by_id.keys())
     index = {nid: i for i, nid in enumerate(node_ids)}
-    pts = np.array([tuple(femmesh.Nodes[n]) for n in node_ids], dtype=float)
+    pts = np.array([tuple(nodes_by_id[n]) for n in node_ids], dtype=float)
     tris, fids, face_nodes, face_uv, per_face = [], [], [], [], []
     for fi, fs in enumerate(field.faces):
         conn = np.array([[index[n] for n in femmesh.getElementNodes(e)[:3]]
