@@ -7,6 +7,7 @@
                   [--size H] [--min-size H] [--angle DEG]
                   [--layer EDGE_NAMES:first=..,layers=..,growth=..]
                   [--report report.json] [--png preview.png]
+                  [--mesher sizingwb|gmsh] [--volume]
 
 Without INPUT it meshes the bundled sample part (planes, cylinders, fillets
 and a BSpline face, built by :mod:`sizingwb.cad.sample`).  It prints progress
@@ -227,8 +228,8 @@ def run_mesh(args, out=None):
                        % (len(field.failed), len(field.faces), field.failures_message()))
     for fname, why in field.failed:
         print("  skipped %s: %s" % (fname, why), file=out)
-    result = sizingwb.mesh(field, progress=progress("meshing"))
-    late = [fw for fw in result.stats["skipped"] if fw[0] not in dict(field.failed)]
+    result = _run_mesher(sizingwb, field, args, progress("meshing"))
+    late = [fw for fw in result.stats.get("skipped", []) if fw[0] not in dict(field.failed)]
     if late and not args.skip_broken:
         raise CliError("%d of %d faces cannot be meshed, nothing written: %s "
                        "(--skip-broken meshes the others)"
@@ -239,6 +240,9 @@ def run_mesh(args, out=None):
     for fname, why in field.warnings:
         print("  warning %s: %s" % (fname, why), file=out)
     rep = result.quality(order=args.order)
+    if getattr(result, "tetrahedra", None) is not None:
+        rep["n_tetrahedra"] = int(len(result.tetrahedra))
+        rep["mesher"] = args.mesher
     rep["input"] = args.input or "bundled sample part"
     rep["parameters"] = {"global_size": size, "min_size": args.min_size,
                          "max_spanning_angle": args.angle,
@@ -276,6 +280,23 @@ def run_mesh(args, out=None):
     print("  wrote %s, %s, %s (%.1f s)" % (mesh_path, report_path, png_path, rep["time_s"]),
           file=out)
     return rep
+
+
+def _run_mesher(sizingwb, field, args, progress):
+    """Our triangulator or Gmsh (``--mesher``); ``--volume`` adds Gmsh's
+    tetrahedra (with our mesher: bounded by our surface mesh)."""
+    mesher = getattr(args, "mesher", "sizingwb")
+    volume = getattr(args, "volume", False)
+    try:
+        if mesher == "gmsh":
+            return sizingwb.mesh(field, mesher="gmsh", volume=volume)
+        result = sizingwb.mesh(field, progress=progress)
+        if volume:
+            from sizingwb.gmsh import volume_from_surface
+            result = volume_from_surface(result)
+        return result
+    except ImportError as exc:
+        raise CliError(str(exc))
 
 
 def _jsonable(x):
@@ -318,6 +339,10 @@ def build_parser():
     m.add_argument("--no-heal", action="store_true",
                    help="do not repair an invalid shape first (default: Shape.fix, "
                         "sewShape, removeSplitter where safe)")
+    m.add_argument("--mesher", choices=("sizingwb", "gmsh"), default="sizingwb",
+                   help="surface mesher: ours (default) or Gmsh sized by our field")
+    m.add_argument("--volume", action="store_true",
+                   help="also tetrahedra by Gmsh (with our mesher: inside our surface)")
     m.add_argument("--skip-broken", action="store_true",
                    help="mesh the other faces when some cannot be (the mesh is then "
                         "not closed); default: refuse")

@@ -20,7 +20,7 @@ from .icons import icon_path
 #: Command names shown in the "Sizing" toolbar and menu, in this order
 #: (registered by :mod:`sizingwb.gui.commands` and :mod:`sizingwb.gui.fem_commands`).
 COMMANDS = ("Sizing_Field", "Sizing_BoundaryLayer", "Sizing_Mesh", "Sizing_Overlay",
-            "Sizing_Quality", "Sizing_FemMesh")
+            "Sizing_Quality", "Sizing_FemMesh", "Sizing_GmshMesh")
 
 #: Modules that register the commands above when imported (absent ones are
 #: skipped, so the workbench loads before they are written).
