@@ -92,7 +92,13 @@ class MeshResult:
     def to_femmesh(self, order=2, shape=None):
         """A FreeCAD ``Fem.FemMesh`` of 3-node (order 1) or 6-node (order 2)
         triangles with midside nodes on the CAD geometry, a group per face
-        and per edge: see :func:`sizingwb.fem.to_femmesh`."""
+        and per edge: see :func:`sizingwb.fem.to_femmesh`.  A result with
+        ``tetrahedra`` (``mesh(..., volume=True)``) gives its tet4 / tet10
+        elements instead, of the order they were meshed with
+        (:func:`sizingwb.gmsh.tetra_femmesh`)."""
+        if getattr(self, "tetrahedra", None) is not None:
+            from . import gmsh
+            return gmsh.tetra_femmesh(self)
         from . import fem
         return fem.to_femmesh(self, order=order, shape=shape)
 

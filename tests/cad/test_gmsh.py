@@ -372,6 +372,10 @@ def test_tetra_femmesh_orders_nodes_like_fem():
     res = sizingwb.mesh(field, mesher="gmsh", volume=True, order=2)
     fm = G.tetra_femmesh(res)
     assert fm.VolumeCount == len(res.tetrahedra)
+    # MeshResult.to_femmesh gives the same tet10 mesh for a volume result
+    via = res.to_femmesh()
+    assert via.VolumeCount == fm.VolumeCount and via.NodeCount == fm.NodeCount
+    assert res.tetrahedra.shape[1] == 10
     for eid in list(fm.Volumes)[:200]:
         c = np.array([tuple(fm.getNodeById(i)) for i in fm.getElementNodes(eid)])
         for k, (a, b) in enumerate([(0, 1), (1, 2), (2, 0), (0, 3), (1, 3), (2, 3)]):
