@@ -34,7 +34,7 @@ import numpy as np
 
 from .core import quadratic as _quad
 
-__all__ = ["FemUnavailable", "to_femmesh", "write", "quadratic_nodes", "quadratic_report",
+__all__ = ["FemUnavailable", "to_femmesh", "tetra_femmesh", "write", "quadratic_nodes", "quadratic_report",
            "element_nodes", "sub_names", "fem_module_path", "part_link_name", "FEM_TYPES",
            "MSH_TYPE", "edge_node_groups", "write_msh", "import_fem", "QuadraticNodes"]
 
@@ -524,3 +524,34 @@ def _dim_tags(result, order):
         out[n + np.flatnonzero(~on), 0] = 2
         out[n + np.flatnonzero(~on), 1] = first[~on] + 1
     return out
+
+
+# ---------------------------------------------------------------- tetrahedra
+#: Gmsh tet10 -> FreeCAD (SMDS) tet10: SMDS wants the corners of the first
+#: face facing away from the fourth corner, then the midside nodes of edges
+#: 12, 23, 31, 14, 24, 34 (checked against Fem.read of Gmsh's UNV).  Gmsh's
+#: corners a b c d become a c b d; their edges ac, cb, ba, ad, cd, bd are
+#: Gmsh's nodes 6, 5, 4, 7, 8, 9.
+_TET10_TO_SMDS = [0, 2, 1, 3, 6, 5, 4, 7, 8, 9]
+_TET4_TO_SMDS = [0, 2, 1, 3]
+
+
+def tetra_femmesh(result):
+    """A ``Fem.FemMesh`` of ``result.tetrahedra`` (tet4 or tet10 by its
+    width; node ids = point index + 1, element ids from 1), for CalculiX
+    solid analyses.  Only the volumes are added."""
+    Fem = import_fem()
+    tets = getattr(result, "tetrahedra", None)
+    if tets is None or not len(tets):
+        raise ValueError("the mesh result has no tetrahedra (mesh with volume=True)")
+    tets = np.asarray(tets, dtype=np.int64)
+    perm = _TET10_TO_SMDS if tets.shape[1] == 10 else _TET4_TO_SMDS
+    used = np.unique(tets)
+    fm = Fem.FemMesh()
+    pts = result.points
+    for i in used.tolist():
+        x, y, z = pts[i]
+        fm.addNode(float(x), float(y), float(z), i + 1)
+    for k, t in enumerate((tets[:, perm] + 1).tolist()):
+        fm.addVolume(t, k + 1)
+    return fm

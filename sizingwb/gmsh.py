@@ -32,6 +32,10 @@ import time
 
 import numpy as np
 
+# the tet4 / tet10 FemMesh of a volume result lives in fem, below the mesher
+# (MeshResult.to_femmesh hands volume results to it); re-exported here
+from .fem import tetra_femmesh
+
 __all__ = ["INSTALL_HINT", "import_gmsh", "write_background", "field_geo_lines",
            "mesh_gmsh", "volume_from_surface", "tetra_femmesh", "sample_view",
            "GmshMeshError", "result_from_femmesh"]
@@ -604,37 +608,6 @@ def volume_from_surface(result, order=1, algorithm3d=1, threads=1):
     out.tetrahedra = np.vstack(tets) if tets else np.zeros((0, 4), dtype=np.int64)
     out.triangles6 = None
     return out
-
-
-# ---------------------------------------------------------------- FEM
-#: Gmsh tet10 -> FreeCAD (SMDS) tet10: SMDS wants the corners of the first
-#: face facing away from the fourth corner, then the midside nodes of edges
-#: 12, 23, 31, 14, 24, 34 (checked against Fem.read of Gmsh's UNV).  Gmsh's
-#: corners a b c d become a c b d; their edges ac, cb, ba, ad, cd, bd are
-#: Gmsh's nodes 6, 5, 4, 7, 8, 9.
-_TET10_TO_SMDS = [0, 2, 1, 3, 6, 5, 4, 7, 8, 9]
-_TET4_TO_SMDS = [0, 2, 1, 3]
-
-
-def tetra_femmesh(result):
-    """A ``Fem.FemMesh`` of ``result.tetrahedra`` (tet4 or tet10 by its
-    width; node ids = point index + 1, element ids from 1), for CalculiX
-    solid analyses.  Only the volumes are added."""
-    import Fem
-    tets = getattr(result, "tetrahedra", None)
-    if tets is None or not len(tets):
-        raise ValueError("the mesh result has no tetrahedra (mesh with volume=True)")
-    tets = np.asarray(tets, dtype=np.int64)
-    perm = _TET10_TO_SMDS if tets.shape[1] == 10 else _TET4_TO_SMDS
-    used = np.unique(tets)
-    fm = Fem.FemMesh()
-    pts = result.points
-    for i in used.tolist():
-        x, y, z = pts[i]
-        fm.addNode(float(x), float(y), float(z), i + 1)
-    for k, t in enumerate((tets[:, perm] + 1).tolist()):
-        fm.addVolume(t, k + 1)
-    return fm
 
 
 def result_from_femmesh(field, femmesh):

@@ -95,11 +95,10 @@ class MeshResult:
         and per edge: see :func:`sizingwb.fem.to_femmesh`.  A result with
         ``tetrahedra`` (``mesh(..., volume=True)``) gives its tet4 / tet10
         elements instead, of the order they were meshed with
-        (:func:`sizingwb.gmsh.tetra_femmesh`)."""
-        if getattr(self, "tetrahedra", None) is not None:
-            from . import gmsh
-            return gmsh.tetra_femmesh(self)
+        (:func:`sizingwb.fem.tetra_femmesh`)."""
         from . import fem
+        if getattr(self, "tetrahedra", None) is not None:
+            return fem.tetra_femmesh(self)
         return fem.to_femmesh(self, order=order, shape=shape)
 
     def write(self, path):
