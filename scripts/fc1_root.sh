@@ -11,8 +11,8 @@
 #
 # SIZINGWB_FC1_ROOT overrides the place (default /var/cache/sizingwb/trixie).
 # Needs root, debootstrap (installed when missing) and the Debian mirror.
-# The first build downloads about 450 MB and takes 5 to 15 minutes; the root
-# then takes about 2.3 GB of disk.
+# The first build took 2 minutes here (a fast mirror); the root then takes
+# about 2.3 GB of disk.
 set -euo pipefail
 
 REPO="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
