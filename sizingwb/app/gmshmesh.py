@@ -16,6 +16,7 @@ import os
 import re
 import subprocess
 import sys
+import tempfile
 
 import FreeCAD
 
@@ -57,6 +58,13 @@ def _tools_class():
             self.sizing_dim = int(dim)
             self.timeout = float(timeout)
             GmshTools.__init__(self, mesh_obj)
+
+        def get_tmp_file_paths(self, param_working_dir=None, create=False):
+            # a folder of its own for each run: FEM's default is one per
+            # document and object name, which two runs at once would share
+            if param_working_dir is None:
+                param_working_dir = tempfile.mkdtemp(prefix="sizingwb_gmshtools_")
+            return GmshTools.get_tmp_file_paths(self, param_working_dir, create)
 
         def write_geo(self):
             from ..gmsh import field_geo_lines, write_background
