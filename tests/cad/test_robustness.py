@@ -290,7 +290,8 @@ def test_zero_area_face_is_named():
 
 
 @pytest.mark.parametrize("make, what", [
-    (lambda: Part.makeCompound([]), "no faces"),
+    # Part.Compound([]), not makeCompound([]): FreeCAD 1.0 segfaults on that
+    (lambda: Part.Compound([]), "no faces"),
     (lambda: Part.makePolygon([V(0, 0, 0), V(1, 0, 0), V(1, 1, 0)]), "not a face"),
     (lambda: Part.Vertex(V(0, 0, 0)), "not a face"),
 ])
@@ -332,7 +333,7 @@ def test_bad_files_give_a_clear_error_and_write_nothing(tmp_path, capsys, kind, 
         path = tmp_path / "empty.stp"
         path.write_text(EMPTY_STEP)
     else:
-        shape = {"empty_compound": lambda: Part.makeCompound([]),
+        shape = {"empty_compound": lambda: Part.Compound([]),
                  "edges_only": lambda: Part.makeCompound(
                      [Part.makeLine(V(0, 0, 0), V(1, 0, 0)), Part.makeCircle(2)]),
                  "vertex_only": lambda: Part.Vertex(V(1, 2, 3)),
