@@ -101,7 +101,7 @@ def load_shape(path):
             FreeCAD.closeDocument(doc.Name)
         if not shapes:
             raise CliError("%s has no object with faces" % path)
-        return shapes[0] if len(shapes) == 1 else Part.makeCompound(shapes)
+        return shapes[0] if len(shapes) == 1 else Part.Compound(shapes)
     try:
         shape = Part.read(path)
     except Exception as exc:

@@ -334,7 +334,7 @@ def test_bad_files_give_a_clear_error_and_write_nothing(tmp_path, capsys, kind, 
         path.write_text(EMPTY_STEP)
     else:
         shape = {"empty_compound": lambda: Part.Compound([]),
-                 "edges_only": lambda: Part.makeCompound(
+                 "edges_only": lambda: Part.Compound(
                      [Part.makeLine(V(0, 0, 0), V(1, 0, 0)), Part.makeCircle(2)]),
                  "vertex_only": lambda: Part.Vertex(V(1, 2, 3)),
                  "zero_area": _zero_area_face}[kind]()
