@@ -33,6 +33,7 @@ import sys
 import numpy as np
 
 from .core import quadratic as _quad
+from .core.surface_step import gauss_newton_step
 
 __all__ = ["FemUnavailable", "to_femmesh", "tetra_femmesh", "write", "quadratic_nodes", "quadratic_report",
            "element_nodes", "sub_names", "fem_module_path", "part_link_name", "FEM_TYPES",
@@ -167,19 +168,7 @@ def _surface_midpoints(domain, uv_mid, target, iterations=4):
     d = np.linalg.norm(target - p, axis=1)
     umin, umax, vmin, vmax = domain.bounds
     for _ in range(iterations):
-        r = target - p
-        e = np.einsum("ij,ij->i", su, su)
-        f = np.einsum("ij,ij->i", su, sv)
-        g = np.einsum("ij,ij->i", sv, sv)
-        a = np.einsum("ij,ij->i", su, r)
-        b = np.einsum("ij,ij->i", sv, r)
-        lam = 1e-9 * (e + g) + 1e-300
-        det = (e + lam) * (g + lam) - f * f
-        with np.errstate(divide="ignore", invalid="ignore"):
-            du = ((g + lam) * a - f * b) / det
-            dv = ((e + lam) * b - f * a) / det
-        step = np.column_stack([du, dv])
-        step[~np.isfinite(step).all(axis=1)] = 0.0
+        step = gauss_newton_step(su, sv, target - p)
         trial = uv + step
         inside = ((trial[:, 0] >= umin) & (trial[:, 0] <= umax)
                   & (trial[:, 1] >= vmin) & (trial[:, 1] <= vmax))

@@ -32,6 +32,8 @@ import math
 
 import numpy as np
 
+from ..core.surface_step import gauss_newton_step
+
 # FreeCAD must be loaded before Part (the other order crashes 0.20); nothing
 # here names them, faces arrive already built.
 importlib.import_module("FreeCAD")
@@ -991,19 +993,7 @@ class FaceDomain:
         p, su, sv = (np.array(a, dtype=float) for a in self.d1(uv))
         d = np.linalg.norm(xyz - p, axis=1)
         for _ in range(iterations):
-            r = xyz - p
-            e = np.einsum("ij,ij->i", su, su)
-            f = np.einsum("ij,ij->i", su, sv)
-            g = np.einsum("ij,ij->i", sv, sv)
-            a = np.einsum("ij,ij->i", su, r)
-            b = np.einsum("ij,ij->i", sv, r)
-            lam = 1e-9 * (e + g) + 1e-300
-            det = (e + lam) * (g + lam) - f * f
-            with np.errstate(divide="ignore", invalid="ignore"):
-                du = ((g + lam) * a - f * b) / det
-                dv = ((e + lam) * b - f * a) / det
-            step = np.column_stack([du, dv])
-            step[~np.isfinite(step).all(axis=1)] = 0.0
+            step = gauss_newton_step(su, sv, xyz - p)
             trial = uv + step
             pt, sut, svt = self.d1(trial)
             dt = np.linalg.norm(xyz - pt, axis=1)
