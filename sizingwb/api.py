@@ -194,6 +194,20 @@ class FaceSizing:
         """True when the face has a sizing function."""
         return self.background is not None
 
+    def __getstate__(self):
+        # a worker's result travels without its Part objects (see attach)
+        state = self.__dict__.copy()
+        state["face"] = None
+        return state
+
+    def attach(self, face):
+        """Give a FaceSizing that came from a worker process (pickled
+        without Part objects) this process's ``face`` again; returns self."""
+        self.face = face
+        if self.domain is not None:
+            self.domain.attach(face)
+        return self
+
     def _bg(self):
         if self.background is None:
             raise SizingError("face %s has no sizing function: %s"
@@ -316,6 +330,10 @@ class SizingField:
         self.faces = []
         self.edge_mesh = None
         self.build_time = 0.0
+        #: processes the last build used, and why it ran serially if the
+        #: worker pool could not be used (None otherwise)
+        self.workers = 1
+        self.parallel_note = None
 
     # ------------------------------------------------------------ input
     def add_boundary_layer(self, edges, first_size, layers=None, growth=None,
@@ -342,7 +360,8 @@ class SizingField:
         return spec
 
     # ------------------------------------------------------------ build
-    def build(self, progress=None, cancel=None, max_triangles=_mesher.MAX_TRIANGLES):
+    def build(self, progress=None, cancel=None, max_triangles=_mesher.MAX_TRIANGLES,
+              workers=None, executor=None):
         """Build every face's sizing function; returns self.
 
         ``progress(done, total, face_name)`` is called after each face;
@@ -353,9 +372,15 @@ class SizingField:
         global size whose mesh would have more than ``max_triangles``
         triangles even if every element had the global size (None: no
         limit): the faces' area over the equilateral triangle's.
+
+        ``workers``: processes building faces at once (None: every core
+        when there are at least :data:`sizingwb.parallel.AUTO_MIN_FACES`
+        faces; 1: serial, in this process); ``executor``: any
+        ``concurrent.futures.Executor`` to run the face jobs instead (a
+        ``dask.distributed`` client's ``get_executor()``).  The edges are
+        discretised here first, so the result does not depend on either.
         """
-        from .cad.edges import EdgeMesh, face_boundary
-        from .cad.face import FaceDomain, FaceDomainError
+        from . import parallel
         t0 = time.perf_counter()
         if max_triangles is not None:
             area = sum(f.Area for f in self.input_faces)
@@ -372,6 +397,35 @@ class SizingField:
             raise SizingError("sizes down to %g would put about %.3g nodes on the edges "
                               "(limit %d): the size is absurd for this model"
                               % (smallest, est, MAX_EDGE_NODES))
+        self._build_edges()
+        total = len(self.input_faces)
+        n = parallel.resolve_workers(workers, total, total >= parallel.AUTO_MIN_FACES,
+                                     executor)
+        self.parallel_note = None
+        faces = None
+        if n > 1:
+            try:
+                faces = self._build_parallel(n, executor, progress, cancel)
+            except parallel.ParallelUnavailable as exc:
+                self.parallel_note = "built serially: %s" % exc
+        if faces is None:
+            faces = []
+            for i, name in enumerate(self.face_names):
+                if cancel is not None and cancel():
+                    raise BuildCancelled("sizing field build cancelled at face %d of %d"
+                                         % (i, total))
+                faces.append(self._build_face_sizing(i))
+                if progress is not None:
+                    progress(i + 1, total, name)
+        self.faces = faces
+        self.build_time = time.perf_counter() - t0
+        self.workers = n if self.parallel_note is None else 1
+        return self
+
+    def _build_edges(self):
+        """The shared EdgeMesh of the input faces and the boundary-layer
+        edges' ids in it (the first step of build, the same in workers)."""
+        from .cad.edges import EdgeMesh
         layer_alpha = {}
         for _, edge, spec in self.layers:
             layer_alpha[edge] = spec.first_size
@@ -382,40 +436,47 @@ class SizingField:
         for _, edge, spec in self.layers:
             layer_ids[self.edge_mesh.edge_id(edge)] = spec
         self._layer_ids = layer_ids
-        faces = []
+
+    def _build_face_sizing(self, i, routes=(False, True)):
+        """A new FaceSizing of input face i, built (errors recorded in it)."""
+        from .cad.edges import face_boundary
+        from .cad.face import FaceDomain, FaceDomainError
+        fs = FaceSizing(self.face_names[i], self.input_faces[i])
+        tf = time.perf_counter()
+        self._build_one(fs, self._layer_ids, FaceDomain, FaceDomainError, face_boundary,
+                        routes=routes)
+        fs.build_time = time.perf_counter() - tf
+        return fs
+
+    def _build_parallel(self, n, executor, progress, cancel):
+        from . import parallel
         total = len(self.input_faces)
-        for i, (name, face) in enumerate(zip(self.face_names, self.input_faces)):
-            if cancel is not None and cancel():
-                raise BuildCancelled("sizing field build cancelled at face %d of %d"
-                                     % (i, total))
-            fs = FaceSizing(name, face)
-            tf = time.perf_counter()
-            self._build_one(fs, layer_ids, FaceDomain, FaceDomainError, face_boundary)
-            fs.build_time = time.perf_counter() - tf
-            faces.append(fs)
+        faces = [None] * total
+        jobs = [("build", i, None) for i in range(total)]
+        done = 0
+        for j, fs in parallel.run_jobs(self, jobs, n, executor=executor, cancel=cancel):
+            faces[j] = fs.attach(self.input_faces[j])
+            done += 1
             if progress is not None:
-                progress(i + 1, total, name)
-        self.faces = faces
-        self.build_time = time.perf_counter() - t0
-        return self
+                progress(done, total, fs.name)
+        return faces
 
     def rebuild_projected(self, i):
         """Rebuild face i through the fallback route only (loops projected
         from the 3D boundary); returns its new FaceSizing, replacing the old
         one (the mesher's second route when the triangulator refuses the
         face's pcurve loops)."""
-        from .cad.edges import face_boundary
-        from .cad.face import FaceDomain, FaceDomainError
-        old = self.faces[i]
-        fs = FaceSizing(old.name, old.face)
-        tf = time.perf_counter()
-        self._build_one(fs, self._layer_ids, FaceDomain, FaceDomainError, face_boundary,
-                        routes=(True,))
-        fs.build_time = time.perf_counter() - tf
+        fs = self.projected_face_sizing(i)
+        self.faces[i] = fs
+        return fs
+
+    def projected_face_sizing(self, i):
+        """A new FaceSizing of face i through the fallback route only (see
+        rebuild_projected), leaving ``faces`` unchanged."""
+        fs = self._build_face_sizing(i, routes=(True,))
         if fs.ok:
             fs.warnings.insert(0, "loops rebuilt by projecting the 3D boundary onto the "
                                   "surface")
-        self.faces[i] = fs
         return fs
 
     def _build_one(self, fs, layer_ids, FaceDomain, FaceDomainError, face_boundary,
@@ -565,12 +626,16 @@ def mesh(field, progress=None, cancel=None, mesher="sizingwb", volume=False, ord
     ``mesher="sizingwb"``: our triangulator (:func:`sizingwb.mesher.mesh`);
     ``"gmsh"``: the gmsh module sized by the field
     (:func:`sizingwb.gmsh.mesh_gmsh`; ``volume=True`` adds ``tetrahedra``,
-    ``order`` 1 or 2).
+    ``order`` 1 or 2).  ``workers=`` and ``executor=`` run the faces in
+    parallel (see :func:`sizingwb.mesher.mesh`; with Gmsh only the field
+    build).
     """
     if mesher == "gmsh":
         from .gmsh import mesh_gmsh
+        workers = options.pop("workers", None)
+        executor = options.pop("executor", None)
         if not field.faces:
-            field.build()
+            field.build(workers=workers, executor=executor)
         return mesh_gmsh(field, volume=volume, order=order, **options)
     if mesher not in ("sizingwb", "ours"):
         raise ValueError("mesher must be 'sizingwb' or 'gmsh', got %r" % (mesher,))

@@ -7,7 +7,7 @@
                   [--size H] [--min-size H] [--angle DEG]
                   [--layer EDGE_NAMES:first=..,layers=..,growth=..]
                   [--report report.json] [--png preview.png]
-                  [--mesher sizingwb|gmsh] [--volume]
+                  [--mesher sizingwb|gmsh] [--volume] [--workers N]
 
 Without INPUT it meshes the bundled sample part (planes, cylinders, fillets
 and a BSpline face, built by :mod:`sizingwb.cad.sample`).  It prints progress
@@ -221,7 +221,10 @@ def run_mesh(args, out=None):
             print("  %s face %d/%d (%s)" % (stage, done, total, face), file=out, flush=True)
         return report
 
-    field.build(progress=progress("sizing"))
+    workers = getattr(args, "workers", None) or None
+    field.build(progress=progress("sizing"), workers=workers)
+    if field.parallel_note:
+        print("  %s" % field.parallel_note, file=out)
     if field.failed and not args.skip_broken:
         raise CliError("%d of %d faces cannot be meshed, nothing written: %s "
                        "(--skip-broken meshes the others)"
@@ -248,6 +251,7 @@ def run_mesh(args, out=None):
                          "max_spanning_angle": args.angle,
                          "layers": [{"edges": n, **k} for n, k in layers]}
     rep["field"] = field.summary()
+    rep["workers"] = {"build": field.workers, "mesh": result.stats.get("workers", 1)}
     rep["time_s"] = time.perf_counter() - t0
     rep["outputs"] = {"mesh": mesh_path, "report": report_path, "png": png_path}
     node_sizes = result.node_sizes()
@@ -287,10 +291,13 @@ def _run_mesher(sizingwb, field, args, progress):
     tetrahedra (with our mesher: bounded by our surface mesh)."""
     mesher = getattr(args, "mesher", "sizingwb")
     volume = getattr(args, "volume", False)
+    workers = getattr(args, "workers", None) or None
     try:
         if mesher == "gmsh":
             return sizingwb.mesh(field, mesher="gmsh", volume=volume)
-        result = sizingwb.mesh(field, progress=progress)
+        result = sizingwb.mesh(field, progress=progress, workers=workers)
+        if result.stats.get("parallel_note"):
+            print("  %s" % result.stats["parallel_note"], file=sys.stdout)
         if volume:
             from sizingwb.gmsh import volume_from_surface
             result = volume_from_surface(result)
@@ -314,6 +321,17 @@ def _jsonable(x):
     if isinstance(x, float) and not math.isfinite(x):
         return None
     return x
+
+
+def _workers(text):
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError("expected a whole number of processes, got %r"
+                                         % text)
+    if n < 0:
+        raise argparse.ArgumentTypeError("must be 0 (every core) or more, got %d" % n)
+    return n
 
 
 def build_parser():
@@ -343,6 +361,10 @@ def build_parser():
                    help="surface mesher: ours (default) or Gmsh sized by our field")
     m.add_argument("--volume", action="store_true",
                    help="also tetrahedra by Gmsh (with our mesher: inside our surface)")
+    m.add_argument("--workers", type=_workers, default=0, metavar="N",
+                   help="processes meshing faces at once (default 0: every core when "
+                        "the model is big enough; 1: one process; also "
+                        "SIZINGWB_WORKERS)")
     m.add_argument("--skip-broken", action="store_true",
                    help="mesh the other faces when some cannot be (the mesh is then "
                         "not closed); default: refuse")

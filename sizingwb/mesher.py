@@ -192,7 +192,8 @@ class MeshResult:
 MESH_OPTIONS = {"growth": 3.0}
 
 
-def mesh(field, progress=None, cancel=None, max_triangles=MAX_TRIANGLES, **options):
+def mesh(field, progress=None, cancel=None, max_triangles=MAX_TRIANGLES, workers=None,
+         executor=None, **options):
     """Mesh every face of a built :class:`~sizingwb.api.SizingField`.
 
     ``progress(done, total, face_name)`` after each face; ``cancel()``
@@ -201,9 +202,18 @@ def mesh(field, progress=None, cancel=None, max_triangles=MAX_TRIANGLES, **optio
     that would need more than ``max_triangles`` triangles.  ``options`` go
     to :func:`sizingwb.core.triangulate.triangulate`.  Faces the field
     skipped are reported in ``stats["skipped"]``.
+
+    ``workers``: processes meshing faces at once (None: every core when
+    the sizing function asks for at least
+    :data:`sizingwb.parallel.AUTO_MIN_TRIANGLES` triangles; 1: serial, in
+    this process); ``executor``: any ``concurrent.futures.Executor`` to run
+    the face jobs on (a ``dask.distributed`` client's ``get_executor()``).
+    The faces are assembled in their order, so the mesh does not depend on
+    the number of workers.  ``stats["workers"]`` says how many ran.
     """
+    from . import parallel
     if not field.faces:
-        field.build(max_triangles=max_triangles)
+        field.build(max_triangles=max_triangles, workers=workers, executor=executor)
     if all(not fs.ok for fs in field.faces):
         raise SizingError("no face can be meshed: %s" % field.failures_message())
     est, est_faces = estimate_triangles(field, per_face=True)
@@ -212,65 +222,126 @@ def mesh(field, progress=None, cancel=None, max_triangles=MAX_TRIANGLES, **optio
                           "refusing; raise the sizes or max_triangles; most asked by %s"
                           % (est, max_triangles, _worst_faces(est_faces, est)))
     budget_s = getattr(field, "face_budget", None)
-    em = field.edge_mesh
-    n_edge = len(em.nodes)
-    points = [np.asarray(em.nodes, dtype=float)]
-    next_id = n_edge
-    tris, fids, face_nodes, face_uv, per_face, skipped = [], [], [], [], [], []
+    opts = {**MESH_OPTIONS, **options}
     total = len(field.faces)
     t0 = time.perf_counter()
+    todo = [fi for fi, fs in enumerate(field.faces) if fs.ok]
+    n = parallel.resolve_workers(workers, len(todo), est >= parallel.AUTO_MIN_TRIANGLES,
+                                 executor)
+    outcomes = [None] * total
+    note = None
+    done = 0
+
+    def report(fi):
+        nonlocal done
+        done += 1
+        if progress is not None:
+            progress(done, total, field.faces[fi].name)
+
     for fi, fs in enumerate(field.faces):
+        if not fs.ok:
+            outcomes[fi] = {"error": fs.error, "built": False}
+            report(fi)
+    if n > 1:
+        # a fork-started worker has the faces already; others get them
+        fork = executor is None and parallel._start_method() == "fork"
+        jobs = [("mesh", fi, (None if fork else field.faces[fi], opts, budget_s))
+                for fi in todo]
+        try:
+            for j, out in parallel.run_jobs(field, jobs, n, executor=executor,
+                                            cancel=cancel):
+                fi = todo[j]
+                if out.get("fs") is not None:
+                    out["fs"].attach(field.input_faces[fi])
+                outcomes[fi] = out
+                report(fi)
+        except parallel.ParallelUnavailable as exc:
+            note = "meshed serially: %s" % exc
+            n = 1
+    for fi in todo:
+        if outcomes[fi] is not None:
+            continue
         if cancel is not None and cancel():
             raise BuildCancelled("meshing cancelled at face %d of %d" % (fi, total))
-        if not fs.ok:
-            skipped.append((fs.name, fs.error))
-            face_nodes.append(np.zeros(0, dtype=np.int64))
-            face_uv.append(np.zeros((0, 2)))
-            per_face.append({"name": fs.name, "skipped": fs.error,
-                             "local_triangles": np.zeros((0, 3), dtype=np.int64)})
-            continue
         tf = time.perf_counter()
+        outcomes[fi] = _mesh_one(field, fi, field.faces[fi], opts, budget_s)
+        outcomes[fi]["time_s"] = time.perf_counter() - tf
+        report(fi)
+    res = _assemble(field, outcomes, est)
+    res.stats["time_s"] = time.perf_counter() - t0
+    res.stats["workers"] = n
+    if note is not None:
+        res.stats["parallel_note"] = note
+    return res
+
+
+def _mesh_one(field, fi, fs, options, budget_s):
+    """Mesh face ``fi`` (its FaceSizing ``fs``): the main route, the
+    mesher's fallbacks, then the field rebuilt through the 3D boundary.
+    Never raises but BuildCancelled; returns a picklable outcome dict:
+    ``uv`` (n, 2), ``triangles`` (m, 3) local, ``n_boundary``, ``xyz`` of
+    the interior nodes (world), ``note`` (fallback used or None), ``fs``
+    (the rebuilt FaceSizing when the last route was used, else None), or
+    ``error`` (the face's reason, naming it)."""
+    try:
         try:
-            try:
-                res, note = _mesh_face_robust(fs, budget_s, {**MESH_OPTIONS, **options})
-            except BuildCancelled:
-                raise
-            except Exception as exc:
-                # last route: loops rebuilt from the 3D boundary (projected)
-                first_exc = exc
-                if fs.domain.project or not hasattr(field, "rebuild_projected"):
-                    raise
-                alt = field.rebuild_projected(fi)
-                if not alt.ok:
-                    raise first_exc
-                fs = alt
-                try:
-                    res, note = _mesh_face_robust(fs, budget_s, {**MESH_OPTIONS, **options})
-                except BuildCancelled:
-                    raise
-                except Exception as exc2:
-                    raise ValueError("%s (fallback through the 3D boundary: %s)"
-                                     % (_reason(first_exc), _reason(exc2)))
-                note = "loops projected from the 3D boundary" + ("; " + note if note else "")
+            res, note = _mesh_face_robust(fs, budget_s, options)
+            alt = None
         except BuildCancelled:
             raise
         except Exception as exc:
-            why = "face %s: %s" % (fs.name, _reason(exc))
-            skipped.append((fs.name, why))
+            # last route: loops rebuilt from the 3D boundary (projected)
+            first_exc = exc
+            if fs.domain.project or not hasattr(field, "projected_face_sizing"):
+                raise
+            alt = field.projected_face_sizing(fi)
+            if not alt.ok:
+                raise first_exc
+            try:
+                res, note = _mesh_face_robust(alt, budget_s, options)
+            except BuildCancelled:
+                raise
+            except Exception as exc2:
+                raise ValueError("%s (fallback through the 3D boundary: %s)"
+                                 % (_reason(first_exc), _reason(exc2)))
+            note = "loops projected from the 3D boundary" + ("; " + note if note else "")
+            fs = alt
+    except BuildCancelled:
+        raise
+    except Exception as exc:
+        return {"error": "face %s: %s" % (fs.name, _reason(exc)), "built": True}
+    nb = res.n_boundary
+    return {"uv": res.uv, "triangles": res.triangles, "n_boundary": nb,
+            "xyz": fs.domain.xyz(res.uv[nb:]), "note": note, "fs": alt}
+
+
+def _assemble(field, outcomes, est):
+    """The MeshResult of per-face outcomes (see _mesh_one), in face order:
+    edge nodes first, then each face's interior nodes."""
+    em = field.edge_mesh
+    points = [np.asarray(em.nodes, dtype=float)]
+    next_id = len(em.nodes)
+    tris, fids, face_nodes, face_uv, per_face, skipped = [], [], [], [], [], []
+    for fi, out in enumerate(outcomes):
+        if out.get("fs") is not None:
+            field.faces[fi] = out["fs"]
+        fs = field.faces[fi]
+        if "error" in out:
+            skipped.append((fs.name, out["error"]))
             face_nodes.append(np.zeros(0, dtype=np.int64))
             face_uv.append(np.zeros((0, 2)))
-            per_face.append({"name": fs.name, "skipped": why,
-                             "time_s": time.perf_counter() - tf,
-                             "local_triangles": np.zeros((0, 3), dtype=np.int64)})
-            if progress is not None:
-                progress(fi + 1, total, fs.name)
+            entry = {"name": fs.name, "skipped": out["error"],
+                     "local_triangles": np.zeros((0, 3), dtype=np.int64)}
+            if out.get("built"):
+                entry["time_s"] = out.get("time_s", 0.0)
+            per_face.append(entry)
             continue
-        nb = res.n_boundary
+        nb, uv = out["n_boundary"], out["uv"]
         ids = np.concatenate([fs.boundary.node_ids,
-                              np.arange(next_id, next_id + len(res.uv) - nb)])
-        next_id += len(res.uv) - nb
-        points.append(fs.domain.xyz(res.uv[nb:]))
-        local = res.triangles
+                              np.arange(next_id, next_id + len(uv) - nb)])
+        next_id += len(uv) - nb
+        points.append(out["xyz"])
+        local = out["triangles"]
         glob = ids[local]
         # pole segments collapse to one node: drop the zero-area triangles
         keep = ((glob[:, 0] != glob[:, 1]) & (glob[:, 1] != glob[:, 2])
@@ -284,14 +355,12 @@ def mesh(field, progress=None, cancel=None, max_triangles=MAX_TRIANGLES, **optio
         tris.append(glob)
         fids.append(np.full(len(glob), fi, dtype=np.int64))
         face_nodes.append(ids)
-        face_uv.append(res.uv)
+        face_uv.append(uv)
         per_face.append({"name": fs.name, "triangles": int(len(glob)),
-                         "nodes": int(len(res.uv)), "time_s": time.perf_counter() - tf,
+                         "nodes": int(len(uv)), "time_s": out.get("time_s", 0.0),
                          "local_triangles": local})
-        if note:
-            per_face[-1]["fallback"] = note
-        if progress is not None:
-            progress(fi + 1, total, fs.name)
+        if out.get("note"):
+            per_face[-1]["fallback"] = out["note"]
     pts = np.vstack(points)
     tri = np.vstack(tris) if tris else np.zeros((0, 3), dtype=np.int64)
     fid = np.concatenate(fids) if fids else np.zeros(0, dtype=np.int64)
@@ -303,7 +372,7 @@ def mesh(field, progress=None, cancel=None, max_triangles=MAX_TRIANGLES, **optio
         pts = pts[used]
         tri = remap[tri]
         face_nodes = [remap[n] if len(n) else n for n in face_nodes]
-    stats = {"faces": per_face, "skipped": skipped, "time_s": time.perf_counter() - t0,
+    stats = {"faces": per_face, "skipped": skipped,
              "estimated_triangles": est, "open": bool(skipped),
              "fallbacks": [(p["name"], p["fallback"]) for p in per_face if "fallback" in p]}
     return MeshResult(field, pts, tri, fid, face_nodes, face_uv, stats)

@@ -467,6 +467,7 @@ class LoopEdge:
 
     def raw_uv(self, t):
         """uv (k, 2) on the pcurve plus the period shift, without snapping."""
+        self._detached()
         t = np.atleast_1d(np.asarray(t, dtype=float))
         c = self.pcurve
         out = np.empty((len(t), 2))
@@ -487,14 +488,35 @@ class LoopEdge:
             out = out + (1.0 - s) * self.snap_start + s * self.snap_end
         return out
 
+    def __getstate__(self):
+        # pickled (a worker's result) without its Part objects: what is used
+        # once the loops are built (the end points) is kept as numbers
+        state = self.__dict__.copy()
+        if self.pcurve is not None:
+            state["_ends"] = (self.uv_start(), self.uv_end())
+            state["_tolerance"] = self.tolerance()
+        state["edge"] = state["pcurve"] = None
+        return state
+
+    def _detached(self):
+        if self.pcurve is None:
+            raise RuntimeError("this loop edge came from a worker process without its "
+                               "pcurve; only its end points are known")
+
     def uv_start(self):
+        if self.pcurve is None and "_ends" in self.__dict__:
+            return self._ends[0].copy()
         return self.uv([self.t_start])[0]
 
     def uv_end(self):
+        if self.pcurve is None and "_ends" in self.__dict__:
+            return self._ends[1].copy()
         return self.uv([self.t_end])[0]
 
     def tolerance(self):
         """Largest BRep tolerance (world) of the edge and its vertices."""
+        if self.edge is None and "_tolerance" in self.__dict__:
+            return self._tolerance
         tol = 0.0
         try:
             tol = float(self.edge.Tolerance)
@@ -660,6 +682,25 @@ class FaceDomain:
                        min(v0, pts[:, 1].min()), max(v1, pts[:, 1].max()))
         self.include(pts)
         self._segs = None
+
+    def __getstate__(self):
+        # a worker's result travels without Part objects; attach() gives
+        # them back in the receiving process
+        state = self.__dict__.copy()
+        state["face"] = state["_surface"] = state["_ev"] = None
+        return state
+
+    def attach(self, face):
+        """Re-attach this process's Part.Face to a domain pickled in a
+        worker (same face, loaded from the same shape): the surface and its
+        evaluator are set up again; the loops keep their uv."""
+        self.face = face
+        self._surface = face.Surface
+        self._ev = _make_evaluator(face, self.scale)
+        if self._ev.kind != self.evaluator_kind:
+            raise RuntimeError("face %s: evaluator %s after the copy, %s before"
+                               % (self.name, self._ev.kind, self.evaluator_kind))
+        return self
 
     #: relative margin (of the extent on each axis) by which `bounds` cover
     #: every point given to `include`: round-off in pcurve evaluation never
