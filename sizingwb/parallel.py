@@ -269,8 +269,9 @@ def _init_worker(key, blob):
 
 def _field_from_payload(payload):
     """Rebuild the parent's field (inputs and edge mesh) from a payload."""
+    import importlib
     import tempfile
-    import FreeCAD  # noqa: F401  (Part segfaults when imported before FreeCAD)
+    importlib.import_module("FreeCAD")  # Part segfaults when imported before FreeCAD
     import Part
     from .api import SizingField
     fd, path = tempfile.mkstemp(suffix=".bin", prefix="sizingwb-")
