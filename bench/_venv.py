@@ -103,6 +103,53 @@ def ensure_venv(quiet=False):
     return py
 
 
+GMSH_VENV_DIR = os.path.join(BENCH_DIR, ".venv-gmsh")
+GMSH_PACKAGES = ("gmsh>=4.15", "numpy")
+DEBIAN_PYTHON = "/usr/bin/python3"
+
+
+def ensure_gmsh_venv(quiet=False):
+    """(interpreter, note) of an interpreter whose ``import gmsh`` is the anchor.
+
+    First choice: bench/.venv-gmsh with Gmsh from PyPI (``pip install
+    gmsh>=4.15 numpy``, created on first use, reused after; a venv apart from
+    bench/.venv so the anchors there are not reinstalled).  When pip cannot
+    install it (PyPI unreachable), falls back to Debian's ``python3-gmsh``
+    under /usr/bin/python3 (Gmsh 4.8) and says so in ``note``; raises
+    ``RuntimeError`` when neither works.
+    """
+    py = os.path.join(GMSH_VENV_DIR, "bin", "python")
+    stamp = os.path.join(GMSH_VENV_DIR, ".sizingwb-gmsh")
+    want = "\n".join(GMSH_PACKAGES) + "\n"
+    if os.path.exists(py) and os.path.exists(stamp):
+        with open(stamp) as fh:
+            if fh.read() == want:
+                return py, "Gmsh from PyPI (bench/.venv-gmsh)"
+    err = ""
+    try:
+        if not os.path.exists(py):
+            base = _base_python()
+            _log(quiet, f"[bench] creating {GMSH_VENV_DIR} with {base}")
+            subprocess.run([base, "-m", "venv", GMSH_VENV_DIR], check=True)
+        _log(quiet, f"[bench] installing {' '.join(GMSH_PACKAGES)} from PyPI")
+        res = subprocess.run(
+            [py, "-m", "pip", "install", "--quiet", "--disable-pip-version-check",
+             *GMSH_PACKAGES], capture_output=True, text=True)
+        if res.returncode == 0:
+            with open(stamp, "w") as fh:
+                fh.write(want)
+            return py, "Gmsh from PyPI (bench/.venv-gmsh)"
+        err = (res.stdout + res.stderr)[-500:]
+    except (OSError, RuntimeError, subprocess.CalledProcessError) as exc:
+        err = str(exc)
+    res = subprocess.run([DEBIAN_PYTHON, "-c", "import gmsh"], capture_output=True)
+    if res.returncode == 0:
+        return DEBIAN_PYTHON, ("FALLBACK: PyPI's gmsh could not be installed (%s); "
+                               "Debian's python3-gmsh used instead" % err.strip()[-200:])
+    raise RuntimeError("no Gmsh: pip install gmsh failed (%s) and Debian's "
+                       "python3-gmsh is missing" % err)
+
+
 def reexec_in_venv(script, argv, no_venv=False):
     """Re-run ``script argv`` inside bench/.venv unless already there.
 
