@@ -5,7 +5,7 @@ A mesh here is world ``points`` (n, 3), ``triangles`` (m, 3) and
 ``tri_face`` (m,): the index of the CAD face (in ``faces``, a list of
 ``Part.Face``) each triangle belongs to.  For our meshes that is
 ``MeshResult.face_ids``; for Gmsh's, the Gmsh surface tag mapped to a face
-by :func:`match_surfaces` (bounding box and area).
+by :func:`match_surfaces` (the face nearest to its largest triangles).
 
 * :func:`quality`: min angle, % of angles below 20 degrees, mean gamma, all by
   ``sizingwb.core.quality`` on the world triangles.
@@ -49,24 +49,57 @@ def run_gmsh_child(py, path, out_npz, size_max, size_min, phi, threads, sew, tim
     return {"error": "gmsh crashed (exit %d): %s" % (p.returncode, " | ".join(tail))}
 
 
-def match_surfaces(faces, bbox, area):
-    """(k,) index into ``faces`` of each Gmsh surface, from bounding boxes
-    (k, 6) and areas (k,): the face whose box and area are closest,
-    relative to the model's diagonal and the face's area; -1 when none is
-    within 1 % of the diagonal (a surface Gmsh made that we do not have)."""
+def surface_probes(points, triangles, tri_surface, surfaces, k=3):
+    """[(p, 3)] per surface tag in ``surfaces``: the centroids of its ``k``
+    largest triangles (the points :func:`match_surfaces` identifies it by)."""
+    points = np.asarray(points, float)
+    tri = np.asarray(triangles, np.int64)
+    ts = np.asarray(tri_surface)
+    a, b, c = points[tri[:, 0]], points[tri[:, 1]], points[tri[:, 2]]
+    area = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
+    cen = (a + b + c) / 3.0
+    out = []
+    for s in surfaces:
+        ids = np.nonzero(ts == s)[0]
+        if not len(ids):
+            out.append(np.zeros((0, 3)))
+            continue
+        top = ids[np.argsort(-area[ids], kind="stable")[:k]]
+        out.append(cen[top])
+    return out
+
+
+def match_surfaces(faces, probes):
+    """(k,) index into ``faces`` of each of k foreign surfaces (Gmsh's), each
+    given by probe points on it (world, see :func:`surface_probes`): the face
+    with the smallest summed distance to its probes (OCC ``distToShape`` to
+    the trimmed face, among the faces whose bounding box, grown by 2 % of the
+    model's diagonal, holds them); -1 when that is more than 1 % of the
+    diagonal per probe, or the surface has no probes."""
+    import FreeCAD
+    import Part
     fb = np.array([[f.BoundBox.XMin, f.BoundBox.YMin, f.BoundBox.ZMin,
                     f.BoundBox.XMax, f.BoundBox.YMax, f.BoundBox.ZMax] for f in faces])
-    fa = np.array([f.Area for f in faces])
     diag = float(np.linalg.norm(fb[:, 3:].max(0) - fb[:, :3].min(0))) or 1.0
-    out = np.full(len(bbox), -1, dtype=np.int64)
-    for k in range(len(bbox)):
-        d = np.abs(fb - bbox[k]).max(axis=1) / diag
-        a = area[k]
-        if np.isfinite(a):
-            d = d + np.abs(fa - a) / np.maximum(fa, 1e-300) * 0.01
-        j = int(np.argmin(d))
-        if d[j] < 0.01:
-            out[k] = j
+    grow = 0.02 * diag
+    out = np.full(len(probes), -1, dtype=np.int64)
+    for k, p in enumerate(probes):
+        p = np.asarray(p, float).reshape(-1, 3)
+        if not len(p):
+            continue
+        inside = np.all((fb[:, None, :3] - grow <= p[None]) & (p[None] <= fb[:, None, 3:] + grow),
+                        axis=(1, 2))
+        cand = np.nonzero(inside)[0]
+        if not len(cand):
+            continue
+        verts = [Part.Vertex(FreeCAD.Vector(*q)) for q in p]
+        best, best_d = -1, float("inf")
+        for j in cand:
+            d = sum(faces[int(j)].distToShape(v)[0] for v in verts)
+            if d < best_d:
+                best, best_d = int(j), d
+        if best_d <= 0.01 * diag * len(p):
+            out[k] = best
     return out
 
 

@@ -34,7 +34,7 @@ same code for both (``bench/_meshcompare.py``): min angle, % of angles below
 deviation: the distance from the centroid and edge midpoints of
 ``--chordal-samples`` random triangles (seeded) to the closest point of the
 triangle's CAD surface by OCC projection.  Gmsh's surfaces are matched to our
-faces by bounding box and area.
+faces by distance (the face nearest to each surface's largest triangles).
 
 Targets (issue 14), per model: wall time at most 2x Gmsh's; triangles at
 most 1.2x Gmsh's at an equal or smaller max chordal deviation.  ``--md``
@@ -191,7 +191,8 @@ def run_model(args, name, path, gmsh_py, tmp):
         row["gmsh_version"] = gmsh_runs[-1]["version"]
         m = np.load(gmsh_npz)
         row["gmsh_triangles"] = int(len(m["triangles"]))
-        fmap = MC.match_surfaces(faces, m["bbox"], m["area"])
+        fmap = MC.match_surfaces(faces, MC.surface_probes(
+            m["points"], m["triangles"], m["tri_surface"], m["surfaces"]))
         tag_to_face = dict(zip(m["surfaces"].tolist(), fmap.tolist()))
         tf = np.array([tag_to_face.get(t, -1) for t in m["tri_surface"].tolist()],
                       dtype=np.int64)
