@@ -15,9 +15,10 @@ Two cases, one CAD face each, every size in a child process of its own
 * **sphere**: a full sphere of radius 10 mm, global size h and spanning
   angle 20 degrees (curvature sizing is built but h stays below d_phi).
 
-The global size of each target count is extrapolated from the last two
-sizes' counts (n ~ h^-p, p fitted; 2 at first): the counts reached are
-printed beside the targets.  Timed, in the child: ``sizingwb.mesh(field)`` (the
+The global size of each target count is extrapolated from the two runs
+closest to it (n ~ h^-p, p fitted; 2 at first), a small size run again
+(up to 3 times) when its count missed the target by more than 1.5x; the
+counts reached are printed beside the targets.  Timed, in the child: ``sizingwb.mesh(field)`` (the
 triangulator, with ``workers=1`` when the API takes it: one face), median
 of several runs at small sizes (``--min-seconds`` per size), and the field
 build separately; process CPU time is the clock (single-threaded; the
@@ -140,6 +141,19 @@ def child(args, case, h):
                                                                     " | ".join(tail))}
 
 
+def fit_h(runs, target):
+    """Global size expected to give ``target`` triangles: n ~ h^-p through the
+    two runs closest to the target (p = 2 with one run, clipped to [1, 2.5])."""
+    runs = sorted(runs, key=lambda r: abs(math.log(r["triangles"] / target)))
+    a = runs[0]
+    p = 2.0
+    if len(runs) >= 2 and runs[1]["h"] != a["h"] and runs[1]["triangles"] != a["triangles"]:
+        b = runs[1]
+        p = math.log(a["triangles"] / b["triangles"]) / math.log(b["h"] / a["h"])
+        p = min(max(p, 1.0), 2.5)
+    return a["h"] * (a["triangles"] / target) ** (1.0 / p)
+
+
 def first_h(case, target):
     area = 100.0 * 100.0 if case == "plate" else 4.0 * math.pi * 10.0 ** 2
     return math.sqrt(area / (target * math.sqrt(3.0) / 4.0))
@@ -171,7 +185,8 @@ def table_rows(rows):
 def verdicts(rows):
     lines = []
     for case in CASES:
-        ok = [r for r in rows if r["case"] == case and "error" not in r]
+        ok = sorted([r for r in rows if r["case"] == case and "error" not in r],
+                    key=lambda r: r["triangles"])
         if len(ok) < 2:
             continue
         t = [us_per_tri(r) for r in ok]
@@ -196,11 +211,13 @@ def plot(rows, path):
     import matplotlib.pyplot as plt
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4))
     for case, mk in zip(CASES, ("o-", "s-")):
-        ok = [r for r in rows if r["case"] == case and "error" not in r]
+        ok = sorted([r for r in rows if r["case"] == case and "error" not in r],
+                    key=lambda r: r["triangles"])
         if not ok:
             continue
         n = [r["triangles"] for r in ok]
-        a1.plot(n, [us_per_tri(r) for r in ok], mk, label=case)
+        t = [us_per_tri(r) for r in ok]
+        a1.plot(n, t, mk, label="%s (max / min %.2f)" % (case, max(t) / min(t)))
         a2.plot(n, [r["peak_rss_mb"] for r in ok], mk, label=case)
     lo = min([r["triangles"] for r in rows if "error" not in r] or [1e3])
     for a in (a1, a2):
@@ -208,10 +225,6 @@ def plot(rows, path):
         a.set_xlabel("triangles")
         a.grid(True, which="both", alpha=0.3)
         a.legend()
-    ok = [us_per_tri(r) for r in rows if "error" not in r]
-    if ok:
-        a1.axhspan(min(ok), 1.5 * min(ok), color="g", alpha=0.08,
-                   label="flat within 1.5x")
     a1.set_ylim(bottom=0)
     a1.set_ylabel("mesh CPU time per triangle (us)")
     a1.set_title("sizingwb triangulator: time per triangle")
@@ -259,27 +272,23 @@ def main(argv=None):
     print("\n".join(head), flush=True)
     targets = [t for t in TARGETS if t <= args.max * 1.0001]
     rows = []
+    tries = {c: [] for c in args.cases}     # every run of a case, for the fit
     h = {c: first_h(c, targets[0]) for c in args.cases}
     for t in targets:
-        for case in args.cases:
-            r = child(args, case, h[case])
-            r["target"] = t
+        for case in list(args.cases):
+            for attempt in range(3):
+                r = child(args, case, fit_h(tries[case], t) if tries[case] else h[case])
+                r["target"] = t
+                if "error" in r:
+                    break
+                tries[case].append(r)
+                # small sizes are cheap: run again when the count missed by 1.5x
+                if r["triangles"] > 1e5 or 1 / 1.5 <= r["triangles"] / t <= 1.5:
+                    break
             rows.append(r)
             print(C.text_table(HEADER, table_rows([r])).splitlines()[-1], flush=True)
             if "error" in r:
-                h[case] = None
-                continue
-            # next size: n ~ h^-p, p from this case's last two runs
-            i = targets.index(t)
-            if i + 1 < len(targets):
-                prev = [x for x in rows if x["case"] == case and "error" not in x]
-                p = 2.0
-                if len(prev) >= 2 and prev[-2]["h"] != prev[-1]["h"]:
-                    p = math.log(prev[-1]["triangles"] / prev[-2]["triangles"]) / \
-                        math.log(prev[-2]["h"] / prev[-1]["h"])
-                    p = min(max(p, 1.0), 2.5)
-                h[case] = r["h"] * (r["triangles"] / targets[i + 1]) ** (1.0 / p)
-        args.cases = [c for c in args.cases if h[c] is not None]
+                args.cases.remove(case)
         if not args.cases:
             break
     report(args, rows, head)
