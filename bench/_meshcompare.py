@@ -45,7 +45,9 @@ def run_gmsh_child(py, path, out_npz, size_max, size_min, phi, threads, sew, tim
     for line in p.stdout.splitlines():
         if line.startswith("RESULT "):
             return json.loads(line[7:])
-    tail = (p.stderr or p.stdout).strip().splitlines()[-3:]
+    import re
+    text = re.sub(r"\x1b\[[0-9;]*m", "", p.stderr or p.stdout)  # Gmsh's terminal colors
+    tail = [x.strip() for x in text.strip().splitlines()[-3:] if x.strip()]
     return {"error": "gmsh crashed (exit %d): %s" % (p.returncode, " | ".join(tail))}
 
 
