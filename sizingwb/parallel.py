@@ -199,12 +199,22 @@ def run_jobs(field, jobs, workers, executor=None, cancel=None, poll=0.1):
         key, blob = _payload(field)
     futures = {}
     try:
+        # the workers start during the submissions; a new process closes
+        # sys.stdin first, which FreeCAD's GUI replaces by an object that
+        # cannot be closed (the worker would die of an AttributeError)
+        stdin = sys.stdin
+        if own and not callable(getattr(stdin, "close", None)):
+            sys.stdin = open(os.devnull)
         try:
             for j, (kind, fi, arg) in enumerate(jobs):
                 fut = pool.submit(_run_job, key, blob, kind, fi, arg)
                 futures[fut] = j
         except Exception as exc:
             raise ParallelUnavailable("cannot submit face jobs: %s" % exc)
+        finally:
+            if sys.stdin is not stdin:
+                sys.stdin.close()
+                sys.stdin = stdin
         pending = set(futures)
         while pending:
             if cancel is not None and cancel():

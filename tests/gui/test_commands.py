@@ -97,6 +97,11 @@ result["field"] = {"FaceCount": field.FaceCount, "GlobalSize": float(field.Globa
                    "valid": field.isValid(), "mode": field.ViewObject.DisplayMode,
                    "vp": type(field.ViewObject.Proxy).__name__,
                    "icon": field.ViewObject.Proxy.getIcon()}
+# the 23 faces were built in worker processes forked from the GUI
+from sizingwb import parallel
+built = field.Proxy.field
+result["workers"] = {"used": built.workers, "note": built.parallel_note,
+                     "cores": parallel.cpu_count()}
 result["found_field"] = found()
 vp = field.ViewObject.Proxy
 result["overlay"] = {k: vp.info[k] for k in ("faces", "faces_drawn", "dmin", "dmax", "levels")}
@@ -248,6 +253,11 @@ def test_commands_in_the_gui(run_freecad, fc_user_home, repo_root, shared_models
     assert f["valid"] and f["FaceCount"] == r["n_faces"]
     assert f["vp"] == "ViewProviderSizingField" and os.path.isfile(f["icon"])
     assert f["mode"] == "Contours"
+    # worker processes forked from the GUI (a worker that dies would leave
+    # the note of the serial fallback)
+    w = r["workers"]
+    if w["cores"] > 1:
+        assert w["used"] > 1 and w["note"] is None, w
     assert not any(r["found_before"].values())
     assert all(r["found_field"].values()), r["found_field"]
     ov = r["overlay"]
