@@ -35,6 +35,7 @@ import os
 import pickle
 import sys
 import time
+import warnings
 
 __all__ = ["resolve_workers", "run_jobs", "ParallelUnavailable", "cpu_count",
            "AUTO_MIN_FACES", "AUTO_MIN_TRIANGLES"]
@@ -206,9 +207,16 @@ def run_jobs(field, jobs, workers, executor=None, cancel=None, poll=0.1):
         if own and not callable(getattr(stdin, "close", None)):
             sys.stdin = open(os.devnull)
         try:
-            for j, (kind, fi, arg) in enumerate(jobs):
-                fut = pool.submit(_run_job, key, blob, kind, fi, arg)
-                futures[fut] = j
+            with warnings.catch_warnings():
+                # Python 3.12+ warns on fork() beside other threads (FreeCAD's,
+                # a GUI's): the children only run this module's jobs, which
+                # take no lock those threads could hold (SIZINGWB_START_METHOD=
+                # spawn avoids fork altogether)
+                warnings.filterwarnings("ignore", category=DeprecationWarning,
+                                        message=".*fork.*")
+                for j, (kind, fi, arg) in enumerate(jobs):
+                    fut = pool.submit(_run_job, key, blob, kind, fi, arg)
+                    futures[fut] = j
         except Exception as exc:
             raise ParallelUnavailable("cannot submit face jobs: %s" % exc)
         finally:
