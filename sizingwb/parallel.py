@@ -208,10 +208,11 @@ def run_jobs(field, jobs, workers, executor=None, cancel=None, poll=0.1):
             sys.stdin = open(os.devnull)
         try:
             with warnings.catch_warnings():
-                # Python 3.12+ warns on fork() beside other threads (FreeCAD's,
-                # a GUI's): the children only run this module's jobs, which
-                # take no lock those threads could hold (SIZINGWB_START_METHOD=
-                # spawn avoids fork altogether)
+                # Python 3.12+ warns on fork() beside other threads (FreeCAD
+                # 1.0's own): a child deadlocks only if it needs a lock such a
+                # thread held at the fork; the children run only this
+                # module's numpy / OCC jobs and none hung in the FreeCAD 1.0
+                # tests.  SIZINGWB_START_METHOD=spawn avoids fork altogether.
                 warnings.filterwarnings("ignore", category=DeprecationWarning,
                                         message=".*fork.*")
                 for j, (kind, fi, arg) in enumerate(jobs):
