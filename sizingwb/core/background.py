@@ -224,6 +224,124 @@ class BackgroundMesh:
             return False
         return self._add(u, v, size, source, cavity=cav)[1]
 
+    def insert_many_if_changes(self, uv, sizes, epsilon=0.05, source="boundary"):
+        """:meth:`insert_if_changes` on each (uv[k], sizes[k]) in turn (uv,
+        world sizes); returns the (m,) bool mask of what it returned.
+
+        The same decisions in the same order, but the interpolated size each
+        test needs is taken from one batched query over all the points, and
+        recomputed exactly only for the points a previous insertion may have
+        changed: those inside a circumcircle of a triangle the insertion
+        removed or created (elsewhere the natural neighbors, their positions
+        and sizes are the same).  A change that reaches further (a corner
+        node's size, a merged vertex, a cavity touching the hull) refreshes
+        every remaining point in one batch.  Most proposals of a source are
+        rejected, so this saves one point location, cavity and Sibson sum
+        per rejected proposal.  Values may differ from the one-at-a-time
+        path by rounding only (a batched sum in another order).
+        """
+        uv = np.asarray(uv, dtype=float).reshape(-1, 2)
+        sizes = np.asarray(sizes, dtype=float).reshape(-1)
+        if len(sizes) != len(uv):
+            raise ValueError("need one size per uv point")
+        m = len(uv)
+        out = np.zeros(m, dtype=bool)
+        if not (0.0 <= float(epsilon) < 1.0):
+            raise ValueError("epsilon must be in [0, 1), got %r" % (epsilon,))
+        if m == 0:
+            return out
+        sz = [_check_size(s) for s in sizes.tolist()]
+        uv = self._check_points(uv)
+        uvl = uv.tolist()
+        if self._method != "natural" or len(self._sizes) == 4 or m < 8:
+            for k in range(m):
+                out[k] = self.insert_if_changes(uvl[k][0], uvl[k][1], sz[k], epsilon, source)
+            return out
+        eps = float(epsilon)
+        cur = self.sizes_at(uv).tolist()
+        dirty = [False] * m
+        su = np.argsort(uv[:, 0], kind="stable")
+        us = uv[su, 0]
+        vs = uv[su, 1]
+        du, dv = self._extent
+        slack = 1e-9 * max(du, dv)
+        tri = self._tri
+        for k in range(m):
+            u, v = uvl[k]
+            size = sz[k]
+            if dirty[k]:
+                change, cav = self._decide(u, v, size, eps)
+            else:
+                change, cav = abs(cur[k] - size) > eps * size, None
+            if not change:
+                continue
+            edges = None
+            if cav is not None:
+                edges = tri.cavity_boundary(cav)
+            else:
+                t0 = tri.locate(u, v)
+                simple = not tri.is_ghost(t0) and not _on_hull_edge(tri, t0, u, v)
+                if simple:
+                    x, y = tri._x, tri._y
+                    simple = not any(vid != GHOST and x[vid] == u and y[vid] == v
+                                     for vid in tri.triangle(t0))
+                if simple:
+                    cav, edges = tri._cavity_with_boundary(t0, u, v)
+            disks = None if cav is None else self._disks(cav, edges, u, v)
+            corners = self._sizes[:4]
+            out[k] = self._add(u, v, size, source, cavity=cav)[1]
+            if not out[k]:
+                continue
+            if disks is None or self._sizes[:4] != corners:
+                # a change that may reach anywhere: refresh the rest at once
+                if k + 1 < m:
+                    cur[k + 1:] = self.sizes_at(uv[k + 1:]).tolist()
+                    dirty[k + 1:] = [False] * (m - k - 1)
+                continue
+            cx, cy, r = disks
+            r = r * (1.0 + 1e-6) + slack
+            a = int(np.searchsorted(us, float((cx - r).min()), side="left"))
+            b = int(np.searchsorted(us, float((cx + r).max()), side="right"))
+            if a >= b:
+                continue
+            qu, qv = us[a:b, None], vs[a:b, None]
+            hit = (((qu - cx) ** 2 + (qv - cy) ** 2) <= r * r).any(axis=1)
+            for j in su[a:b][hit].tolist():
+                dirty[j] = True
+        return out
+
+    def _disks(self, cav, edges, px, py):
+        """(cx, cy, r) arrays: circumcircles of the cavity's triangles and of
+        the fan that replaces them around (px, py); None when a triangle is
+        a ghost or degenerate (its disk is a half-plane)."""
+        tv, x, y = self._tri._tv, self._tri._x, self._tri._y
+        pts = []
+        for t in cav:
+            a, b, c = tv[3 * t], tv[3 * t + 1], tv[3 * t + 2]
+            if c == GHOST or a == GHOST or b == GHOST:
+                return None
+            pts.append((x[a], y[a], x[b], y[b], x[c], y[c]))
+        for e in edges:
+            e0, e1 = e[0], e[1]
+            if e0 == GHOST or e1 == GHOST:
+                return None
+            pts.append((x[e0], y[e0], x[e1], y[e1], px, py))
+        p = np.array(pts)
+        ax, ay = p[:, 0], p[:, 1]
+        bx, by = p[:, 2] - ax, p[:, 3] - ay
+        cx, cy = p[:, 4] - ax, p[:, 5] - ay
+        d = 2.0 * (bx * cy - by * cx)
+        if not np.all(d != 0.0):
+            return None
+        lb = bx * bx + by * by
+        lc = cx * cx + cy * cy
+        ox = (cy * lb - by * lc) / d
+        oy = (bx * lc - cx * lb) / d
+        r = np.hypot(ox, oy)
+        if not np.all(np.isfinite(r)):
+            return None
+        return ax + ox, ay + oy, r
+
     # ------------------------------------------------------------ the sizing function
     def size_at(self, u, v, method=None):
         """Target element size (world length) at the uv point (u, v)."""

@@ -122,16 +122,21 @@ def sibson_value_static(tri, px, py, values):
 STATIC_AFTER = 256
 
 
-def _static_cache(tri):
-    """The :class:`_StaticSibson` of ``tri`` once it has stopped changing."""
+def _static_cache(tri, now=False):
+    """The :class:`_StaticSibson` of ``tri`` once it has stopped changing;
+    ``now``: build it at once (a caller that knows the triangulation is
+    final, e.g. :class:`SibsonGradient`, which shares it with the value
+    path)."""
     version = tri._version
     state = getattr(tri, "_sibson_static", None)
     if state is None or state[0] != version:
-        tri._sibson_static = (version, 1, None)
-        return None
+        state = (version, 1, None)
+        tri._sibson_static = state
+        if not now:
+            return None
     _, count, cache = state
     if cache is None:
-        if count < STATIC_AFTER:
+        if count < STATIC_AFTER and not now:
             tri._sibson_static = (version, count + 1, None)
             return None
         cache = _StaticSibson(tri)
@@ -255,7 +260,7 @@ class SibsonGradient:
     """
 
     def __init__(self, tri, values):
-        st = _StaticSibson(tri)
+        st = _static_cache(tri, now=True)
         tv, tn = tri._tv, tri._tn
         q = st.q
         n = len(tv) // 3

@@ -345,9 +345,9 @@ def add_curvature_vertices(background, surface, phi, bounds=None, inside=None,
     # leaves left sizes 10 % off d_before in the flat part of Figure 9)
     rank = np.argsort(size, kind="stable")
     mask = np.zeros(len(plan.centroid), dtype=bool)
-    for i in rank:
-        mask[idx[i]] = background.insert_if_changes(uv[i, 0], uv[i, 1], size[i],
-                                                    epsilon, CURVATURE)
+    # insert_if_changes on each in turn, with batched interpolation
+    mask[idx[rank]] = background.insert_many_if_changes(uv[rank], size[rank], epsilon,
+                                                        CURVATURE)
     full = np.full(len(plan.centroid), np.nan)
     full[idx] = size
     return CurvatureReport(plan=plan, epsilon=epsilon, proposed=len(idx),

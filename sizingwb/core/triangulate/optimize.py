@@ -65,8 +65,9 @@ class Optimizer:
     """
 
     def __init__(self, mesh, inside, fixed, grid, xyz=None, poles=(), sizes=None,
-                 size=None):
+                 size=None, d1=None):
         self.m = mesh
+        self.d1 = d1            # scalar (u, v) -> (xyz, xu, xv), for one point
         self.H = sizes
         self.size = size
         self.inside = inside
@@ -388,11 +389,10 @@ class Optimizer:
             p = m.add_vertex(mu, mv, *self.grid.at(mu, mv))
             H.append(hm)
             if self.X is not None:
-                import numpy as np
-                x = np.asarray(self.xyz(np.array([[mu, mv]])), dtype=float)[0]
-                self.X.append(float(x[0]))
-                self.Y.append(float(x[1]))
-                self.Z.append(float(x[2]))
+                x = self._xyz_one(mu, mv)
+                self.X.append(x[0])
+                self.Y.append(x[1])
+                self.Z.append(x[2])
             ok = all(self._length(p, w) >= SPLIT_MIN_EDGE * 0.5 * (hm + H[w])
                      for w in (a, b, c, d))
             qs = [self.q3(a, p, c), self.q3(p, b, c), self.q3(b, p, d), self.q3(p, a, d)]
@@ -530,6 +530,9 @@ class Optimizer:
         return qs
 
     def _xyz_one(self, u, v):
+        if self.d1 is not None:
+            p = self.d1(u, v)[0]
+            return float(p[0]), float(p[1]), float(p[2])
         import numpy as np
         p = np.asarray(self.xyz(np.array([[u, v]])), dtype=float)[0]
         return float(p[0]), float(p[1]), float(p[2])

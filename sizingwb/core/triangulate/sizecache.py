@@ -547,15 +547,20 @@ class OutsideRaster:
         self._eps = 1e-6 * max(umax - umin, vmax - vmin)
         uc = umin + (np.arange(nu) + 0.5) / self._iu
         vc = vmin + (np.arange(nv) + 0.5) / self._iv
-        inside = np.zeros((nv, nu), dtype=bool)
         lo, hi = np.minimum(y0, y1), np.maximum(y0, y1)
-        for j, y in enumerate(vc):
-            m = (lo <= y) & (y < hi)
-            if not m.any():
-                continue
-            xs = np.sort(x0[m] + (y - y0[m]) * (x1[m] - x0[m]) / (y1[m] - y0[m]))
-            # even-odd: centres with an odd number of crossings to their left
-            inside[j] = (np.searchsorted(xs, uc, side="right") % 2) == 1
+        # even-odd: centres with an odd number of crossings at or left of
+        # them, all rows at once: each (segment, row) crossing toggles the
+        # centres from the first one at or right of it onwards
+        ja = np.searchsorted(vc, lo, side="left")     # rows with lo <= y < hi
+        jb = np.searchsorted(vc, hi, side="left")
+        cnt = np.maximum(jb - ja, 0)
+        cs = np.repeat(np.arange(len(seg)), cnt)
+        rj = np.arange(len(cs)) - np.repeat(np.cumsum(cnt) - cnt, cnt) + ja[cs]
+        y = vc[rj]
+        xc = x0[cs] + (y - y0[cs]) * (x1[cs] - x0[cs]) / (y1[cs] - y0[cs])
+        toggle = np.zeros((nv, nu + 1), dtype=np.int64)
+        np.add.at(toggle, (rj, np.searchsorted(uc, xc, side="left")), 1)
+        inside = (np.cumsum(toggle[:, :nu], axis=1) % 2) == 1
         # boundary band: cells touched by a segment (sampled at half a cell)
         # and their neighbors, each with the segments that touched it
         n = np.maximum(1, np.ceil(length / (0.5 * cell)).astype(int))
