@@ -224,21 +224,25 @@ class BackgroundMesh:
             return False
         return self._add(u, v, size, source, cavity=cav)[1]
 
-    def insert_many_if_changes(self, uv, sizes, epsilon=0.05, source="boundary"):
+    def insert_many_if_changes(self, uv, sizes, epsilon=0.05, source="boundary",
+                               current=None):
         """:meth:`insert_if_changes` on each (uv[k], sizes[k]) in turn (uv,
         world sizes); returns the (m,) bool mask of what it returned.
 
         The same decisions in the same order, but the interpolated size each
-        test needs is taken from one batched query over all the points, and
-        recomputed exactly only for the points a previous insertion may have
-        changed: those inside a circumcircle of a triangle the insertion
-        removed or created (elsewhere the natural neighbors, their positions
-        and sizes are the same).  A change that reaches further (a corner
-        node's size, a merged vertex, a cavity touching the hull) refreshes
-        every remaining point in one batch.  Most proposals of a source are
-        rejected, so this saves one point location, cavity and Sibson sum
-        per rejected proposal.  Values may differ from the one-at-a-time
-        path by rounding only (a batched sum in another order).
+        test needs is taken from one batched query over all the points
+        (``current``: those sizes, when the caller has just computed them on
+        this mesh), and recomputed exactly only for the points an earlier
+        insertion may have changed: those inside a circumcircle of a
+        triangle the insertion removed or created, or of a triangle around a
+        vertex whose size changed (a corner node taking a new nearest
+        vertex's size, a merged vertex).  Elsewhere the natural neighbors,
+        their positions and their sizes are the same.  Most proposals of a
+        source are rejected, so this saves a point location, cavity and
+        Sibson sum per rejected proposal.  Values may differ from the
+        one-at-a-time path by rounding only (a batched sum in another
+        order).  The points must lie strictly inside the corner nodes' hull
+        (any point within the bounds does).
         """
         uv = np.asarray(uv, dtype=float).reshape(-1, 2)
         sizes = np.asarray(sizes, dtype=float).reshape(-1)
@@ -258,7 +262,12 @@ class BackgroundMesh:
                 out[k] = self.insert_if_changes(uvl[k][0], uvl[k][1], sz[k], epsilon, source)
             return out
         eps = float(epsilon)
-        cur = self.sizes_at(uv).tolist()
+        if current is None:
+            cur = self.sizes_at(uv).tolist()
+        else:
+            cur = np.asarray(current, dtype=float).reshape(-1).tolist()
+            if len(cur) != m:
+                raise ValueError("current must give one size per uv point")
         dirty = [False] * m
         su = np.argsort(uv[:, 0], kind="stable")
         us = uv[su, 0]
@@ -287,19 +296,33 @@ class BackgroundMesh:
                                      for vid in tri.triangle(t0))
                 if simple:
                     cav, edges = tri._cavity_with_boundary(t0, u, v)
-            disks = None if cav is None else self._disks(cav, edges, u, v)
+            disks = [] if cav is None else [self._disks(cav, edges, u, v)]
+            n_before = len(self._sizes)
             corners = self._sizes[:4]
-            out[k] = self._add(u, v, size, source, cavity=cav)[1]
-            if not out[k]:
+            i, changed = self._add(u, v, size, source, cavity=cav)
+            out[k] = changed
+            if not changed:
                 continue
-            if disks is None or self._sizes[:4] != corners:
+            # vertices whose size changed: corners, or the merged vertex
+            for w in range(4):
+                if self._sizes[w] != corners[w]:
+                    disks.append(self._vertex_disks(w))
+            if i < n_before:
+                disks.append(self._vertex_disks(i))
+            elif cav is None:
+                disks.append(None)     # inserted through another path: be safe
+            if any(dk is None for dk in disks):
                 # a change that may reach anywhere: refresh the rest at once
                 if k + 1 < m:
                     cur[k + 1:] = self.sizes_at(uv[k + 1:]).tolist()
                     dirty[k + 1:] = [False] * (m - k - 1)
                 continue
-            cx, cy, r = disks
-            r = r * (1.0 + 1e-6) + slack
+            disks = [dk for dk in disks if len(dk[0])]
+            if not disks:
+                continue
+            cx = np.concatenate([dk[0] for dk in disks])
+            cy = np.concatenate([dk[1] for dk in disks])
+            r = np.concatenate([dk[2] for dk in disks]) * (1.0 + 1e-6) + slack
             a = int(np.searchsorted(us, float((cx - r).min()), side="left"))
             b = int(np.searchsorted(us, float((cx + r).max()), side="right"))
             if a >= b:
@@ -310,22 +333,12 @@ class BackgroundMesh:
                 dirty[j] = True
         return out
 
-    def _disks(self, cav, edges, px, py):
-        """(cx, cy, r) arrays: circumcircles of the cavity's triangles and of
-        the fan that replaces them around (px, py); None when a triangle is
-        a ghost or degenerate (its disk is a half-plane)."""
-        tv, x, y = self._tri._tv, self._tri._x, self._tri._y
-        pts = []
-        for t in cav:
-            a, b, c = tv[3 * t], tv[3 * t + 1], tv[3 * t + 2]
-            if c == GHOST or a == GHOST or b == GHOST:
-                return None
-            pts.append((x[a], y[a], x[b], y[b], x[c], y[c]))
-        for e in edges:
-            e0, e1 = e[0], e[1]
-            if e0 == GHOST or e1 == GHOST:
-                return None
-            pts.append((x[e0], y[e0], x[e1], y[e1], px, py))
+    def _circles(self, pts):
+        """(cx, cy, r) of the circumcircles of rows (ax, ay, bx, by, cx, cy);
+        None when one is degenerate."""
+        if not pts:
+            z = np.zeros(0)
+            return z, z, z
         p = np.array(pts)
         ax, ay = p[:, 0], p[:, 1]
         bx, by = p[:, 2] - ax, p[:, 3] - ay
@@ -341,6 +354,52 @@ class BackgroundMesh:
         if not np.all(np.isfinite(r)):
             return None
         return ax + ox, ay + oy, r
+
+    def _disks(self, cav, edges, px, py):
+        """Circumcircles (cx, cy, r) of the cavity's finite triangles and of
+        the fan that replaces them around (px, py), or None (degenerate).
+        Ghost triangles are left out: they conflict only with points on or
+        outside the hull."""
+        tv, x, y = self._tri._tv, self._tri._x, self._tri._y
+        pts = []
+        for t in cav:
+            a, b, c = tv[3 * t], tv[3 * t + 1], tv[3 * t + 2]
+            if c != GHOST:
+                pts.append((x[a], y[a], x[b], y[b], x[c], y[c]))
+        for e in edges:
+            e0, e1 = e[0], e[1]
+            if e0 != GHOST and e1 != GHOST:
+                pts.append((x[e0], y[e0], x[e1], y[e1], px, py))
+        return self._circles(pts)
+
+    def _vertex_disks(self, w):
+        """Circumcircles of the finite triangles around vertex w (the
+        region where w is a natural neighbor), or None when the walk
+        around it fails."""
+        tri = self._tri
+        tv, tn, x, y = tri._tv, tri._tn, tri._x, tri._y
+        t0 = tri._vt[w]
+        if t0 < 0:
+            return None
+        pts = []
+        t = t0
+        for _ in range(len(tv)):
+            b3 = 3 * t
+            if tv[b3] == w:
+                j = 0
+            elif tv[b3 + 1] == w:
+                j = 1
+            elif tv[b3 + 2] == w:
+                j = 2
+            else:
+                return None
+            a, b, c = tv[b3], tv[b3 + 1], tv[b3 + 2]
+            if a != GHOST and b != GHOST and c != GHOST:
+                pts.append((x[a], y[a], x[b], y[b], x[c], y[c]))
+            t = tn[b3 + (j + 1) % 3]
+            if t == t0:
+                return self._circles(pts)
+        return None
 
     # ------------------------------------------------------------ the sizing function
     def size_at(self, u, v, method=None):

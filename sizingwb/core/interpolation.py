@@ -432,6 +432,75 @@ def sibson_from_cavity(tri, px, py, cav, boundary):
 
 
 # ---------------------------------------------------------------- batched path
+_NEXT1 = np.array([1, 2, 0])
+_NEXT2 = np.array([2, 0, 1])
+
+
+_CCW_BOUND = (3.0 + 16.0 * 2.0 ** -53) * 2.0 ** -53
+
+
+def _orient_rows(ax, ay, bx, by, cx, cy):
+    """:func:`orient2d_batch` of (k, 3) edge arrays against (k,) points c
+    (exact signs), without broadcasting the points out first."""
+    cxc, cyc = cx[:, None], cy[:, None]
+    detleft = (ax - cxc) * (by - cyc)
+    detright = (ay - cyc) * (bx - cxc)
+    det = detleft - detright
+    unsure = ~(np.abs(det) > _CCW_BOUND * (np.abs(detleft) + np.abs(detright)))
+    if unsure.any():
+        r, c = np.nonzero(unsure)
+        det[r, c] = orient2d_batch(ax[r, c], ay[r, c], bx[r, c], by[r, c], cx[r], cy[r])
+    return det
+
+
+class _TriangleGrid:
+    """A uniform grid over a triangulation's box whose every cell names a
+    finite triangle near it (one whose centroid is in the cell, else the
+    nearest filled cell's): start triangles for batched walks, shorter than
+    from a vertex when the triangles are long and the vertices sit on the
+    box's rim (a background mesh of boundary sites)."""
+
+    def __init__(self, a):
+        tv, x, y = a["tv"], a["x"], a["y"]
+        fin = np.nonzero(a["live"] & ~a["ghost"])[0]
+        v = tv[fin]
+        cx = (x[v[:, 0]] + x[v[:, 1]] + x[v[:, 2]]) / 3.0
+        cy = (y[v[:, 0]] + y[v[:, 1]] + y[v[:, 2]]) / 3.0
+        self.lo = (float(cx.min()), float(cy.min()))
+        sx, sy = float(cx.max()) - self.lo[0], float(cy.max()) - self.lo[1]
+        g = int(max(1, min(1024, math.sqrt(len(fin) / 2.0))))
+        self.g = g
+        self.scale = (g / sx if sx > 0 else 1.0, g / sy if sy > 0 else 1.0)
+        owner = np.full(g * g, -1, dtype=np.int64)
+        owner[self.cells(cx, cy)] = fin
+        owner = owner.reshape(g, g)
+        while (owner < 0).any():
+            filled = owner.copy()
+            for shift, axis in ((1, 0), (-1, 0), (1, 1), (-1, 1)):
+                src = np.roll(owner, shift, axis=axis)
+                take = (filled < 0) & (src >= 0)
+                filled[take] = src[take]
+            owner = filled
+        self.owner = owner.ravel()
+
+    def cells(self, qx, qy):
+        g = self.g
+        i = np.clip(((qx - self.lo[0]) * self.scale[0]).astype(np.int64), 0, g - 1)
+        j = np.clip(((qy - self.lo[1]) * self.scale[1]).astype(np.int64), 0, g - 1)
+        return i * g + j
+
+    def start(self, qx, qy):
+        return self.owner[self.cells(qx, qy)]
+
+
+def _triangle_grid(tri, a):
+    """The :class:`_TriangleGrid` of ``tri``, rebuilt after any change."""
+    state = getattr(tri, "_triangle_grid", None)
+    if state is None or state[0] != tri._version:
+        state = tri._triangle_grid = (tri._version, _TriangleGrid(a))
+    return state[1]
+
+
 def locate_batch(tri, uv):
     """Containing triangle of every query point (visibility walks in lock-step).
 
@@ -441,18 +510,17 @@ def locate_batch(tri, uv):
     a = tri.arrays()
     tv, tn, ghost, x, y = a["tv"], a["tn"], a["ghost"], a["x"], a["y"]
     qx, qy = uv[:, 0], uv[:, 1]
-    cur = tri.start_triangles(qx, qy)
+    cur = _triangle_grid(tri, a).start(qx, qy)
     active = np.arange(len(uv))
     for _ in range(len(tv) + 8):
         if not len(active):
             return cur
         t = cur[active]
         v = tv[t]
-        px, py = qx[active], qy[active]
-        o = np.empty((len(active), 3))
-        for i in range(3):
-            p, q = v[:, (i + 1) % 3], v[:, (i + 2) % 3]
-            o[:, i] = orient2d_batch(x[p], y[p], x[q], y[q], px, py)
+        # the three edges at once: edge i runs from vertex i+1 to vertex i+2
+        xv, yv = x[v], y[v]
+        o = _orient_rows(xv[:, _NEXT1], yv[:, _NEXT1], xv[:, _NEXT2], yv[:, _NEXT2],
+                         qx[active], qy[active])
         k = np.argmin(o, axis=1)
         move = o[np.arange(len(active)), k] < 0
         nxt = tn[t[move], k[move]]

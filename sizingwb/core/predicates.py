@@ -36,8 +36,28 @@ def _as_integers(values):
     return [n * (den // d) for n, d in ratios]
 
 
+def _sgn(d):
+    return (d > 0) - (d < 0)
+
+
 def orient2d_exact(ax, ay, bx, by, cx, cy):
     """Exact sign (-1, 0, 1) of the orientation determinant of a, b, c."""
+    # Two points sharing a coordinate (an axis-parallel edge, a point level
+    # with a vertex: the usual degenerate cases) make the determinant a
+    # product of two differences, and the sign of a float difference is
+    # exact.
+    if ax == bx:
+        return _sgn(ax - cx) * _sgn(by - ay)
+    if ay == by:
+        return _sgn(ay - cy) * _sgn(ax - bx)
+    if cx == ax:
+        return -_sgn(ay - cy) * _sgn(bx - ax)
+    if cy == ay:
+        return _sgn(ax - cx) * _sgn(by - ay)
+    if cx == bx:
+        return _sgn(ax - bx) * _sgn(by - cy)
+    if cy == by:
+        return -_sgn(ay - by) * _sgn(bx - cx)
     ax, ay, bx, by, cx, cy = _as_integers((ax, ay, bx, by, cx, cy))
     det = (ax - cx) * (by - cy) - (ay - cy) * (bx - cx)
     return (det > 0) - (det < 0)

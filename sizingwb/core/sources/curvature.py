@@ -347,7 +347,7 @@ def add_curvature_vertices(background, surface, phi, bounds=None, inside=None,
     mask = np.zeros(len(plan.centroid), dtype=bool)
     # insert_if_changes on each in turn, with batched interpolation
     mask[idx[rank]] = background.insert_many_if_changes(uv[rank], size[rank], epsilon,
-                                                        CURVATURE)
+                                                        CURVATURE, current=before[rank])
     full = np.full(len(plan.centroid), np.nan)
     full[idx] = size
     return CurvatureReport(plan=plan, epsilon=epsilon, proposed=len(idx),
