@@ -241,7 +241,8 @@ class BackgroundMesh:
         source are rejected, so this saves a point location, cavity and
         Sibson sum per rejected proposal.  Values may differ from the
         one-at-a-time path by rounding only (a batched sum in another
-        order).  The points must lie strictly inside the corner nodes' hull
+        order); ``epsilon = 0``, where rounding decides, takes that path.
+        The points must lie strictly inside the corner nodes' hull
         (any point within the bounds does).
         """
         uv = np.asarray(uv, dtype=float).reshape(-1, 2)
@@ -257,7 +258,9 @@ class BackgroundMesh:
         sz = [_check_size(s) for s in sizes.tolist()]
         uv = self._check_points(uv)
         uvl = uv.tolist()
-        if self._method != "natural" or len(self._sizes) == 4 or m < 8:
+        # epsilon = 0 decides on rounding noise (a proposal equal to the
+        # size before): there only the one-at-a-time path gives its answers
+        if self._method != "natural" or len(self._sizes) == 4 or m < 8 or epsilon == 0:
             for k in range(m):
                 out[k] = self.insert_if_changes(uvl[k][0], uvl[k][1], sz[k], epsilon, source)
             return out

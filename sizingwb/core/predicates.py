@@ -37,7 +37,7 @@ def _as_integers(values):
 
 
 def _sgn(d):
-    return (d > 0) - (d < 0)
+    return 1 if d > 0 else (-1 if d < 0 else 0)
 
 
 def orient2d_exact(ax, ay, bx, by, cx, cy):
@@ -45,19 +45,21 @@ def orient2d_exact(ax, ay, bx, by, cx, cy):
     # Two points sharing a coordinate (an axis-parallel edge, a point level
     # with a vertex: the usual degenerate cases) make the determinant a
     # product of two differences, and the sign of a float difference is
-    # exact.
-    if ax == bx:
-        return _sgn(ax - cx) * _sgn(by - ay)
-    if ay == by:
-        return _sgn(ay - cy) * _sgn(ax - bx)
-    if cx == ax:
-        return -_sgn(ay - cy) * _sgn(bx - ax)
-    if cy == ay:
-        return _sgn(ax - cx) * _sgn(by - ay)
-    if cx == bx:
-        return _sgn(ax - bx) * _sgn(by - cy)
-    if cy == by:
-        return -_sgn(ay - by) * _sgn(bx - cx)
+    # exact.  (NaN and inf go on to the integer path, which refuses them.)
+    t = ax + ay + bx + by + cx + cy
+    if t - t == 0.0:
+        if ax == bx:
+            return _sgn(ax - cx) * _sgn(by - ay)
+        if ay == by:
+            return _sgn(ay - cy) * _sgn(ax - bx)
+        if cx == ax:
+            return -_sgn(ay - cy) * _sgn(bx - ax)
+        if cy == ay:
+            return _sgn(ax - cx) * _sgn(by - ay)
+        if cx == bx:
+            return _sgn(ax - bx) * _sgn(by - cy)
+        if cy == by:
+            return -_sgn(ay - by) * _sgn(bx - cx)
     ax, ay, bx, by, cx, cy = _as_integers((ax, ay, bx, by, cx, cy))
     det = (ax - cx) * (by - cy) - (ay - cy) * (bx - cx)
     return (det > 0) - (det < 0)

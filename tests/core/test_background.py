@@ -183,3 +183,74 @@ def test_static_value_path_matches_batched_sizes():
                     0.5 * (bm.points[4:40] + bm.points[5:41])])
     scalar = np.array([bm.size_at(u, v) for u, v in uv])
     np.testing.assert_allclose(scalar, bm.sizes_at(uv), rtol=1e-11)
+
+
+def _proposals(seed, m=600):
+    """Proposals over ring_mesh's box: sizes from 0.05 to 1.2 with a few
+    exact repeats of earlier points (merges) and points near the corners
+    (corner nodes take new nearest sizes)."""
+    rng = np.random.default_rng(seed)
+    uv = np.column_stack([10 * rng.random(m), 4 * rng.random(m)])
+    uv[:20] = [[0.01 * k, 0.01 * k] for k in range(20)]        # near corner 0
+    uv[-30:] = uv[100:130]                                       # repeats
+    size = ring_mesh().sizes_at(uv) * np.exp(0.08 * rng.standard_normal(m))
+    size[::7] *= 0.4
+    size[-30:] = 0.5 * size[100:130]
+    rank = np.argsort(size, kind="stable")       # the curvature source's order
+    return uv[rank], size[rank]
+
+
+def ring_only():
+    """The ring of ring_mesh alone: proposals near the box corners become
+    the corner nodes' nearest vertices (their sizes change)."""
+    bm = BackgroundMesh((0.0, 10.0, 0.0, 4.0))
+    for k in range(40):
+        t = 2 * math.pi * k / 40
+        bm.add_vertex(5 + math.cos(t), 2 + math.sin(t), 0.1 + 0.02 * (k % 5))
+    return bm
+
+
+@pytest.mark.parametrize("make", [ring_mesh, ring_only])
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_insert_many_if_changes_equals_one_at_a_time(seed, make):
+    """The batched epsilon filter takes the same decisions as
+    insert_if_changes point by point, in the same order, and leaves the
+    same sizing function (values equal to rounding)."""
+    uv, size = _proposals(seed)
+    one, many = make(), make()
+    ref = np.array([one.insert_if_changes(u, v, s, 0.05, "curvature")
+                    for (u, v), s in zip(uv.tolist(), size.tolist())])
+    mask = many.insert_many_if_changes(uv, size, 0.05, "curvature")
+    assert 50 < ref.sum() < len(ref) - 50       # both outcomes are common
+    np.testing.assert_array_equal(mask, ref)
+    assert len(many) == len(one)
+    np.testing.assert_array_equal(many.points, one.points)
+    np.testing.assert_allclose(many.sizes, one.sizes, rtol=0, atol=0)
+    q = np.random.default_rng(9).random((500, 2)) * [10, 4]
+    np.testing.assert_allclose(many.sizes_at(q), one.sizes_at(q), rtol=1e-12)
+
+
+def test_insert_many_if_changes_skips_the_exact_test_away_from_insertions(monkeypatch):
+    """Only proposals near an insertion are judged again exactly: on a
+    mesh where few proposals go in, most never reach the scalar test."""
+    bm = ring_mesh()
+    for u in np.linspace(0.5, 9.5, 19):          # a well-shaped mesh: local cavities
+        for v in np.linspace(0.5, 3.5, 7):
+            if math.hypot(u - 5, v - 2) > 1.3:
+                bm.add_vertex(u, v, 1.0)
+    rng = np.random.default_rng(4)
+    uv = np.column_stack([10 * rng.random(400), 4 * rng.random(400)])
+    before = bm.sizes_at(uv)
+    size = before * (1.0 + 0.02 * rng.standard_normal(400))   # mostly within 5 %
+    size[::50] *= 0.5                                          # a few go in
+    calls = []
+    real = bm._decide
+
+    def counting(*a):
+        calls.append(a)
+        return real(*a)
+
+    monkeypatch.setattr(bm, "_decide", counting)
+    mask = bm.insert_many_if_changes(uv, size, 0.05, "curvature", current=before)
+    assert mask.sum() >= 8
+    assert len(calls) < 0.5 * len(uv)
