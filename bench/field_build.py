@@ -20,7 +20,9 @@ Printed per model and tree: the median field-build CPU time per face
 (each face's ``SizingField._build_one``, timed by a wrapper in the
 subprocess; the whole ``build()``, with the shared edge mesh, in CPU seconds
 too), background vertices (total, the
-largest face, and how many of them are not boundary nodes), mesh CPU time
+largest face, and how many of them are not boundary nodes), the
+curvature source's proposals (quadtree leaves inside the face, total and
+the largest face: what the epsilon filter has to judge), mesh CPU time
 per triangle, triangle count, min angle, share of angles under 20 degrees,
 mean gamma (radius ratio), and size conformance (median and 5th / 95th
 percentile of edge length over the field's size at the edge midpoint).
@@ -82,7 +84,9 @@ ok = [fs for fs in field.faces if fs.ok]
 out = {"faces": len(field.faces), "faces_ok": len(ok), "build_cpu": build_cpu,
        "face_times": cpu_times,
        "bg": [len(fs.background) for fs in ok],
-       "bg_inner": [int(sum(1 for s in fs.sources[4:] if s != "boundary")) for fs in ok]}
+       "bg_inner": [int(sum(1 for s in fs.sources[4:] if s != "boundary")) for fs in ok],
+       "proposed": [fs.curvature_report.proposed if fs.curvature_report is not None else 0
+                    for fs in ok]}
 if do_mesh:
     c0 = time.process_time()
     res = sizingwb.mesh(field)
@@ -144,7 +148,9 @@ def summarize(runs):
          "face_ms": statistics.median(statistics.median(r["face_times"]) for r in runs) * 1e3,
          "build_cpu": _median_runs(runs, "build_cpu"),
          "bg": sum(r0["bg"]), "bg_max": max(r0["bg"]) if r0["bg"] else 0,
-         "bg_inner": sum(r0["bg_inner"])}
+         "bg_inner": sum(r0["bg_inner"]),
+         "proposed_max": max(r0.get("proposed") or [0]),
+         "proposed": sum(r0.get("proposed") or [0])}
     if "mesh_cpu" in r0:
         s["mesh_cpu"] = _median_runs(runs, "mesh_cpu")
         s["triangles"] = r0["triangles"]
@@ -172,7 +178,7 @@ def main(argv=None):
         print(model, json.dumps(results[model]), flush=True)
 
     header = ["model", "tree", "faces", "field CPU ms/face (median)", "build CPU s",
-              "bg vertices (max face, non-boundary)"]
+              "bg vertices (max face, non-boundary)", "curvature proposals (max face)"]
     if not a.no_mesh:
         header += ["triangles", "mesh µs/tri", "min angle", "< 20°", "mean gamma",
                    "conformance p5 / median / p95"]
@@ -182,7 +188,8 @@ def main(argv=None):
             s = per[name]
             row = [model, name, "%d (%d ok)" % (s["faces"], s["faces_ok"]),
                    "%.1f" % s["face_ms"], "%.2f" % s["build_cpu"],
-                   "%d (%d, %d)" % (s["bg"], s["bg_max"], s["bg_inner"])]
+                   "%d (%d, %d)" % (s["bg"], s["bg_max"], s["bg_inner"]),
+                   "%d (%d)" % (s.get("proposed", 0), s.get("proposed_max", 0))]
             if not a.no_mesh:
                 c = s.get("conf") or [float("nan")] * 3
                 row += [s["triangles"], "%.1f" % s["us_tri"], "%.2f°" % s["min_angle"],
