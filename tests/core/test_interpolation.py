@@ -357,3 +357,32 @@ def test_sibson_gradient_reproduces_linear_functions_and_refuses_sites(random_si
         assert fu == pytest.approx(-2.0, abs=1e-9) and fv == pytest.approx(0.5, abs=1e-9)
     assert grad(*random_sites[7]) is None
     assert grad(-5.0, -5.0) is None      # outside the convex hull
+
+
+def test_locate_batch_finds_the_containing_triangle_on_a_rim_mesh():
+    """Batched walks start from the triangle grid: on a mesh of rim
+    vertices only (long triangles across the box, the background mesh of a
+    face before curvature vertices) every query ends in a finite triangle
+    whose closure holds it (exact orientation), also queries on edges and
+    on the rim's lattice lines."""
+    from sizingwb.core.interpolation import locate_batch
+    from sizingwb.core.predicates import orient2d_exact
+    t = np.linspace(0.0, 1.0, 41)
+    rim = np.concatenate([np.column_stack([t, 0 * t]), np.column_stack([t, 0 * t + 0.25]),
+                          np.column_stack([0 * t[1:-1], 0.25 * t[1:-1]]),
+                          np.column_stack([0 * t[1:-1] + 1.0, 0.25 * t[1:-1]])])
+    tri = Delaunay(rim)
+    rng = np.random.default_rng(3)
+    q = np.column_stack([rng.random(3000), 0.25 * rng.random(3000)])
+    q[:200, 0] = t[rng.integers(0, 41, 200)]            # on the rim's lattice lines
+    a = tri.arrays()
+    mid = a["tv"][a["live"] & ~a["ghost"]]
+    q[200:200 + len(mid)] = 0.5 * (rim[mid[:, 0]] + rim[mid[:, 1]])  # edge midpoints
+    found = locate_batch(tri, q)
+    x, y = a["x"], a["y"]
+    assert not a["ghost"][found].any()
+    for (px, py), tt in zip(q.tolist(), found.tolist()):
+        v = a["tv"][tt]
+        for i in range(3):
+            p0, p1 = v[(i + 1) % 3], v[(i + 2) % 3]
+            assert orient2d_exact(x[p0], y[p0], x[p1], y[p1], px, py) >= 0
