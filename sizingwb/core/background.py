@@ -414,6 +414,12 @@ class BackgroundMesh:
         if method == "linear":
             weights = barycentric_weights(self._tri, u, v)
         else:
+            g = self._gradient
+            if g is not None and g.version == self._tri._version:
+                # a mesh that stopped changing (a face being meshed)
+                fast = g.value(u, v)
+                if fast is not None:
+                    return fast
             fast = sibson_value_static(self._tri, u, v, self._sizes)
             if fast is not None:
                 return fast

@@ -284,6 +284,60 @@ class SibsonGradient:
         self._qs, self._qv, self._rec = qs, qv, rec
         self._circ = list(zip(st.ox, st.oy, st.r2))
 
+    def value(self, px, py):
+        """The natural-neighbor value alone at (px, py): the sums of
+        :meth:`__call__` without the gradient (per-triangle terms with the
+        values folded in, so cheaper than :meth:`_StaticSibson.value`); a
+        site's own value at a site; None outside the hull, on a hull edge
+        or for a degenerate fan (the caller takes the general path)."""
+        tri = self.tri
+        if tri._version != self.version:
+            raise RuntimeError("the triangulation changed after SibsonGradient was built")
+        t0 = tri.locate(px, py)
+        if tri.is_ghost(t0) or _on_hull_edge(tri, t0, px, py):
+            return None
+        x, y, tv = tri._x, tri._y, tri._tv
+        values = self.values
+        for i in range(3):
+            v = tv[3 * t0 + i]
+            if x[v] == px and y[v] == py:
+                return values[v]
+        qs, qv, rec, circ = self._qs, self._qv, self._rec, self._circ
+        inside = {t0}
+        stack = [t0]
+        pop, push, add = stack.pop, stack.append, inside.add
+        total = acc = 0.0
+        while stack:
+            t = pop()
+            total += qs[t]
+            acc += qv[t]
+            for nb, e0, e1 in rec[t]:
+                if nb in inside:
+                    continue
+                ox, oy, r2 = circ[nb]
+                dx = px - ox
+                dy = py - oy
+                if dx * dx + dy * dy < r2:
+                    add(nb)
+                    push(nb)
+                    continue
+                e0x = x[e0] - px
+                e0y = y[e0] - py
+                e1x = x[e1] - px
+                e1y = y[e1] - py
+                cr = e0x * e1y - e0y * e1x
+                if cr == 0.0:
+                    return None
+                l0 = e0x * e0x + e0y * e0y
+                l1 = e1x * e1x + e1y * e1y
+                dot = e0x * e1x + e0y * e1y
+                ih = 0.5 / cr
+                s0 = l0 * (l1 - dot) * ih
+                s1 = l1 * (dot - l0) * ih
+                total += s0 - s1 - 2.0 * cr
+                acc += (s0 - cr) * values[e1] - (s1 + cr) * values[e0]
+        return acc / total
+
     def __call__(self, px, py):
         tri = self.tri
         if tri._version != self.version:

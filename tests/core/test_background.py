@@ -254,3 +254,22 @@ def test_insert_many_if_changes_skips_the_exact_test_away_from_insertions(monkey
     mask = bm.insert_many_if_changes(uv, size, 0.05, "curvature", current=before)
     assert mask.sum() >= 8
     assert len(calls) < 0.5 * len(uv)
+
+
+def test_size_at_through_the_gradient_terms_equals_the_general_path():
+    """Once the gradient terms exist (a face being meshed), size_at sums
+    them: the same values as the general path to rounding, a site's own
+    size at a site, and back to the general path after a change."""
+    bm = ring_mesh()
+    rng = np.random.default_rng(8)
+    q = np.column_stack([10 * rng.random(300), 4 * rng.random(300)])
+    ref = [bm.size_at(u, v) for u, v in q.tolist()]
+    bm.size_and_gradient(3.3, 1.1)                  # builds the gradient terms
+    assert bm._gradient is not None
+    got = [bm.size_at(u, v) for u, v in q.tolist()]
+    np.testing.assert_allclose(got, ref, rtol=1e-12)
+    u, v = bm.points[10]
+    assert bm.size_at(u, v) == bm.sizes[10]
+    bm.add_vertex(2.0, 2.0, 0.01)                   # a change: terms dropped
+    assert bm._gradient is None
+    assert bm.size_at(2.0, 2.0) == 0.01
