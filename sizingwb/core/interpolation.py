@@ -122,16 +122,21 @@ def sibson_value_static(tri, px, py, values):
 STATIC_AFTER = 256
 
 
-def _static_cache(tri):
-    """The :class:`_StaticSibson` of ``tri`` once it has stopped changing."""
+def _static_cache(tri, now=False):
+    """The :class:`_StaticSibson` of ``tri`` once it has stopped changing;
+    ``now``: build it at once (a caller that knows the triangulation is
+    final, e.g. :class:`SibsonGradient`, which shares it with the value
+    path)."""
     version = tri._version
     state = getattr(tri, "_sibson_static", None)
     if state is None or state[0] != version:
-        tri._sibson_static = (version, 1, None)
-        return None
+        state = (version, 1, None)
+        tri._sibson_static = state
+        if not now:
+            return None
     _, count, cache = state
     if cache is None:
-        if count < STATIC_AFTER:
+        if count < STATIC_AFTER and not now:
             tri._sibson_static = (version, count + 1, None)
             return None
         cache = _StaticSibson(tri)
@@ -255,7 +260,7 @@ class SibsonGradient:
     """
 
     def __init__(self, tri, values):
-        st = _StaticSibson(tri)
+        st = _static_cache(tri, now=True)
         tv, tn = tri._tv, tri._tn
         q = st.q
         n = len(tv) // 3
@@ -278,6 +283,60 @@ class SibsonGradient:
         self.values = vals
         self._qs, self._qv, self._rec = qs, qv, rec
         self._circ = list(zip(st.ox, st.oy, st.r2))
+
+    def value(self, px, py):
+        """The natural-neighbor value alone at (px, py): the sums of
+        :meth:`__call__` without the gradient (per-triangle terms with the
+        values folded in, so cheaper than :meth:`_StaticSibson.value`); a
+        site's own value at a site; None outside the hull, on a hull edge
+        or for a degenerate fan (the caller takes the general path)."""
+        tri = self.tri
+        if tri._version != self.version:
+            raise RuntimeError("the triangulation changed after SibsonGradient was built")
+        t0 = tri.locate(px, py)
+        if tri.is_ghost(t0) or _on_hull_edge(tri, t0, px, py):
+            return None
+        x, y, tv = tri._x, tri._y, tri._tv
+        values = self.values
+        for i in range(3):
+            v = tv[3 * t0 + i]
+            if x[v] == px and y[v] == py:
+                return values[v]
+        qs, qv, rec, circ = self._qs, self._qv, self._rec, self._circ
+        inside = {t0}
+        stack = [t0]
+        pop, push, add = stack.pop, stack.append, inside.add
+        total = acc = 0.0
+        while stack:
+            t = pop()
+            total += qs[t]
+            acc += qv[t]
+            for nb, e0, e1 in rec[t]:
+                if nb in inside:
+                    continue
+                ox, oy, r2 = circ[nb]
+                dx = px - ox
+                dy = py - oy
+                if dx * dx + dy * dy < r2:
+                    add(nb)
+                    push(nb)
+                    continue
+                e0x = x[e0] - px
+                e0y = y[e0] - py
+                e1x = x[e1] - px
+                e1y = y[e1] - py
+                cr = e0x * e1y - e0y * e1x
+                if cr == 0.0:
+                    return None
+                l0 = e0x * e0x + e0y * e0y
+                l1 = e1x * e1x + e1y * e1y
+                dot = e0x * e1x + e0y * e1y
+                ih = 0.5 / cr
+                s0 = l0 * (l1 - dot) * ih
+                s1 = l1 * (dot - l0) * ih
+                total += s0 - s1 - 2.0 * cr
+                acc += (s0 - cr) * values[e1] - (s1 + cr) * values[e0]
+        return acc / total
 
     def __call__(self, px, py):
         tri = self.tri
@@ -427,6 +486,75 @@ def sibson_from_cavity(tri, px, py, cav, boundary):
 
 
 # ---------------------------------------------------------------- batched path
+_NEXT1 = np.array([1, 2, 0])
+_NEXT2 = np.array([2, 0, 1])
+
+
+_CCW_BOUND = (3.0 + 16.0 * 2.0 ** -53) * 2.0 ** -53
+
+
+def _orient_rows(ax, ay, bx, by, cx, cy):
+    """:func:`orient2d_batch` of (k, 3) edge arrays against (k,) points c
+    (exact signs), without broadcasting the points out first."""
+    cxc, cyc = cx[:, None], cy[:, None]
+    detleft = (ax - cxc) * (by - cyc)
+    detright = (ay - cyc) * (bx - cxc)
+    det = detleft - detright
+    unsure = ~(np.abs(det) > _CCW_BOUND * (np.abs(detleft) + np.abs(detright)))
+    if unsure.any():
+        r, c = np.nonzero(unsure)
+        det[r, c] = orient2d_batch(ax[r, c], ay[r, c], bx[r, c], by[r, c], cx[r], cy[r])
+    return det
+
+
+class _TriangleGrid:
+    """A uniform grid over a triangulation's box whose every cell names a
+    finite triangle near it (one whose centroid is in the cell, else the
+    nearest filled cell's): start triangles for batched walks, shorter than
+    from a vertex when the triangles are long and the vertices sit on the
+    box's rim (a background mesh of boundary sites)."""
+
+    def __init__(self, a):
+        tv, x, y = a["tv"], a["x"], a["y"]
+        fin = np.nonzero(a["live"] & ~a["ghost"])[0]
+        v = tv[fin]
+        cx = (x[v[:, 0]] + x[v[:, 1]] + x[v[:, 2]]) / 3.0
+        cy = (y[v[:, 0]] + y[v[:, 1]] + y[v[:, 2]]) / 3.0
+        self.lo = (float(cx.min()), float(cy.min()))
+        sx, sy = float(cx.max()) - self.lo[0], float(cy.max()) - self.lo[1]
+        g = int(max(1, min(1024, math.sqrt(len(fin) / 2.0))))
+        self.g = g
+        self.scale = (g / sx if sx > 0 else 1.0, g / sy if sy > 0 else 1.0)
+        owner = np.full(g * g, -1, dtype=np.int64)
+        owner[self.cells(cx, cy)] = fin
+        owner = owner.reshape(g, g)
+        while (owner < 0).any():
+            filled = owner.copy()
+            for shift, axis in ((1, 0), (-1, 0), (1, 1), (-1, 1)):
+                src = np.roll(owner, shift, axis=axis)
+                take = (filled < 0) & (src >= 0)
+                filled[take] = src[take]
+            owner = filled
+        self.owner = owner.ravel()
+
+    def cells(self, qx, qy):
+        g = self.g
+        i = np.clip(((qx - self.lo[0]) * self.scale[0]).astype(np.int64), 0, g - 1)
+        j = np.clip(((qy - self.lo[1]) * self.scale[1]).astype(np.int64), 0, g - 1)
+        return i * g + j
+
+    def start(self, qx, qy):
+        return self.owner[self.cells(qx, qy)]
+
+
+def _triangle_grid(tri, a):
+    """The :class:`_TriangleGrid` of ``tri``, rebuilt after any change."""
+    state = getattr(tri, "_triangle_grid", None)
+    if state is None or state[0] != tri._version:
+        state = tri._triangle_grid = (tri._version, _TriangleGrid(a))
+    return state[1]
+
+
 def locate_batch(tri, uv):
     """Containing triangle of every query point (visibility walks in lock-step).
 
@@ -436,18 +564,17 @@ def locate_batch(tri, uv):
     a = tri.arrays()
     tv, tn, ghost, x, y = a["tv"], a["tn"], a["ghost"], a["x"], a["y"]
     qx, qy = uv[:, 0], uv[:, 1]
-    cur = tri.start_triangles(qx, qy)
+    cur = _triangle_grid(tri, a).start(qx, qy)
     active = np.arange(len(uv))
     for _ in range(len(tv) + 8):
         if not len(active):
             return cur
         t = cur[active]
         v = tv[t]
-        px, py = qx[active], qy[active]
-        o = np.empty((len(active), 3))
-        for i in range(3):
-            p, q = v[:, (i + 1) % 3], v[:, (i + 2) % 3]
-            o[:, i] = orient2d_batch(x[p], y[p], x[q], y[q], px, py)
+        # the three edges at once: edge i runs from vertex i+1 to vertex i+2
+        xv, yv = x[v], y[v]
+        o = _orient_rows(xv[:, _NEXT1], yv[:, _NEXT1], xv[:, _NEXT2], yv[:, _NEXT2],
+                         qx[active], qy[active])
         k = np.argmin(o, axis=1)
         move = o[np.arange(len(active)), k] < 0
         nxt = tn[t[move], k[move]]
