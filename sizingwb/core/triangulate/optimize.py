@@ -49,6 +49,16 @@ Q_SHAPE_FIRST = 0.6
 #: when no new edge gets shorter than SPLIT_MIN_EDGE x the mean size of its ends.
 SIZE_SPLIT = 1.4
 SPLIT_MIN_EDGE = 0.7
+#: A swap may not create an edge whose world chord is shorter than CHORD_MIN
+#: x its length in the surface metric (unless the edge it replaces is worse):
+#: such an edge spans a large angle of the surface's curvature (0.95 is about
+#: 60 degrees of a circle) and cuts through the solid.  On a narrow strip of
+#: a curved face (the M6 screw's thread crest: 0.125 mm wide on a 3 mm
+#: radius, elements of 1.3 mm) every triangle is a sliver in the surface's
+#: metric, and the world shape measure alone preferred triangles reaching a
+#: quarter turn ahead across the bore; they folded over their neighbours and
+#: Gmsh refused the surface as self-intersecting.
+CHORD_MIN = 0.95
 #: Smoothing leaves a vertex alone when its ideal point is nearer than this
 #: fraction of its size (metric).
 STILL = 0.03
@@ -190,6 +200,10 @@ class Optimizer:
                     if (self.H is not None and old_lo >= Q_SHAPE_FIRST and
                             self.size_dev(p0, q0) > self.size_dev(p1, p2) + 1e-9):
                         continue
+                    if self.X is not None:
+                        cn = self.chord_ratio(p0, q0)
+                        if cn < CHORD_MIN and cn < self.chord_ratio(p1, p2):
+                            continue
                     if m.flip_is_valid(t, i):
                         m.flip(t, i)
                         Q[t], Q[u] = na, nb
@@ -417,6 +431,24 @@ class Optimizer:
         if done:
             self._ring_cache = None
         return done
+
+    def chord_ratio(self, a, b):
+        """World chord of edge a-b over its length in the surface metric
+        (mean of its ends' metrics); 1 on a flat face, about
+        2 sin(x / 2) / x for an edge spanning an angle x of a circle; 1 when
+        either length is zero.  Needs the world points."""
+        m = self.m
+        du, dv = m.U[b] - m.U[a], m.V[b] - m.V[a]
+        e = 0.5 * (m.ME[a] + m.ME[b])
+        f = 0.5 * (m.MF[a] + m.MF[b])
+        g = 0.5 * (m.MG[a] + m.MG[b])
+        lm2 = e * du * du + 2.0 * f * du * dv + g * dv * dv
+        X, Y, Z = self.X, self.Y, self.Z
+        dx, dy, dz = X[b] - X[a], Y[b] - Y[a], Z[b] - Z[a]
+        lw2 = dx * dx + dy * dy + dz * dz
+        if not (lm2 > 0.0 and lw2 > 0.0):
+            return 1.0
+        return math.sqrt(lw2 / lm2)
 
     def _length(self, a, b):
         """Length of edge a-b (world when known, else metric)."""
