@@ -51,14 +51,14 @@ SIZE_SPLIT = 1.4
 SPLIT_MIN_EDGE = 0.7
 #: A swap may not create an edge whose world chord is shorter than CHORD_MIN
 #: x its length in the surface metric (unless the edge it replaces is worse):
-#: such an edge spans a large angle of the surface's curvature (0.95 is about
-#: 60 degrees of a circle) and cuts through the solid.  On a narrow strip of
+#: such an edge spans a large angle of the surface's curvature (0.98 is about
+#: 40 degrees of a circle) and cuts through the solid.  On a narrow strip of
 #: a curved face (the M6 screw's thread crest: 0.125 mm wide on a 3 mm
 #: radius, elements of 1.3 mm) every triangle is a sliver in the surface's
 #: metric, and the world shape measure alone preferred triangles reaching a
 #: quarter turn ahead across the bore; they folded over their neighbours and
 #: Gmsh refused the surface as self-intersecting.
-CHORD_MIN = 0.95
+CHORD_MIN = 0.98
 #: Smoothing leaves a vertex alone when its ideal point is nearer than this
 #: fraction of its size (metric).
 STILL = 0.03
