@@ -514,6 +514,30 @@ def _signed_volume(points, triangles):
     return float(np.einsum("ij,ij->i", p[:, 0], np.cross(p[:, 1], p[:, 2])).sum() / 6.0)
 
 
+def _crossings_note(result, limit=8):
+    """'; our surface crosses itself: ...' naming the faces of the first
+    crossing triangle pairs (our own check, :func:`quality.self_intersections`),
+    or '' when it finds none (or cannot run)."""
+    from .core import quality as q
+    try:
+        pairs = q.self_intersections(result.points, result.triangles)
+    except Exception:
+        return ""
+    if not len(pairs):
+        return ""
+    names = [fs.name for fs in result.field.faces]
+    fid = np.asarray(result.face_ids)
+    seen = []
+    for i, j in pairs.tolist():
+        key = tuple(sorted((names[fid[i]], names[fid[j]])))
+        if key not in seen:
+            seen.append(key)
+    text = ", ".join("%s with %s" % k if k[0] != k[1] else "%s with itself" % k[0]
+                     for k in seen[:limit])
+    return ("; our surface crosses itself (%d triangle pairs: %s%s)"
+            % (len(pairs), text, ", ..." if len(seen) > limit else ""))
+
+
 def volume_from_surface(result, order=1, algorithm3d=1, threads=1):
     """Tetrahedra of the solid(s) bounded by ``result``'s watertight,
     outward-oriented surface mesh, through Gmsh discrete surfaces: the
@@ -582,7 +606,8 @@ def volume_from_surface(result, order=1, algorithm3d=1, threads=1):
                 gmsh.model.mesh.setOrder(2)
         except Exception as exc:
             errs = [m for m in gmsh.logger.get() if "Error" in m]
-            raise GmshMeshError("Gmsh failed: %s" % ("; ".join(errs[-5:]) or exc))
+            raise GmshMeshError("Gmsh failed: %s%s" % ("; ".join(errs[-5:]) or exc,
+                                                      _crossings_note(result)))
         tags, coords, _ = gmsh.model.mesh.getNodes()
         tags = np.asarray(tags, dtype=np.int64)
         coords = np.asarray(coords, dtype=float).reshape(-1, 3)

@@ -13,6 +13,7 @@ triangles.
 import numpy as np
 
 __all__ = [
+    "self_intersections",
     "triangle_angles", "min_max_angles", "radius_ratio", "edges",
     "unique_edges", "edge_lengths", "size_conformance", "chordal_deviation",
     "histogram", "report", "edge_use_counts", "is_watertight",
@@ -269,3 +270,67 @@ def euler_characteristic(triangles, n_vertices=None):
     t = _triangles(triangles)
     v = len(np.unique(t)) if n_vertices is None else int(n_vertices)
     return int(v - len(unique_edges(t)) + len(t))
+
+
+def _segments_cross(p0, p1, a, b, c, eps=1e-9):
+    """(k,) True where segment p0-p1 crosses the interior of triangle a-b-c
+    (Moller-Trumbore; parameters strictly inside by ``eps``, so touching at
+    a shared vertex or edge does not count)."""
+    e1, e2, d = b - a, c - a, p1 - p0
+    h = np.cross(d, e2)
+    det = np.einsum("ij,ij->i", e1, h)
+    ok = np.abs(det) > 1e-300
+    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+    s = p0 - a
+    u = inv * np.einsum("ij,ij->i", s, h)
+    q = np.cross(s, e1)
+    v = inv * np.einsum("ij,ij->i", d, q)
+    t = inv * np.einsum("ij,ij->i", e2, q)
+    return ok & (u > eps) & (v > eps) & (u + v < 1 - eps) & (t > eps) & (t < 1 - eps)
+
+
+def self_intersections(points, triangles, max_pairs=5000000):
+    """Pairs (k, 2) of triangle indices (i < j) whose world triangles cross:
+    an edge of one passes through the interior of the other.  Triangles
+    sharing an edge are not tested (a fold there is no crossing); triangles
+    sharing one vertex are, away from that vertex.  Candidates come from
+    overlapping bounding boxes (a sweep along x); raises ValueError beyond
+    ``max_pairs`` candidates."""
+    p = _points(points)
+    t = _triangles(triangles, len(p))
+    if not len(t):
+        return np.zeros((0, 2), dtype=np.int64)
+    tp = p[t]
+    lo, hi = tp.min(axis=1), tp.max(axis=1)
+    pad = 1e-12 * max(1.0, float(np.abs(p).max()))
+    lo, hi = lo - pad, hi + pad
+    order = np.argsort(lo[:, 0], kind="stable")
+    lo_x = lo[order, 0]
+    end = np.searchsorted(lo_x, hi[order, 0], side="right")
+    firsts, seconds = [], []
+    total = 0
+    for k in range(len(order)):
+        cand = order[k + 1:end[k]]
+        if not len(cand):
+            continue
+        i = order[k]
+        keep = np.all(lo[cand] <= hi[i], axis=1) & np.all(hi[cand] >= lo[i], axis=1)
+        cand = cand[keep]
+        total += len(cand)
+        if total > max_pairs:
+            raise ValueError("self_intersections: more than %d candidate pairs" % max_pairs)
+        firsts.append(np.full(len(cand), i, dtype=np.int64))
+        seconds.append(cand)
+    if not firsts:
+        return np.zeros((0, 2), dtype=np.int64)
+    pr = np.column_stack([np.concatenate(firsts), np.concatenate(seconds)])
+    A, B = t[pr[:, 0]], t[pr[:, 1]]
+    shared = (A[:, :, None] == B[:, None, :]).any(axis=2).sum(axis=1)
+    pr, A, B = pr[shared < 2], A[shared < 2], B[shared < 2]
+    hit = np.zeros(len(pr), dtype=bool)
+    for X, Y in ((A, B), (B, A)):
+        for k in range(3):
+            hit |= _segments_cross(p[X[:, k]], p[X[:, (k + 1) % 3]],
+                                   p[Y[:, 0]], p[Y[:, 1]], p[Y[:, 2]])
+    out = np.sort(pr[hit], axis=1)
+    return out[np.lexsort((out[:, 1], out[:, 0]))]

@@ -394,3 +394,4 @@ def test_missing_gmsh_says_how_to_install(monkeypatch):
     monkeypatch.setattr(builtins, "__import__", fake)
     with pytest.raises(ImportError, match="apt-get install python3-gmsh"):
         G.import_gmsh()
+

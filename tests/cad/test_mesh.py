@@ -266,6 +266,29 @@ def test_every_open_shell_of_the_shared_models(shared_models_dir):
     assert sorted(below_bars) == sorted(SHELL_KNOWN), below_bars
 
 
+def test_narrow_curved_band_stays_on_its_surface(height=0.125):
+    """A cylinder band (radius 3) far narrower than the size (1.58, chords
+    of a 30 degree spanning angle sag by 0.1, nearly the band's height), as
+    the M6 screw's thread crest: every triangle's world normal stays within
+    45 degrees of the cylinder's radial direction at its centroid (oracle:
+    the analytic normal).  The optimiser's world shape measure alone swapped
+    to diagonals reaching across the bore (87 degrees off, folds; Gmsh then
+    refused the screw's surface as self-intersecting)."""
+    face = Part.makeCylinder(3.0, height).Faces[0]
+    res = sizingwb.mesh(sizingwb.SizingField(face, global_size=1.58,
+                                             max_spanning_angle=30))
+    p = res.points[res.triangles]
+    n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    n /= np.linalg.norm(n, axis=1)[:, None]
+    c = p.mean(axis=1)
+    radial = np.column_stack([c[:, :2], np.zeros(len(c))])
+    radial /= np.linalg.norm(radial, axis=1)[:, None]
+    cos = np.abs(np.einsum("ij,ij->i", n, radial))
+    print("band %.3f: %d triangles, worst normal %.1f deg off the surface"
+          % (height, len(res.triangles), math.degrees(math.acos(min(1.0, cos.min())))))
+    assert cos.min() > math.cos(math.radians(45))
+
+
 def test_roundtrip_to_freecad_mesh_and_stl(tmp_path):
     shape = shapes.filleted_box()
     result = sizingwb.mesh(sizingwb.SizingField(shape, global_size=1.5, max_spanning_angle=25))

@@ -147,3 +147,33 @@ def test_bad_shapes_raise():
         Q.radius_ratio(EQ, np.array([0, 1, 2]))
     with pytest.raises(TypeError):
         Q.radius_ratio(EQ, np.array([[0.5, 1, 2]]))
+
+
+def test_self_intersections_finds_crossings_and_only_them():
+    """Oracle: hand-made configurations.  A triangle through another's
+    interior is one pair; a closed octahedron, two triangles sharing an edge
+    (even folded flat onto each other) and two touching at a vertex are
+    none; a triangle sharing a vertex with another but crossing it away from
+    that vertex is one."""
+    oct_p = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]],
+                     dtype=float)
+    oct_t = np.array([[0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4],
+                      [2, 0, 5], [1, 2, 5], [3, 1, 5], [0, 3, 5]])
+    assert len(Q.self_intersections(oct_p, oct_t)) == 0
+    # a vertical triangle piercing a horizontal one
+    p = np.array([[0, 0, 0], [2, 0, 0], [0, 2, 0],
+                  [0.5, 0.5, -1], [0.6, 0.5, 1], [0.5, 0.6, 1]], dtype=float)
+    assert Q.self_intersections(p, np.array([[0, 1, 2], [3, 4, 5]])).tolist() == [[0, 1]]
+    # folded flat over a shared edge: no crossing reported
+    p2 = np.array([[0, 0, 0], [1, 0, 0], [0.5, 1, 0], [0.5, 0.8, 0]], dtype=float)
+    assert len(Q.self_intersections(p2, np.array([[0, 1, 2], [0, 1, 3]]))) == 0
+    # touching at a vertex only
+    p3 = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [-1, 0, 0.5], [0, -1, 0.5]], dtype=float)
+    assert len(Q.self_intersections(p3, np.array([[0, 1, 2], [0, 3, 4]]))) == 0
+    # sharing vertex 0, but its opposite edge passes through the other
+    p4 = np.array([[0, 0, 0], [2, 0, 0], [0, 2, 0], [1, 0.5, -1], [0.5, 1, 1]], dtype=float)
+    assert Q.self_intersections(p4, np.array([[0, 1, 2], [0, 3, 4]])).tolist() == [[0, 1]]
+    # octahedron plus the piercing pair, indices shifted: only that pair
+    big_p = np.vstack([oct_p, p + 10.0])
+    big_t = np.vstack([oct_t, np.array([[0, 1, 2], [3, 4, 5]]) + 6])
+    assert Q.self_intersections(big_p, big_t).tolist() == [[8, 9]]
