@@ -14,7 +14,10 @@ paper's 1:200 boundary-layer model (Figures 5-7).  For each:
   the global size, ``MeshSizeMin`` = the field's smallest size,
   ``MeshSizeFromCurvature`` = 360 / spanning angle elements per 2 pi, and on
   the 1:200 model a Distance + Threshold field on the layer edges (SizeMin
-  alpha, SizeMax d_global, DistMax beta + the transition).
+  alpha up to DistMin = beta, the layers' thickness, then linear to SizeMax
+  d_global at DistMax = beta + the transition chi: the field's own profile;
+  DistMin 0.5 alpha, the earlier choice, ramped up inside the layers and met
+  59.6 % of our targets against 91.4 %).
 
 Columns: wall time, triangles, min angle, mean gamma, conformance to our
 field (fraction of edges within [0.7, 1.4] x target).  3D (solids): (a) our
@@ -105,7 +108,7 @@ def gmsh_native(field, layer_edges, phi, volume):
             gmsh.model.mesh.field.setNumber(th, "InField", d)
             gmsh.model.mesh.field.setNumber(th, "SizeMin", alpha)
             gmsh.model.mesh.field.setNumber(th, "SizeMax", field.global_size)
-            gmsh.model.mesh.field.setNumber(th, "DistMin", 0.5 * alpha)
+            gmsh.model.mesh.field.setNumber(th, "DistMin", beta)
             gmsh.model.mesh.field.setNumber(th, "DistMax", beta + chi)
             gmsh.model.mesh.field.setAsBackgroundMesh(th)
             gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)

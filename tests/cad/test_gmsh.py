@@ -339,7 +339,7 @@ def test_volume_from_our_surface_on_the_shared_models(shared_models_dir):
             vol = G.volume_from_surface(surf)
         except G.GmshMeshError as exc:
             # Gmsh's own check of our surface: a watertight but
-            # self-intersecting surface bounds no volume (reported, counted)
+            # self-intersecting surface bounds no volume (its faces named)
             assert "overlapping facets" in str(exc) or "intersect" in str(exc), (name, exc)
             refused.append((name, str(exc)[-60:]))
             continue
@@ -361,7 +361,8 @@ def test_volume_from_our_surface_on_the_shared_models(shared_models_dir):
         done.append((name, len(tets)))
     print("volume from our surface: %d solids ok %s; skipped (our mesher) %s; our surface "
           "self-intersecting by Gmsh's check %s" % (len(done), done, skipped, refused))
-    assert done and len(refused) <= len(done)
+    # since the optimiser's chord guard (M6's thread crest) Gmsh refuses none
+    assert done and not refused, refused
 
 
 def test_tetra_femmesh_orders_nodes_like_fem():
