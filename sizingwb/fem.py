@@ -421,12 +421,15 @@ def write(result, path, order=2, shape=None, final_name=None):
     names its mesh after the file it is written as, and FreeCAD reads back
     only the mesh named after the file it reads).  Returns ``path``."""
     ext = os.path.splitext(path)[1].lower()
+    solid = _has_tetrahedra(result)
     if ext == MSH_TYPE:
-        return write_msh(result, path, order, shape)
+        return (write_msh_tetra if solid else write_msh)(result, path, order, shape)
     if ext not in FEM_TYPES:
         raise ValueError("unsupported finite-element format %r (use %s)"
                          % (ext, ", ".join(FEM_TYPES + (MSH_TYPE,))))
-    fm = to_femmesh(result, order, shape, groups=True)
+    # a volume result (mesh(..., volume=True), volume_from_surface): its
+    # tet4 / tet10 elements (the order it was meshed with), not the shells
+    fm = tetra_femmesh(result) if solid else to_femmesh(result, order, shape, groups=True)
     if ext == ".inp":
         # FemMesh.write leaves the groups out; writeABAQUS(..., 1, True)
         # writes the highest-dimension elements with the groups
@@ -444,6 +447,55 @@ def write(result, path, order=2, shape=None, final_name=None):
         fm.write(path)
     if not os.path.isfile(path):
         raise OSError("FreeCAD wrote no %s" % path)
+    return path
+
+
+def _has_tetrahedra(result):
+    tets = getattr(result, "tetrahedra", None)
+    return tets is not None and len(tets) > 0
+
+
+def write_msh_tetra(result, path, order=None, shape=None):
+    """Gmsh 4.1 ASCII ``.msh`` of a volume result through meshio: a
+    ``triangle`` block and physical group per CAD face (the boundary, 3-node)
+    and one ``tetra`` / ``tetra10`` block, physical group ``Solid`` (dimension
+    3).  ``order`` is the result's own (tet4 or tet10)."""
+    try:
+        import meshio
+    except ImportError as exc:
+        raise FemUnavailable("writing .msh needs meshio (Debian: apt-get install "
+                             "python3-meshio; pip install meshio)") from exc
+    face_names, _ = sub_names(result, shape)
+    fids = np.asarray(result.face_ids)
+    tri = np.asarray(result.triangles, dtype=np.int64)
+    tets = np.asarray(result.tetrahedra, dtype=np.int64)
+    cells, phys, field_data = [], [], {}
+    for fi, name in enumerate(face_names):
+        sel = np.flatnonzero(fids == fi)
+        if not len(sel):
+            continue
+        cells.append(("triangle", tri[sel]))
+        phys.append(np.full(len(sel), fi + 1, dtype=np.int32))
+        field_data[name or "Face_%d" % (fi + 1)] = np.array([fi + 1, 2])
+    vtag = len(face_names) + 1
+    if tets.shape[1] == 10:
+        # meshio's tetra10 is VTK's (midside 01 12 20 03 13 23); Gmsh's
+        # (ours) ends with 32, 31
+        cells.append(("tetra10", tets[:, [0, 1, 2, 3, 4, 5, 6, 7, 9, 8]]))
+    else:
+        cells.append(("tetra", tets))
+    phys.append(np.full(len(tets), vtag, dtype=np.int32))
+    field_data["Solid"] = np.array([vtag, 3])
+    # node entities: on a face (2, face tag), else in the solid (3, vtag)
+    dim_tags = np.tile([3, vtag], (len(result.points), 1))
+    for fi, nodes in enumerate(result.face_nodes):
+        if len(nodes):
+            dim_tags[np.asarray(nodes, dtype=np.int64)] = (2, fi + 1)
+    mesh = meshio.Mesh(np.asarray(result.points, dtype=float), cells,
+                       point_data={"gmsh:dim_tags": dim_tags},
+                       cell_data={"gmsh:physical": phys, "gmsh:geometrical": phys},
+                       field_data=field_data)
+    meshio.write(path, mesh, file_format="gmsh", binary=False)
     return path
 
 

@@ -396,3 +396,42 @@ def test_missing_gmsh_says_how_to_install(monkeypatch):
     with pytest.raises(ImportError, match="apt-get install python3-gmsh"):
         G.import_gmsh()
 
+
+
+@pytest.mark.parametrize("mesher", ["gmsh", "sizingwb"])
+def test_cli_volume_writes_the_tetrahedra(mesher, tmp_path):
+    """``sizingwb mesh --volume`` (Gmsh's volume, or Gmsh's tets inside our
+    surface): the .inp has C3D4 elements, as many as the report's
+    tetrahedra, their volumes adding up to the box's; the .msh has them as
+    a tetra block (meshio reads it back)."""
+    import re
+    from sizingwb.cli import main
+    step = tmp_path / "box.step"
+    Part.makeBox(10, 8, 6).exportStep(str(step))
+    out = tmp_path / "o" / "box.inp"
+    assert main(["mesh", str(step), "-o", str(out), "--size", "3", "--mesher", mesher,
+                 "--volume"]) == 0
+    rep = __import__("json").load(open(tmp_path / "o" / "box.json"))
+    text = out.read_text()
+    heads = re.findall(r"(?im)^\*element,\s*type=(\w+)", text)
+    assert heads and set(heads) == {"C3D4"}, heads
+    nodes = {}
+    block = re.split(r"(?im)^\*node\b", text, maxsplit=1)[1].split("\n", 1)[1]
+    for line in block.split("*", 1)[0].strip().splitlines():
+        k, x, y, z = line.split(",")
+        nodes[int(k)] = np.array([float(x), float(y), float(z)])
+    elems = text.split(heads[0], 1)[1].split("\n", 1)[1].split("*", 1)[0]
+    vol, count = 0.0, 0
+    for line in elems.strip().splitlines():
+        ids = [int(v) for v in line.split(",")[1:5]]
+        a, b, c, d = (nodes[i] for i in ids)
+        vol += abs(np.dot(np.cross(b - a, c - a), d - a)) / 6.0
+        count += 1
+    assert count == rep["n_tetrahedra"] > 0
+    assert vol == pytest.approx(480.0, rel=1e-6)
+    meshio = pytest.importorskip("meshio")
+    msh = tmp_path / "o" / "box.msh"
+    assert main(["mesh", str(step), "-o", str(msh), "--size", "3", "--mesher", mesher,
+                 "--volume"]) == 0
+    back = meshio.read(str(msh))
+    assert sum(len(c.data) for c in back.cells if c.type == "tetra") == count
