@@ -287,13 +287,18 @@ def _run_mesher(sizingwb, field, args, progress):
     tetrahedra (with our mesher: bounded by our surface mesh)."""
     mesher = getattr(args, "mesher", "sizingwb")
     volume = getattr(args, "volume", False)
+    # --order 2 with --volume: tet10 (Gmsh's midside nodes)
+    order = getattr(args, "order", 1) if volume else 1
     try:
         if mesher == "gmsh":
-            return sizingwb.mesh(field, mesher="gmsh", volume=volume)
+            return sizingwb.mesh(field, mesher="gmsh", volume=volume, order=order)
         result = sizingwb.mesh(field, progress=progress)
         if volume:
-            from sizingwb.gmsh import volume_from_surface
-            result = volume_from_surface(result)
+            from sizingwb.gmsh import GmshMeshError, volume_from_surface
+            try:
+                result = volume_from_surface(result, order=order)
+            except GmshMeshError as exc:
+                raise CliError("--volume: %s" % exc)
         return result
     except ImportError as exc:
         raise CliError(str(exc))

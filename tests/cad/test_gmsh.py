@@ -435,3 +435,9 @@ def test_cli_volume_writes_the_tetrahedra(mesher, tmp_path):
                  "--volume"]) == 0
     back = meshio.read(str(msh))
     assert sum(len(c.data) for c in back.cells if c.type == "tetra") == count
+    # --order 2: tet10, C3D10, the same volume
+    out2 = tmp_path / "o2" / "box.inp"
+    assert main(["mesh", str(step), "-o", str(out2), "--size", "3", "--mesher", mesher,
+                 "--volume", "--order", "2"]) == 0
+    heads2 = re.findall(r"(?im)^\*element,\s*type=(\w+)", out2.read_text())
+    assert set(heads2) == {"C3D10"}, heads2
