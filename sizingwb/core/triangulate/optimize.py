@@ -59,6 +59,14 @@ SPLIT_MIN_EDGE = 0.7
 #: quarter turn ahead across the bore; they folded over their neighbours and
 #: Gmsh refused the surface as self-intersecting.
 CHORD_MIN = 0.98
+#: chord_ratio gives no verdict where the ends' metric coefficients E or G
+#: differ by more than this fraction of their sum.
+METRIC_SAME = 0.1
+#: The chord test is a cheap filter; the verdict is the chord's sag along
+#: the surface normal over its length (normal_sag), refused above SAG_MAX
+#: (0.088 is an edge spanning 40 degrees of a circle) when the replaced edge
+#: sags less.
+SAG_MAX = 0.088
 #: Smoothing leaves a vertex alone when its ideal point is nearer than this
 #: fraction of its size (metric).
 STILL = 0.03
@@ -200,10 +208,9 @@ class Optimizer:
                     if (self.H is not None and old_lo >= Q_SHAPE_FIRST and
                             self.size_dev(p0, q0) > self.size_dev(p1, p2) + 1e-9):
                         continue
-                    if self.X is not None:
-                        cn = self.chord_ratio(p0, q0)
-                        if cn < CHORD_MIN and cn < self.chord_ratio(p1, p2):
-                            continue
+                    if (self.X is not None and self.chord_ratio(p0, q0) < CHORD_MIN and
+                            self.normal_sag(p0, q0) > max(SAG_MAX, self.normal_sag(p1, p2))):
+                        continue
                     if m.flip_is_valid(t, i):
                         m.flip(t, i)
                         Q[t], Q[u] = na, nb
@@ -436,12 +443,21 @@ class Optimizer:
         """World chord of edge a-b over its length in the surface metric
         (mean of its ends' metrics); 1 on a flat face, about
         2 sin(x / 2) / x for an edge spanning an angle x of a circle; 1 when
-        either length is zero.  Needs the world points."""
+        either length is zero, and where the ends' metrics differ by more
+        than METRIC_SAME (relative; near a sphere's pole the uv line's image
+        bends along the surface, a latitude circle, and the ratio would
+        call that curvature).  Needs the world points."""
         m = self.m
+        ea, eb, ga, gb = m.ME[a], m.ME[b], m.MG[a], m.MG[b]
+        # where the metric varies along the edge (near a pole) the ratio
+        # measures the parametrization, not the surface: no verdict
+        if (abs(ea - eb) > METRIC_SAME * (ea + eb) or
+                abs(ga - gb) > METRIC_SAME * (ga + gb)):
+            return 1.0
         du, dv = m.U[b] - m.U[a], m.V[b] - m.V[a]
-        e = 0.5 * (m.ME[a] + m.ME[b])
+        e = 0.5 * (ea + eb)
         f = 0.5 * (m.MF[a] + m.MF[b])
-        g = 0.5 * (m.MG[a] + m.MG[b])
+        g = 0.5 * (ga + gb)
         lm2 = e * du * du + 2.0 * f * du * dv + g * dv * dv
         X, Y, Z = self.X, self.Y, self.Z
         dx, dy, dz = X[b] - X[a], Y[b] - Y[a], Z[b] - Z[a]
@@ -449,6 +465,29 @@ class Optimizer:
         if not (lm2 > 0.0 and lw2 > 0.0):
             return 1.0
         return math.sqrt(lw2 / lm2)
+
+    def normal_sag(self, a, b):
+        """How far the world chord a-b leaves the surface: the distance,
+        along the surface normal at the edge's uv midpoint, from the chord's
+        midpoint to the surface point there, over the chord's length (about
+        x / 8 for an edge spanning an angle x of a circle in a normal
+        section; the bend of the uv line's image along the surface, as of a
+        latitude circle near a pole, does not count).  0 where the normal is
+        undefined (a pole).  Needs the world points and the map."""
+        import numpy as np
+        m = self.m
+        mu, mv = 0.5 * (m.U[a] + m.U[b]), 0.5 * (m.V[a] + m.V[b])
+        eps = 1e-4 * (abs(m.U[b] - m.U[a]) + abs(m.V[b] - m.V[a])) + 1e-12
+        p = np.asarray(self.xyz(np.array([[mu, mv], [mu + eps, mv], [mu, mv + eps]])),
+                       dtype=float)
+        n = np.cross(p[1] - p[0], p[2] - p[0])
+        X, Y, Z = self.X, self.Y, self.Z
+        c = np.array([X[a] + X[b], Y[a] + Y[b], Z[a] + Z[b]]) * 0.5
+        chord = math.sqrt((X[b] - X[a]) ** 2 + (Y[b] - Y[a]) ** 2 + (Z[b] - Z[a]) ** 2)
+        nn = float(np.linalg.norm(n))
+        if not (nn > 0.0 and chord > 0.0):
+            return 0.0
+        return abs(float(np.dot(p[0] - c, n))) / (nn * chord)
 
     def _length(self, a, b):
         """Length of edge a-b (world when known, else metric)."""
