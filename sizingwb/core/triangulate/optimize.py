@@ -7,7 +7,9 @@ on the world triangle when world points are available, otherwise in the
 surface metric averaged over the triangle's vertices.
 
 * Swaps: an interior edge is flipped when that raises the worse of its two
-  triangles (ties broken by the better one).
+  triangles (ties broken by the better one), unless the new edge leaves the
+  surface (spans more than about 40 degrees of its normal curvature, see
+  CHORD_MIN) further than the old one.
 * Smoothing: each free vertex is moved towards the mean of the "ideal" apexes
   of its ring edges (the apex making each ring edge an equilateral triangle
   in the local metric). Under a locally constant metric this is the metric
@@ -49,10 +51,11 @@ Q_SHAPE_FIRST = 0.6
 #: when no new edge gets shorter than SPLIT_MIN_EDGE x the mean size of its ends.
 SIZE_SPLIT = 1.4
 SPLIT_MIN_EDGE = 0.7
-#: A swap may not create an edge whose world chord is shorter than CHORD_MIN
-#: x its length in the surface metric (unless the edge it replaces is worse):
-#: such an edge spans a large angle of the surface's curvature (0.98 is about
-#: 40 degrees of a circle) and cuts through the solid.  On a narrow strip of
+#: A swap may not create an edge that spans a large angle of the surface's
+#: normal curvature and so cuts through the solid (unless the edge it
+#: replaces is worse): a world chord shorter than CHORD_MIN x its length in
+#: the surface metric (0.98 is about 40 degrees of a circle) is the cheap
+#: filter, its sag along the surface normal (SAG_MAX) the verdict.  On a narrow strip of
 #: a curved face (the M6 screw's thread crest: 0.125 mm wide on a 3 mm
 #: radius, elements of 1.3 mm) every triangle is a sliver in the surface's
 #: metric, and the world shape measure alone preferred triangles reaching a
