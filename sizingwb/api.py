@@ -452,7 +452,7 @@ class SizingField:
         from . import parallel
         total = len(self.input_faces)
         faces = [None] * total
-        jobs = [("build", i, None) for i in range(total)]
+        jobs = [(_build_job, i, None) for i in range(total)]
         done = 0
         for j, fs in parallel.run_jobs(self, jobs, n, executor=executor, cancel=cancel):
             faces[j] = fs.attach(self.input_faces[j])
@@ -617,6 +617,11 @@ class SizingField:
             "edge_nodes": int(len(self.edge_mesh.nodes)) if self.edge_mesh is not None else 0,
             "build_time_s": self.build_time,
         }
+
+
+def _build_job(field, i, _arg):
+    """Worker job (sizingwb.parallel): face i's FaceSizing, built."""
+    return field._build_face_sizing(i)
 
 
 def mesh(field, progress=None, cancel=None, mesher="sizingwb", volume=False, order=1,

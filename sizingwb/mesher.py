@@ -245,7 +245,7 @@ def mesh(field, progress=None, cancel=None, max_triangles=MAX_TRIANGLES, workers
     if n > 1:
         # a fork-started worker has the faces already; others get them
         fork = executor is None and parallel._start_method() == "fork"
-        jobs = [("mesh", fi, (None if fork else field.faces[fi], opts, budget_s))
+        jobs = [(_mesh_job, fi, (None if fork else field.faces[fi], opts, budget_s))
                 for fi in todo]
         try:
             for j, out in parallel.run_jobs(field, jobs, n, executor=executor,
@@ -273,6 +273,21 @@ def mesh(field, progress=None, cancel=None, max_triangles=MAX_TRIANGLES, workers
     if note is not None:
         res.stats["parallel_note"] = note
     return res
+
+
+def _mesh_job(field, fi, arg):
+    """Worker job (sizingwb.parallel): face fi meshed; ``arg`` is (the
+    face's FaceSizing pickled without Part objects, or None when the worker
+    was forked with the field built, mesher options, face budget)."""
+    state, options, budget_s = arg
+    if state is None:
+        fs = field.faces[fi]
+    else:
+        fs = state.attach(field.input_faces[fi])
+    t0 = time.perf_counter()
+    out = _mesh_one(field, fi, fs, options, budget_s)
+    out["time_s"] = time.perf_counter() - t0
+    return out
 
 
 def _mesh_one(field, fi, fs, options, budget_s):

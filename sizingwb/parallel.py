@@ -34,7 +34,6 @@ import hashlib
 import os
 import pickle
 import sys
-import time
 import warnings
 
 __all__ = ["resolve_workers", "run_jobs", "ParallelUnavailable", "cpu_count",
@@ -144,7 +143,8 @@ def _payload(field):
               "interpolation": field.interpolation, "quadtree_grid": field.quadtree_grid,
               "face_budget": field.face_budget}
     layers = [(name, n + k, spec) for k, (name, _, spec) in enumerate(field.layers)]
-    payload = {"brep": brep, "n_faces": n, "names": list(field.face_names),
+    payload = {"cls": type(field), "brep": brep, "n_faces": n,
+               "names": list(field.face_names),
                "params": params, "layers": layers,
                "nodes": _digest(field.edge_mesh.nodes)}
     blob = pickle.dumps(payload, protocol=pickle.HIGHEST_PROTOCOL)
@@ -157,12 +157,14 @@ def _digest(nodes):
 
 
 def run_jobs(field, jobs, workers, executor=None, cancel=None, poll=0.1):
-    """Run ``jobs`` [(kind, face index, argument)] for ``field``; yields
-    (job index, outcome) in completion order.
+    """Run ``jobs`` [(function, face index, argument)] for ``field``;
+    yields (job index, outcome) in completion order.
 
-    ``kind`` is "build" (the face's sizing function; outcome a detached
-    FaceSizing) or "mesh" (argument: (detached FaceSizing or None, mesher
-    options, face budget); outcome see :func:`sizingwb.mesher._mesh_one`).
+    Each job runs ``function(worker_field, face index, argument)`` in a
+    worker, where worker_field is the worker's copy of ``field`` (with its
+    edge mesh; for a fork, the very object); ``function`` must be a
+    module-level function (it travels by name) returning a picklable
+    outcome (:func:`sizingwb.api._build_job`, :func:`sizingwb.mesher._mesh_job`).
     ``cancel()`` is polled while waiting; when it returns True the pending
     jobs are dropped, the workers stopped and
     :class:`~sizingwb.errors.BuildCancelled` raised.  Raises
@@ -215,8 +217,8 @@ def run_jobs(field, jobs, workers, executor=None, cancel=None, poll=0.1):
                 # tests.  SIZINGWB_START_METHOD=spawn avoids fork altogether.
                 warnings.filterwarnings("ignore", category=DeprecationWarning,
                                         message=".*fork.*")
-                for j, (kind, fi, arg) in enumerate(jobs):
-                    fut = pool.submit(_run_job, key, blob, kind, fi, arg)
+                for j, (fn, fi, arg) in enumerate(jobs):
+                    fut = pool.submit(_run_job, key, blob, fn, fi, arg)
                     futures[fut] = j
         except Exception as exc:
             raise ParallelUnavailable("cannot submit face jobs: %s" % exc)
@@ -292,7 +294,6 @@ def _field_from_payload(payload):
     import tempfile
     importlib.import_module("FreeCAD")  # Part segfaults when imported before FreeCAD
     import Part
-    from .api import SizingField
     fd, path = tempfile.mkstemp(suffix=".bin", prefix="sizingwb-")
     os.close(fd)
     try:
@@ -304,7 +305,7 @@ def _field_from_payload(payload):
         os.unlink(path)
     subs = comp.SubShapes
     n = payload["n_faces"]
-    field = SizingField(subs[:n], **payload["params"])
+    field = payload["cls"](subs[:n], **payload["params"])
     field.face_names = list(payload["names"])
     field.layers = [(name, subs[k], spec) for name, k, spec in payload["layers"]]
     field._build_edges()
@@ -334,26 +335,11 @@ def _worker_field(key, blob):
     return state
 
 
-def _run_job(key, blob, kind, fi, arg):
-    """One face job in a worker: ("ok", outcome) or ("unavailable", why)."""
+def _run_job(key, blob, fn, fi, arg):
+    """One face job in a worker: ("ok", fn(field, fi, arg)) or
+    ("unavailable", why) when the worker has no usable field."""
     try:
         field = _worker_field(key, blob)
     except ParallelUnavailable as exc:
         return "unavailable", str(exc)
-    face = field.input_faces[fi]
-    if kind == "build":
-        fs = field._build_face_sizing(fi)
-        return "ok", fs
-    if kind == "mesh":
-        from .mesher import _mesh_one
-        state, options, budget_s = arg
-        if state is None:
-            fs = field.faces[fi]
-        else:
-            fs = state
-            fs.attach(face)
-        t0 = time.perf_counter()
-        outcome = _mesh_one(field, fi, fs, options, budget_s)
-        outcome["time_s"] = time.perf_counter() - t0
-        return "ok", outcome
-    return "unavailable", "unknown job kind %r" % (kind,)
+    return "ok", fn(field, fi, arg)

@@ -339,7 +339,7 @@ def test_volume_from_our_surface_on_the_shared_models(shared_models_dir):
             vol = G.volume_from_surface(surf)
         except G.GmshMeshError as exc:
             # Gmsh's own check of our surface: a watertight but
-            # self-intersecting surface bounds no volume (reported, counted)
+            # self-intersecting surface bounds no volume (its faces named)
             assert "overlapping facets" in str(exc) or "intersect" in str(exc), (name, exc)
             refused.append((name, str(exc)[-60:]))
             continue
@@ -361,7 +361,13 @@ def test_volume_from_our_surface_on_the_shared_models(shared_models_dir):
         done.append((name, len(tets)))
     print("volume from our surface: %d solids ok %s; skipped (our mesher) %s; our surface "
           "self-intersecting by Gmsh's check %s" % (len(done), done, skipped, refused))
-    assert done and len(refused) <= len(done)
+    # Since the optimiser's chord guard Gmsh takes the M6 screw (its thread
+    # crest, a 0.125 mm strip, had folded triangles).  bug24595 (NX's sloppy
+    # export) stays refused: its small BSpline faces 9 and 17 overlap the
+    # sphere Face3 within the model's own edge tolerances (0.03 mm; our
+    # crossing vertices lie within 0.02 mm of the other face): a known limit.
+    assert "M6-1x12-countersunk-screw.step#0" in dict(done)
+    assert [n for n, _ in refused if not n.startswith("bug24595_281390")] == [], refused
 
 
 def test_tetra_femmesh_orders_nodes_like_fem():
@@ -394,3 +400,49 @@ def test_missing_gmsh_says_how_to_install(monkeypatch):
     monkeypatch.setattr(builtins, "__import__", fake)
     with pytest.raises(ImportError, match="apt-get install python3-gmsh"):
         G.import_gmsh()
+
+
+
+@pytest.mark.parametrize("mesher", ["gmsh", "sizingwb"])
+def test_cli_volume_writes_the_tetrahedra(mesher, tmp_path):
+    """``sizingwb mesh --volume`` (Gmsh's volume, or Gmsh's tets inside our
+    surface): the .inp has C3D4 elements, as many as the report's
+    tetrahedra, their volumes adding up to the box's; the .msh has them as
+    a tetra block (meshio reads it back)."""
+    import re
+    from sizingwb.cli import main
+    step = tmp_path / "box.step"
+    Part.makeBox(10, 8, 6).exportStep(str(step))
+    out = tmp_path / "o" / "box.inp"
+    assert main(["mesh", str(step), "-o", str(out), "--size", "3", "--mesher", mesher,
+                 "--volume"]) == 0
+    rep = __import__("json").load(open(tmp_path / "o" / "box.json"))
+    text = out.read_text()
+    heads = re.findall(r"(?im)^\*element,\s*type=(\w+)", text)
+    assert heads and set(heads) == {"C3D4"}, heads
+    nodes = {}
+    block = re.split(r"(?im)^\*node\b", text, maxsplit=1)[1].split("\n", 1)[1]
+    for line in block.split("*", 1)[0].strip().splitlines():
+        k, x, y, z = line.split(",")
+        nodes[int(k)] = np.array([float(x), float(y), float(z)])
+    elems = text.split(heads[0], 1)[1].split("\n", 1)[1].split("*", 1)[0]
+    vol, count = 0.0, 0
+    for line in elems.strip().splitlines():
+        ids = [int(v) for v in line.split(",")[1:5]]
+        a, b, c, d = (nodes[i] for i in ids)
+        vol += abs(np.dot(np.cross(b - a, c - a), d - a)) / 6.0
+        count += 1
+    assert count == rep["n_tetrahedra"] > 0
+    assert vol == pytest.approx(480.0, rel=1e-6)
+    meshio = pytest.importorskip("meshio")
+    msh = tmp_path / "o" / "box.msh"
+    assert main(["mesh", str(step), "-o", str(msh), "--size", "3", "--mesher", mesher,
+                 "--volume"]) == 0
+    back = meshio.read(str(msh))
+    assert sum(len(c.data) for c in back.cells if c.type == "tetra") == count
+    # --order 2: tet10, C3D10, the same volume
+    out2 = tmp_path / "o2" / "box.inp"
+    assert main(["mesh", str(step), "-o", str(out2), "--size", "3", "--mesher", mesher,
+                 "--volume", "--order", "2"]) == 0
+    heads2 = re.findall(r"(?im)^\*element,\s*type=(\w+)", out2.read_text())
+    assert set(heads2) == {"C3D10"}, heads2

@@ -7,7 +7,9 @@ on the world triangle when world points are available, otherwise in the
 surface metric averaged over the triangle's vertices.
 
 * Swaps: an interior edge is flipped when that raises the worse of its two
-  triangles (ties broken by the better one).
+  triangles (ties broken by the better one), unless the new edge leaves the
+  surface (spans more than about 40 degrees of its normal curvature, see
+  CHORD_MIN) further than the old one.
 * Smoothing: each free vertex is moved towards the mean of the "ideal" apexes
   of its ring edges (the apex making each ring edge an equilateral triangle
   in the local metric). Under a locally constant metric this is the metric
@@ -49,6 +51,25 @@ Q_SHAPE_FIRST = 0.6
 #: when no new edge gets shorter than SPLIT_MIN_EDGE x the mean size of its ends.
 SIZE_SPLIT = 1.4
 SPLIT_MIN_EDGE = 0.7
+#: A swap may not create an edge that spans a large angle of the surface's
+#: normal curvature and so cuts through the solid (unless the edge it
+#: replaces is worse): a world chord shorter than CHORD_MIN x its length in
+#: the surface metric (0.98 is about 40 degrees of a circle) is the cheap
+#: filter, its sag along the surface normal (SAG_MAX) the verdict.  On a narrow strip of
+#: a curved face (the M6 screw's thread crest: 0.125 mm wide on a 3 mm
+#: radius, elements of 1.3 mm) every triangle is a sliver in the surface's
+#: metric, and the world shape measure alone preferred triangles reaching a
+#: quarter turn ahead across the bore; they folded over their neighbours and
+#: Gmsh refused the surface as self-intersecting.
+CHORD_MIN = 0.98
+#: chord_ratio gives no verdict where the ends' metric coefficients E or G
+#: differ by more than this fraction of their sum.
+METRIC_SAME = 0.1
+#: The chord test is a cheap filter; the verdict is the chord's sag along
+#: the surface normal over its length (normal_sag), refused above SAG_MAX
+#: (0.088 is an edge spanning 40 degrees of a circle) when the replaced edge
+#: sags less.
+SAG_MAX = 0.088
 #: Smoothing leaves a vertex alone when its ideal point is nearer than this
 #: fraction of its size (metric).
 STILL = 0.03
@@ -190,6 +211,9 @@ class Optimizer:
                                               new_hi > old_hi + 1e-6):
                     if (self.H is not None and old_lo >= Q_SHAPE_FIRST and
                             self.size_dev(p0, q0) > self.size_dev(p1, p2) + 1e-9):
+                        continue
+                    if (self.X is not None and self.chord_ratio(p0, q0) < CHORD_MIN and
+                            self.normal_sag(p0, q0) > max(SAG_MAX, self.normal_sag(p1, p2))):
                         continue
                     if m.flip_is_valid(t, i):
                         m.flip(t, i)
@@ -417,6 +441,56 @@ class Optimizer:
         if done:
             self._ring_cache = None
         return done
+
+    def chord_ratio(self, a, b):
+        """World chord of edge a-b over its length in the surface metric
+        (mean of its ends' metrics); 1 on a flat face, about
+        2 sin(x / 2) / x for an edge spanning an angle x of a circle; 1 when
+        either length is zero, and where the ends' metrics differ by more
+        than METRIC_SAME (relative; near a sphere's pole the uv line's image
+        bends along the surface, a latitude circle, and the ratio would
+        call that curvature).  Needs the world points."""
+        m = self.m
+        ea, eb, ga, gb = m.ME[a], m.ME[b], m.MG[a], m.MG[b]
+        # where the metric varies along the edge (near a pole) the ratio
+        # measures the parametrization, not the surface: no verdict
+        if (abs(ea - eb) > METRIC_SAME * (ea + eb) or
+                abs(ga - gb) > METRIC_SAME * (ga + gb)):
+            return 1.0
+        du, dv = m.U[b] - m.U[a], m.V[b] - m.V[a]
+        e = 0.5 * (ea + eb)
+        f = 0.5 * (m.MF[a] + m.MF[b])
+        g = 0.5 * (ga + gb)
+        lm2 = e * du * du + 2.0 * f * du * dv + g * dv * dv
+        X, Y, Z = self.X, self.Y, self.Z
+        dx, dy, dz = X[b] - X[a], Y[b] - Y[a], Z[b] - Z[a]
+        lw2 = dx * dx + dy * dy + dz * dz
+        if not (lm2 > 0.0 and lw2 > 0.0):
+            return 1.0
+        return math.sqrt(lw2 / lm2)
+
+    def normal_sag(self, a, b):
+        """How far the world chord a-b leaves the surface: the distance,
+        along the surface normal at the edge's uv midpoint, from the chord's
+        midpoint to the surface point there, over the chord's length (about
+        x / 8 for an edge spanning an angle x of a circle in a normal
+        section; the bend of the uv line's image along the surface, as of a
+        latitude circle near a pole, does not count).  0 where the normal is
+        undefined (a pole).  Needs the world points and the map."""
+        import numpy as np
+        m = self.m
+        mu, mv = 0.5 * (m.U[a] + m.U[b]), 0.5 * (m.V[a] + m.V[b])
+        eps = 1e-4 * (abs(m.U[b] - m.U[a]) + abs(m.V[b] - m.V[a])) + 1e-12
+        p = np.asarray(self.xyz(np.array([[mu, mv], [mu + eps, mv], [mu, mv + eps]])),
+                       dtype=float)
+        n = np.cross(p[1] - p[0], p[2] - p[0])
+        X, Y, Z = self.X, self.Y, self.Z
+        c = np.array([X[a] + X[b], Y[a] + Y[b], Z[a] + Z[b]]) * 0.5
+        chord = math.sqrt((X[b] - X[a]) ** 2 + (Y[b] - Y[a]) ** 2 + (Z[b] - Z[a]) ** 2)
+        nn = float(np.linalg.norm(n))
+        if not (nn > 0.0 and chord > 0.0):
+            return 0.0
+        return abs(float(np.dot(p[0] - c, n))) / (nn * chord)
 
     def _length(self, a, b):
         """Length of edge a-b (world when known, else metric)."""
