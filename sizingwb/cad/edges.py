@@ -40,7 +40,7 @@ import math
 
 import numpy as np
 
-from ..core.sources.curvature import curvature_target
+from ..core.sources.curvature import curvature_ratio, curvature_target
 
 #: Segments may exceed the local size by this fraction (see module docstring).
 EPS_LENGTH = 0.05
@@ -257,7 +257,8 @@ class EdgeMesh:
                     h[j] = min(h[j], float(curvature_target(1.0 / kappa, phi)))
         if phi is not None:
             for f in self._edge_faces.get(self._edges.find(e), ()):
-                h = np.minimum(h, curvature_target(self._surface_radius(f, e, t), phi))
+                radius, ratio = self._surface_radius(f, e, t)
+                h = np.minimum(h, curvature_target(radius, phi, ratio))
         return t, s, h, curve_type
 
     @staticmethod
@@ -266,31 +267,41 @@ class EdgeMesh:
         (world), at the edge parameters ``t``: the edge's nodes are also the
         boundary of that surface, so they must honor its curvature (a torus
         seam circle of radius R + r would otherwise get sizes of the curve's
-        own radius, several times the surface's tube radius r)."""
+        own radius, several times the surface's tube radius r).
+
+        Returns (radius, ratio), both (len(t),): ratio = |k2| / |k1| there
+        (``curvature_ratio``), for the face's target fraction
+        (``anisotropic_fraction``, the same rule as the face interior's
+        quadtree leaves, so the boundary does not undercut the interior)."""
         if type(face.Surface).__name__ == "Plane":
-            return np.full(len(t), np.inf)
+            return np.full(len(t), np.inf), np.ones(len(t))
         try:
             c2d, a, b = face.curveOnSurface(edge)
         except Exception:
-            return np.full(len(t), np.inf)
+            return np.full(len(t), np.inf), np.ones(len(t))
         t0, t1 = float(t[0]), float(t[-1])
         ts = np.linspace(t0, t1, min(samples, len(t)))
         radius = np.full(len(ts), np.inf)
+        ratio = np.ones(len(ts))
         for j, x in enumerate(ts):
             xp = a + (x - t0) * (b - a) / (t1 - t0) if t1 != t0 else a
             try:
                 uv = c2d.value(float(xp))
-                k = max(abs(c) for c in face.curvatureAt(uv.x, uv.y))
+                k1, k2 = face.curvatureAt(uv.x, uv.y)
+                k = max(abs(k1), abs(k2))
             except Exception:
                 continue
             if k > 0:
                 radius[j] = 1.0 / k
+                ratio[j] = float(curvature_ratio(k1, k2))
         # conservative between samples: the smaller of the two neighbors
+        # (radius), the larger (ratio: the smaller fraction)
         lo = np.minimum(radius, np.r_[radius[1:], radius[-1]])
+        hi = np.maximum(ratio, np.r_[ratio[1:], ratio[-1]])
         if not np.isfinite(lo).all():
             # flat spots (or failed evaluations): use the tightest radius seen
-            return np.full(len(t), lo.min())
-        return np.interp(t, ts, lo)
+            return np.full(len(t), lo.min()), np.full(len(t), hi.max())
+        return np.interp(t, ts, lo), np.interp(t, ts, hi)
 
     def _mesh(self):
         n_edges = len(self.edges)

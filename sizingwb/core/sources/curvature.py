@@ -58,14 +58,21 @@ from ._geometry import as_surface, check_epsilon
 __all__ = ["CurvaturePlan", "CurvatureReport", "spanning_angle_size",
            "radius_from_normals", "grid_shape", "plan_curvature",
            "add_curvature_vertices", "curvature_target", "check_quadtree_grid",
-           "CURVATURE", "MIN_GRID", "MAX_GRID", "TARGET_FRACTION"]
+           "CURVATURE", "MIN_GRID", "MAX_GRID", "TARGET_FRACTION",
+           "CYLINDER_FRACTION", "anisotropic_fraction", "curvature_ratio"]
 
 CURVATURE = "curvature"
 #: Root grid points of the quadtree along u and along v (the paper: "a
 #: maximum value for N or M defined as 10"; two points make one cell).
 MIN_GRID, MAX_GRID = 2, 10
-#: Target size over the maximum size d_phi of eq. 8 (see the module text).
+#: Target size over the maximum size d_phi of eq. 8 where the surface bends
+#: equally in every direction (umbilic, |k2| = |k1|: spheres), and along a
+#: curve (see the module text).
 TARGET_FRACTION = 0.8
+#: Target size over d_phi where the surface bends in one direction only
+#: (|k2| = 0: cylinders, cones, the flanks of fillets); between the two the
+#: fraction is linear in |k2| / |k1| (:func:`anisotropic_fraction`).
+CYLINDER_FRACTION = 0.85
 _PAIRS = ((0, 1), (1, 2), (2, 3), (3, 0), (0, 2), (1, 3))
 
 
@@ -104,10 +111,37 @@ def spanning_angle_size(r_c, phi):
     return 2.0 * np.asarray(r_c, dtype=float) * math.sin(0.5 * _check_phi(phi))
 
 
-def curvature_target(r_c, phi):
+def anisotropic_fraction(ratio):
+    """Target size over d_phi (eq. 8) for the principal curvature ratio
+    ``ratio`` = |k2| / |k1| in [0, 1] (|k1| >= |k2|; NaN counts as 1):
+    TARGET_FRACTION at 1 (a sphere), CYLINDER_FRACTION at 0 (a cylinder),
+    linear between.  Why (the module text has the measurements): an element
+    edge in the world direction t spans |S t| L, S the shape operator, and
+    |S t|^2 = k1^2 cos^2 + k2^2 sin^2 of its angle to the k1 direction, so
+    only edges along k1 span the full phi of eqs. 8-9; on a sphere every
+    edge does."""
+    r = np.asarray(ratio, dtype=float)
+    r = np.clip(np.where(np.isfinite(r), r, 1.0), 0.0, 1.0)
+    return CYLINDER_FRACTION + (TARGET_FRACTION - CYLINDER_FRACTION) * r
+
+
+def curvature_ratio(k1, k2):
+    """|k2| / |k1| with |k1| >= |k2| (either order accepted); 1 where both
+    vanish or are not finite (the conservative end of
+    :func:`anisotropic_fraction`)."""
+    a, b = np.abs(np.asarray(k1, dtype=float)), np.abs(np.asarray(k2, dtype=float))
+    hi, lo = np.maximum(a, b), np.minimum(a, b)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = np.where(hi > 0, lo / np.where(hi > 0, hi, 1.0), 1.0)
+    return np.where(np.isfinite(r), r, 1.0)
+
+
+def curvature_target(r_c, phi, ratio=1.0):
     """Target element size (world) where curvature binds:
-    ``TARGET_FRACTION * d_phi`` (eq. 8, see the module text)."""
-    return TARGET_FRACTION * spanning_angle_size(r_c, phi)
+    ``anisotropic_fraction(ratio) * d_phi`` (eq. 8), ``ratio`` = |k2| / |k1|
+    of the surface there; the default 1 gives ``TARGET_FRACTION * d_phi``
+    (an umbilic point, and the rule for a curve's own curvature)."""
+    return anisotropic_fraction(ratio) * spanning_angle_size(r_c, phi)
 
 
 def radius_from_normals(h, dot):
@@ -162,7 +196,9 @@ class CurvaturePlan:
     centroid (n, 2) uv, d_phi (n,) world (inf on flat leaves), r_c (n,)
     world, angle (n,) spanned angle in radians, depth (n,) quadtree level,
     inside (n,) the trimming mask; grid the root grid points (N, M);
-    normal_calls the number of batched normal evaluations (one per level).
+    normal_calls the number of batched normal evaluations (one per level);
+    ratio (n,) |k2| / |k1| of the leaf (``_cell_ratio``), which sets its
+    target fraction (:func:`anisotropic_fraction`).
     """
     centroid: np.ndarray
     d_phi: np.ndarray
@@ -173,6 +209,7 @@ class CurvaturePlan:
     grid: tuple
     normal_calls: int
     phi: float
+    ratio: np.ndarray = None
 
 
 @dataclass
@@ -192,6 +229,34 @@ class CurvatureReport:
                 % (p.phi, p.grid[0], p.grid[1], len(p.depth),
                    int(p.depth.max()) if len(p.depth) else 0, self.proposed,
                    self.inserted, self.epsilon, p.normal_calls))
+
+
+def _cell_ratio(p, n):
+    """|k2| / |k1| of quadtree cells from their corner points ``p`` and unit
+    normals ``n`` (both (c, 4, 3), corners counter-clockwise from (u, v)).
+
+    Differences over the cell give X_u, X_v, N_u, N_v; the first and second
+    fundamental forms I = [X_a . X_b], II = -[X_a . N_b] (symmetrized) give
+    the shape operator I^-1 II, whose eigenvalues are the principal
+    curvatures.  Exact on spheres (N = X / r) and cylinders; 1 (the
+    conservative end) where I is singular (a pole) or nothing bends."""
+    xu = 0.5 * ((p[:, 1] - p[:, 0]) + (p[:, 2] - p[:, 3]))
+    xv = 0.5 * ((p[:, 3] - p[:, 0]) + (p[:, 2] - p[:, 1]))
+    nu = 0.5 * ((n[:, 1] - n[:, 0]) + (n[:, 2] - n[:, 3]))
+    nv = 0.5 * ((n[:, 3] - n[:, 0]) + (n[:, 2] - n[:, 1]))
+
+    def dot(a, b):
+        return np.einsum("ij,ij->i", a, b)
+    e, f, g = dot(xu, xu), dot(xu, xv), dot(xv, xv)
+    l, m, nn = -dot(xu, nu), -0.5 * (dot(xu, nv) + dot(xv, nu)), -dot(xv, nv)
+    det_i = e * g - f * f
+    ok = det_i > 1e-12 * np.maximum(e * g, 1e-300)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        k_gauss = (l * nn - m * m) / det_i
+        k_mean = 0.5 * (e * nn - 2.0 * f * m + g * l) / det_i
+        disc = np.sqrt(np.maximum(k_mean * k_mean - k_gauss, 0.0))
+    ratio = curvature_ratio(k_mean + disc, k_mean - disc)
+    return np.where(ok, ratio, 1.0)
 
 
 class _Corners:
@@ -277,18 +342,19 @@ def plan_curvature(surface, bounds, phi, inside=None, min_size=0.0, max_depth=6,
             split[:] = False
         stay = ~split
         leaves.append((cu[stay], cv[stay], np.full(stay.sum(), depth), r_c[stay],
-                       np.arccos(min_dot[stay]), h))
+                       np.arccos(min_dot[stay]), h, _cell_ratio(p[stay], n[stay])))
         hh = h // 2
         su, sv = cu[split], cv[split]
         cu = np.concatenate([su, su + hh, su, su + hh])
         cv = np.concatenate([sv, sv, sv + hh, sv + hh])
 
-    cen, dep, rad, ang = [], [], [], []
-    for lu, lv, d, r, a, h in leaves:
+    cen, dep, rad, ang, rat = [], [], [], [], []
+    for lu, lv, d, r, a, h, q in leaves:
         cen.append(np.column_stack([lu + 0.5 * h, lv + 0.5 * h]) * step + [umin, vmin])
         dep.append(d)
         rad.append(r)
         ang.append(a)
+        rat.append(q)
     centroid = np.concatenate(cen)
     r_c = np.concatenate(rad)
     d_phi = 2.0 * r_c * math.sin(0.5 * phi_rad)
@@ -301,7 +367,7 @@ def plan_curvature(surface, bounds, phi, inside=None, min_size=0.0, max_depth=6,
     return CurvaturePlan(centroid=centroid, d_phi=d_phi, r_c=r_c,
                          angle=np.concatenate(ang), depth=np.concatenate(dep),
                          inside=mask, grid=(nu, nv), normal_calls=corners.calls,
-                         phi=float(phi))
+                         phi=float(phi), ratio=np.concatenate(rat))
 
 
 def add_curvature_vertices(background, surface, phi, bounds=None, inside=None,
@@ -326,7 +392,7 @@ def add_curvature_vertices(background, surface, phi, bounds=None, inside=None,
     idx = np.nonzero(plan.inside)[0]
     uv = plan.centroid[idx]
     before = background.sizes_at(uv) if len(idx) else np.zeros(0)
-    target = TARGET_FRACTION * plan.d_phi[idx]
+    target = anisotropic_fraction(plan.ratio[idx]) * plan.d_phi[idx]
     # r_c -> 0 at a cone's apex: the spanning angle alone would ask for
     # sizes down to round-off (and interpolated sizes of either sign)
     size = np.maximum(np.minimum(target, before), min_size)
