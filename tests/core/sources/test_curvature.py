@@ -2,7 +2,9 @@
 
 The oracle is the surface's true smallest radius of curvature, known in
 closed form for each test surface, and eq. 8: d = 2 r sin(phi / 2), the
-maximum size, of which the sizing function targets TARGET_FRACTION.
+maximum size, of which the sizing function targets a fraction set by the
+principal curvature ratio (TARGET_FRACTION on spheres, CYLINDER_FRACTION
+on cylinders).
 """
 
 import math
@@ -13,7 +15,9 @@ import pytest
 from sizingwb.core.background import BackgroundMesh
 from sizingwb.core.sources import (Surface, add_curvature_vertices, plan_curvature,
                                    radius_from_normals, spanning_angle_size)
-from sizingwb.core.sources.curvature import TARGET_FRACTION, curvature_target, grid_shape
+from sizingwb.core.sources.curvature import (CYLINDER_FRACTION, TARGET_FRACTION,
+                                             anisotropic_fraction, curvature_ratio,
+                                             curvature_target, grid_shape)
 
 import sources_surfaces as ss
 
@@ -35,26 +39,65 @@ def interior_probes(bounds, margin=0.25, n=3000, seed=3):
     return np.column_stack([rng.uniform(u0 + du, u1 - du, n), rng.uniform(v0 + dv, v1 - dv, n)])
 
 
-@pytest.mark.parametrize("name, surface, bounds, phi, radius", [
-    ("sphere r=2", ss.sphere(2.0), (0.0, 2.5, -1.0, 1.0), 10.0, 2.0),
-    ("cylinder r=1.5", ss.cylinder(1.5), (0.0, 3.0, 0.0, 4.0), 10.0, 1.5),
+def _torus_ratio(big_r, r):
+    """|k2| / |k1| on the torus (R, r) at tube angle v (closed form): the
+    tube's 1 / r and the parallel's cos v / (R + r cos v) (Meusnier)."""
+    def ratio(uv):
+        v = uv[:, 1]
+        a, b = np.full(len(v), 1.0 / r), np.abs(np.cos(v) / (big_r + r * np.cos(v)))
+        return np.minimum(a, b) / np.maximum(a, b)
+    return ratio
+
+
+@pytest.mark.parametrize("name, surface, bounds, phi, radius, ratio", [
+    ("sphere r=2", ss.sphere(2.0), (0.0, 2.5, -1.0, 1.0), 10.0, 2.0, lambda uv: 1.0),
+    ("cylinder r=1.5", ss.cylinder(1.5), (0.0, 3.0, 0.0, 4.0), 10.0, 1.5, lambda uv: 0.0),
     # torus R=3, r=1: the tube radius is the smaller principal radius everywhere
-    ("torus 3,1", ss.torus(3.0, 1.0), (0.0, 2.0, 0.0, 2 * math.pi), 15.0, 1.0),
+    ("torus 3,1", ss.torus(3.0, 1.0), (0.0, 2.0, 0.0, 2 * math.pi), 15.0, 1.0,
+     _torus_ratio(3.0, 1.0)),
     ("torus 3,1 inner half", ss.torus(3.0, 1.0), (0.0, 2.0, 0.5 * math.pi, 1.5 * math.pi),
-     20.0, 1.0),
+     20.0, 1.0, _torus_ratio(3.0, 1.0)),
 ])
-def test_size_follows_the_spanning_angle(name, surface, bounds, phi, radius):
-    target = TARGET_FRACTION * 2.0 * radius * math.sin(math.radians(phi) / 2.0)
-    assert curvature_target(radius, phi) == pytest.approx(target)
-    bg = background_with_boundary(bounds, 4.0 * target)
+def test_size_follows_the_spanning_angle(name, surface, bounds, phi, radius, ratio):
+    """Interior sizes = anisotropic_fraction(|k2| / |k1|) x d_phi (eq. 8),
+    both from closed forms: TARGET_FRACTION on the sphere, CYLINDER_FRACTION
+    on the cylinder, between on the torus."""
+    d_phi = 2.0 * radius * math.sin(math.radians(phi) / 2.0)
+    assert curvature_target(radius, phi) == pytest.approx(TARGET_FRACTION * d_phi)
+    assert curvature_target(radius, phi, 0.0) == pytest.approx(CYLINDER_FRACTION * d_phi)
+    bg = background_with_boundary(bounds, 4.0 * d_phi)
     rep = add_curvature_vertices(bg, surface, phi)
-    s = bg.sizes_at(interior_probes(bounds))
+    q = interior_probes(bounds)
+    frac = TARGET_FRACTION + (CYLINDER_FRACTION - TARGET_FRACTION) * (1.0 - np.asarray(
+        ratio(q), dtype=float))
+    target = frac * d_phi
+    s = bg.sizes_at(q)
     rel = s / target - 1.0
-    print("%s: %s; target %.4f, error %.2e..%.2e" % (name, rep.summary(), target,
-                                                      rel.min(), rel.max()))
+    print("%s: %s; target %.4f..%.4f, error %.2e..%.2e" % (
+        name, rep.summary(), np.min(target), np.max(target), rel.min(), rel.max()))
     assert np.all(np.abs(rel) <= 0.03)
     assert rep.inserted > 0
-    assert np.all(bg.sizes[bg.sources == "curvature"] <= 4.0 * target)
+    assert np.all(bg.sizes[bg.sources == "curvature"] <= 4.0 * d_phi)
+
+
+def test_leaf_ratio_is_the_principal_curvature_ratio():
+    """The quadtree's discrete shape operator gives |k2| / |k1| = 1 on a
+    sphere, 0 on a cylinder and the closed form on a torus."""
+    for surface, bounds, want in (
+            (ss.sphere(2.0), (0.0, 2.5, -1.0, 1.0), lambda uv: np.ones(len(uv))),
+            (ss.cylinder(1.5), (0.0, 3.0, 0.0, 4.0), lambda uv: np.zeros(len(uv))),
+            (ss.torus(3.0, 1.0), (0.0, 2.0, 0.0, 2 * math.pi), _torus_ratio(3.0, 1.0))):
+        p = plan_curvature(surface, bounds, 15.0)
+        assert np.abs(p.ratio - want(p.centroid)).max() <= 0.03
+
+
+def test_fraction_rule():
+    assert anisotropic_fraction(1.0) == pytest.approx(TARGET_FRACTION)
+    assert anisotropic_fraction(0.0) == pytest.approx(CYLINDER_FRACTION)
+    assert anisotropic_fraction(np.nan) == pytest.approx(TARGET_FRACTION)
+    assert TARGET_FRACTION < anisotropic_fraction(0.5) < CYLINDER_FRACTION
+    assert curvature_ratio(-2.0, 1.0) == pytest.approx(0.5)
+    assert curvature_ratio(0.0, 0.0) == 1.0
 
 
 def test_fat_torus_inner_equator_uses_the_parallel_radius():
@@ -68,7 +111,7 @@ def test_fat_torus_inner_equator_uses_the_parallel_radius():
     q = interior_probes(bounds, margin=0.25)
     v = q[:, 1]
     rho = np.minimum(r, np.abs(big_r + r * np.cos(v)) / np.abs(np.cos(v)))
-    target = curvature_target(rho, phi)
+    target = curvature_target(rho, phi, _torus_ratio(big_r, r)(q))
     rel = bg.sizes_at(q) / target - 1.0
     print("fat torus: error %.3f..%.3f" % (rel.min(), rel.max()))
     # leaves take the tighter of their corner rows, so sizes err small
