@@ -9,10 +9,12 @@ the curve:
 
 * the global size d_global;
 * curvature under the maximum spanning angle phi: the target
-  TARGET_FRACTION x d_phi, d_phi = 2 r sin(phi / 2) (eq. 8, the maximum
-  size; see ``core/sources/curvature.py``), r = 1 / curvature of the edge, and
-  r = the smallest principal radius of every face the edge bounds (its nodes
-  are those faces' boundary);
+  f x d_phi, d_phi = 2 r sin(phi / 2) (eq. 8, the maximum size; f from
+  ``anisotropic_fraction``, see ``core/sources/curvature.py``) with
+  r = 1 / curvature of the edge (f = CYLINDER_FRACTION: a curve bends along
+  itself only), and r = the smallest principal radius of every face the
+  edge bounds, f from that face's |k2| / |k1| there (its nodes are those
+  faces' boundary, sized by the faces' interior rule);
 * on boundary-layer edges the first-layer size alpha;
 * clipped below by min_size;
 * graded: the size may grow at most by about `growth_ratio` (within EPS_LENGTH) from one segment to the
@@ -254,7 +256,10 @@ class EdgeMesh:
                 except Exception:
                     kappa = 0.0
                 if kappa > 0:
-                    h[j] = min(h[j], float(curvature_target(1.0 / kappa, phi)))
+                    # a curve bends along itself only: the fraction of a
+                    # cylinder's k1 direction (ratio 0); its segments run
+                    # at most EPS_LENGTH long, well within d_phi
+                    h[j] = min(h[j], float(curvature_target(1.0 / kappa, phi, 0.0)))
         if phi is not None:
             for f in self._edge_faces.get(self._edges.find(e), ()):
                 radius, ratio = self._surface_radius(f, e, t)

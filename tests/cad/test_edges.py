@@ -14,7 +14,7 @@ Part = pytest.importorskip("Part", reason="FreeCAD's Part module is not importab
 
 from sizingwb.cad.edges import EPS_LENGTH, EdgeMesh, face_boundary  # noqa: E402
 from sizingwb.cad.face import FaceDomain  # noqa: E402
-from sizingwb.core.sources.curvature import TARGET_FRACTION  # noqa: E402
+from sizingwb.core.sources.curvature import CYLINDER_FRACTION  # noqa: E402
 
 
 def boundaries(shape, em):
@@ -137,9 +137,10 @@ def test_spanning_angle_on_circles(sample_shapes):
         r = em.points[i] - c
         r /= np.linalg.norm(r, axis=1)[:, None]
         ang = np.degrees(np.arccos(np.clip((r[:-1] * r[1:]).sum(1), -1, 1)))
-        # the target chord is TARGET_FRACTION x d_phi, d_phi = 2 r sin(phi/2)
-        # (eq. 8) being the chord of a phi arc, i.e. the maximum
-        want = 2 * math.degrees(math.asin(TARGET_FRACTION * math.sin(math.radians(phi) / 2)))
+        # the target chord is CYLINDER_FRACTION x d_phi, d_phi = 2 r sin(phi/2)
+        # (eq. 8) being the chord of a phi arc, i.e. the maximum: both the
+        # circle and the cylinder's k1 direction bend along the edge only
+        want = 2 * math.degrees(math.asin(CYLINDER_FRACTION * math.sin(math.radians(phi) / 2)))
         # chord angle grows with chord length: (1 + EPS_LENGTH) bounds it
         assert ang.max() <= want * (1 + EPS_LENGTH) * (1 + 1e-6)
         assert ang.min() >= 0.8 * want  # not needlessly fine either

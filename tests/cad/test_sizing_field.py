@@ -17,24 +17,40 @@ import FreeCAD  # noqa: E402
 
 import sizingwb  # noqa: E402
 from sizingwb.cad import shapes  # noqa: E402
-from sizingwb.core.sources.curvature import TARGET_FRACTION  # noqa: E402
+from sizingwb.core.sources.curvature import CYLINDER_FRACTION, TARGET_FRACTION  # noqa: E402
 
 V = FreeCAD.Vector
 
 
 def d_phi(r, phi):
-    """Target size where curvature binds: TARGET_FRACTION x eq. 8."""
+    """Target size where curvature binds on a sphere: TARGET_FRACTION x eq. 8
+    (the smallest of the anisotropic fractions)."""
     return TARGET_FRACTION * 2.0 * r * math.sin(math.radians(phi) / 2.0)
 
 
-def interior_sizes(fs, n, far, rng):
-    """Sizes at uv points whose world distance to every boundary node > far."""
+def interior_sizes(fs, n, far, rng, with_uv=False):
+    """Sizes at uv points whose world distance to every boundary node > far
+    (and those points' uv when ``with_uv``)."""
     uv = fs.domain.sample_interior(n, rng)
     xyz = fs.domain.xyz(uv)
     b = fs.boundary.xyz
     dist = np.min(np.linalg.norm(xyz[:, None, :] - b[None, :, :], axis=2), axis=1)
     keep = dist > far
+    if with_uv:
+        return fs.sizes_at(uv[keep]), keep.sum(), uv[keep]
     return fs.sizes_at(uv[keep]), keep.sum()
+
+
+def occ_fraction(surface, uv):
+    """The target fraction of d_phi at uv from OCC's principal curvatures
+    (an oracle independent of the quadtree's estimate): TARGET_FRACTION
+    + (CYLINDER_FRACTION - TARGET_FRACTION) (1 - |k2| / |k1|)."""
+    out = np.empty(len(uv))
+    for i, (u, v) in enumerate(uv):
+        a, b = abs(surface.curvature(u, v, "Max")), abs(surface.curvature(u, v, "Min"))
+        ratio = min(a, b) / max(a, b) if max(a, b) > 0 else 1.0
+        out[i] = TARGET_FRACTION + (CYLINDER_FRACTION - TARGET_FRACTION) * (1.0 - ratio)
+    return out
 
 
 @pytest.mark.parametrize("name, shape, radius, phi", [
@@ -45,17 +61,24 @@ def interior_sizes(fs, n, far, rng):
 ])
 def test_curved_faces_follow_spanning_angle(name, shape, radius, phi):
     field = sizingwb.SizingField(shape(), global_size=5.0, max_spanning_angle=phi).build()
-    want = d_phi(radius, phi)
+    eq8 = 2.0 * radius * math.sin(math.radians(phi) / 2.0)
     rng = np.random.default_rng(1)
     checked = 0
     for fs in field:
         if type(fs.face.Surface).__name__ == "Plane":
             continue
-        d, n = interior_sizes(fs, 2000, far=2 * want, rng=rng)
+        d, n, uv = interior_sizes(fs, 2000, far=2 * d_phi(radius, phi), rng=rng, with_uv=True)
         assert n > 100
+        want = occ_fraction(fs.face.Surface, uv) * eq8
         err = np.abs(d / want - 1.0)
-        print("%s: %d probes, max rel err %.4f" % (name, n, err.max()))
-        assert err.max() < 0.03
+        print("%s: %d probes, max rel err %.4f, size / want %.4f..%.4f" % (
+            name, n, err.max(), (d / want).min(), (d / want).max()))
+        # where the target varies (the torus: 0.8 to 0.85 d_phi with
+        # |k2| / |k1|) the epsilon filter (0.05) keeps a smaller size that
+        # spread from a neighbor leaf when the leaf's own is within epsilon
+        # of it: sizes err small by up to epsilon, never large
+        ratio = d / want
+        assert ratio.max() < 1.03 and ratio.min() > 1.0 - field.epsilon - 0.01
         checked += 1
     assert checked >= 1
 
