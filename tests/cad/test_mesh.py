@@ -330,6 +330,49 @@ def test_sphere_chordal_deviation_under_spanning_angle_bound(r, phi):
     assert rep["chordal"]["max"] == pytest.approx(deviation.max(), rel=1e-3)
 
 
+def _realized_spanning_angles(points, triangles, normal):
+    """(m,) degrees: per triangle the largest angle between the exact surface
+    normals ``normal(points) -> (n, 3)`` at two of its nodes (the quantity
+    eqs. 8-9 bound by phi)."""
+    n = normal(points)
+    n = n / np.linalg.norm(n, axis=1)[:, None]
+    t = n[triangles]
+    worst = np.zeros(len(triangles))
+    for a, b in ((0, 1), (1, 2), (2, 0)):
+        c = np.clip(np.einsum("ij,ij->i", t[:, a], t[:, b]), -1.0, 1.0)
+        worst = np.maximum(worst, np.degrees(np.arccos(c)))
+    return worst
+
+
+def _torus_normal(big_r):
+    def normal(p):
+        xy = p[:, :2] / np.linalg.norm(p[:, :2], axis=1)[:, None]
+        return p - big_r * np.column_stack([xy, np.zeros(len(p))])
+    return normal
+
+
+@pytest.mark.parametrize("name, shape, normal, p99_max, p50_min", [
+    # |k2| / |k1| from 0 to 0.43: the anisotropic fraction (0.8 to 0.85 of
+    # d_phi) lifts the median above 0.75 phi (0.746 at 0.8 everywhere)
+    ("torus", lambda: Part.makeTorus(10.0, 3.0), _torus_normal(10.0), 1.0, 0.75),
+    # umbilic: every edge spans |S t| L = L / r, so the triangulator's longest
+    # edges (1.33 x the size at p99) show; 0.8 d_phi keeps p99 at 1.09 phi
+    ("sphere", lambda: Part.makeSphere(10.0), lambda p: p, 1.12, 0.8),
+])
+def test_realized_spanning_angle(name, shape, normal, p99_max, p50_min):
+    """Realized spanning angle per triangle against phi, from the exact
+    normals (independent of the sizing's own curvature estimate)."""
+    phi = 20.0
+    result = sizingwb.mesh(sizingwb.SizingField(shape(), global_size=10.0, min_size=0.1,
+                                                max_spanning_angle=phi))
+    ang = _realized_spanning_angles(result.points, result.triangles, normal)
+    p50, p99 = np.percentile(ang, [50, 99])
+    print("%s: %d triangles, spanning angle p50 %.2f p99 %.2f max %.2f (phi %g)"
+          % (name, len(ang), p50, p99, ang.max(), phi))
+    assert p99 <= p99_max * phi
+    assert p50 >= p50_min * phi
+
+
 def test_absurd_size_is_refused_with_the_count():
     """A size absurd for the part is refused before any work, with the
     triangle count it would give (the box's 60 000 mm2 over the equilateral
