@@ -17,7 +17,8 @@ angle *exceeds* phi (the paper's text says "less than"; splitting flat cells
 and keeping curved ones whole would be backwards), limited by ``min_size``
 (a cell is not split when its longest side is shorter than 2 min_size, world)
 and ``max_depth``.  Every leaf proposes a vertex at its uv centroid with size
-``min(TARGET_FRACTION * d_phi, d_before)``, d_before being the background mesh's size there
+``min(f * d_phi, d_before)`` (f from the leaf's principal curvature ratio,
+see below), d_before being the background mesh's size there
 before any curvature vertex was added (one batched ``sizes_at`` call), and
 the vertex goes in only if it changes the size by more than epsilon
 (``BackgroundMesh.insert_if_changes``).
@@ -32,12 +33,45 @@ inserted.
 
 d_phi is the paper's *maximum* element size; the sizing function is the
 *target* (median) edge length, and a mesh sized to a target has edges and
-circumradii up to about 1.35 times it. So a leaf proposes
-``TARGET_FRACTION * d_phi`` (0.8): then the elements' edges stay near or
-below d_phi and the chordal deviation of a triangle's centroid stays within
-1.5 times the sagitta of a d_phi chord, r (1 - cos(phi / 2)) (with 1.0 the
-worst triangles on a sphere reach 1.4 times that; 0.85 still fails at some
-radii; measured in tests/cad/test_mesh.py).
+circumradii up to about 1.35 times it (the longest edge of a triangle is
+1.03 times the size at the median, 1.33 at the 99th percentile, measured on
+a sphere).  So a leaf proposes ``f * d_phi`` with f below 1, chosen by the
+leaf's principal curvature ratio |k2| / |k1| (``anisotropic_fraction``):
+
+* TARGET_FRACTION (0.8) at |k2| = |k1| (a sphere, an umbilic point): every
+  edge direction spans the full |S t| L = L / r, so the realized spanning
+  angle (the largest angle between the normals at two nodes of a triangle)
+  is the longest edge's, and 0.8 gives median 0.84 phi, p99 1.09 phi on a
+  sphere (Gmsh at the same settings: 0.90 and 1.47).  p99 <= phi would need
+  f = 0.73 and then the median falls to 0.77 phi: with this triangulator's
+  edge spread (p99 / median of the longest edge over the size, 1.29) no
+  isotropic size reaches both p99 <= phi and median >= 0.8 phi there.  The
+  chordal deviation of a triangle's centroid stays within 1.5 times the
+  sagitta of a d_phi chord, r (1 - cos(phi / 2)) (measured in
+  tests/cad/test_mesh.py; with 1.0 the worst triangles reach 1.4 times
+  that);
+* CYLINDER_FRACTION (0.85) at k2 = 0 (a cylinder, a cone, a fillet):
+  an edge at the angle a to the k1 direction spans
+  L sqrt(k1^2 cos^2 a + k2^2 sin^2 a), and of a triangle's three edges 60
+  degrees apart usually none lies along k1, so the realized angle is 0.90
+  (median) of the longest edge's and the long edges rarely lie along k1.
+  On the torus R 10, r 3 (|k2| / |k1| 0 to 0.43) 0.8 everywhere gave median
+  0.75 phi with p99 0.93 phi; 0.87 at k2 = 0 reached p99 0.99 phi and the
+  Figure 9 bump's p99 1.07, so 0.85 (torus: median 0.76-0.77, p99 0.96-0.97,
+  4 % to 8 % fewer triangles; bench/spanning_angle.py);
+* linear between (saddles count by |k2|).
+
+What makes the median realized angle low, measured per triangle on the
+cases of bench/spanning_angle.py (sizes at centroids against 0.8 x the
+eq. 8 size from OCC's curvature there, and against the realized edges):
+the fraction itself (linear), the edge directions off k1 (0.85-0.91 at the
+median on the torus and the models), and on the models the sizes that
+spread from smaller ones nearby (size over target 0.75-0.91 at the median,
+lowest within one target of a boundary: the edges' grading, see
+``cad/edges.py``).  The epsilon filter is not among them: epsilon 0, 0.05
+and 0.2 changed the median by under 1 % (trj7, torus); its sizes err
+small by up to epsilon where the target varies.  The leaves' eq. 9 radii
+agree with OCC's at their centroids within 1 % (median).
 
 Sizes are world lengths: eq. 10 rescales d_phi into uv for a mesher working
 in isotropic parametric space.  Our background mesh stores world sizes and
@@ -66,8 +100,8 @@ CURVATURE = "curvature"
 #: maximum value for N or M defined as 10"; two points make one cell).
 MIN_GRID, MAX_GRID = 2, 10
 #: Target size over the maximum size d_phi of eq. 8 where the surface bends
-#: equally in every direction (umbilic, |k2| = |k1|: spheres), and along a
-#: curve (see the module text).
+#: equally in every direction (umbilic, |k2| = |k1|: spheres; see the
+#: module text).
 TARGET_FRACTION = 0.8
 #: Target size over d_phi where the surface bends in one direction only
 #: (|k2| = 0: cylinders, cones, the flanks of fillets); between the two the
@@ -140,7 +174,8 @@ def curvature_target(r_c, phi, ratio=1.0):
     """Target element size (world) where curvature binds:
     ``anisotropic_fraction(ratio) * d_phi`` (eq. 8), ``ratio`` = |k2| / |k1|
     of the surface there; the default 1 gives ``TARGET_FRACTION * d_phi``
-    (an umbilic point, and the rule for a curve's own curvature)."""
+    (an umbilic point, the conservative end); a curve's own curvature
+    uses ratio 0 (it bends along itself only, ``cad/edges.py``)."""
     return anisotropic_fraction(ratio) * spanning_angle_size(r_c, phi)
 
 
@@ -376,8 +411,8 @@ def add_curvature_vertices(background, surface, phi, bounds=None, inside=None,
     """Insert curvature sizing vertices (source ``"curvature"``) into ``background``.
 
     ``bounds`` defaults to the background mesh's uv bounds.  Each leaf inside
-    the trimming proposes ``min(TARGET_FRACTION * d_phi, size before)``
-    (world); proposals go
+    the trimming proposes ``min(anisotropic_fraction(ratio) * d_phi, size
+    before)`` (world, ratio = |k2| / |k1| of the leaf); proposals go
     through ``background.insert_if_changes(..., epsilon)`` in increasing
     size.  The background mesh must already hold the boundary vertices.
     No proposal is below ``min_size`` (world): where the curvature radius
