@@ -21,13 +21,13 @@ the curve:
   next, along edges and across vertices (small sizes spread from where they
   are set).  The paper has no such limit (sizes between sources come from
   the background mesh's interpolation); it is ours, so that the boundary
-  triangles the triangulator grows from neighboring segments stay well
-  shaped.  The default 1.5 (was 1.25): grading only ever lowers sizes, and
-  at 1.25 a small size spread along whole edge chains (trj7: 1183 edge
-  segments against 985 with no grading; 1077 at 1.5).  At 1.5 the sample
-  part has 10 % fewer triangles (9446 -> 8498) with min angle 26.1 -> 26.0
-  degrees, mean gamma 0.971 -> 0.969 and a max chordal deviation still
-  below Gmsh's (bench/models.py --quick); 2.0 cost 2.5 degrees of min angle.
+  triangles grown from neighboring segments stay well shaped.  It does
+  cost triangles (trj7: 1183 edge segments against 985 with no grading,
+  1077 at 1.5; at 1.5 the sample part had 10 % fewer triangles at the same
+  quality), but it also covers what the curvature samples miss: at 1.5 the
+  max chordal deviation of trj7 rose from 0.095 to 0.213 and of hammer
+  from 21.8 to 29.4, above Gmsh's 0.196 and 27.3 (bench/spanning_angle.py),
+  so the default stays 1.25.
 
 The number of segments is the nearest whole number to a = integral ds / h(s),
 but at least ceil(a / (1 + EPS_LENGTH)), and nodes sit at equal increments of
@@ -149,7 +149,7 @@ class EdgeMesh:
     """
 
     def __init__(self, shape_or_faces, global_size, min_size=None,
-                 max_spanning_angle=None, layer_edges=None, growth_ratio=1.5):
+                 max_spanning_angle=None, layer_edges=None, growth_ratio=1.25):
         self.global_size = _positive(global_size, "global_size")
         self.min_size = None if min_size is None else _positive(min_size, "min_size")
         if self.min_size is not None and self.min_size > self.global_size:
