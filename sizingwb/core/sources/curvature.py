@@ -267,14 +267,16 @@ class CurvatureReport:
 
 
 def _cell_ratio(p, n):
-    """|k2| / |k1| of quadtree cells from their corner points ``p`` and unit
-    normals ``n`` (both (c, 4, 3), corners counter-clockwise from (u, v)).
+    """(|k2| / |k1|, |k1|) of quadtree cells from their corner points ``p``
+    and unit normals ``n`` (both (c, 4, 3), corners counter-clockwise from
+    (u, v)).
 
     Differences over the cell give X_u, X_v, N_u, N_v; the first and second
     fundamental forms I = [X_a . X_b], II = -[X_a . N_b] (symmetrized) give
     the shape operator I^-1 II, whose eigenvalues are the principal
-    curvatures.  Exact on spheres (N = X / r) and cylinders; 1 (the
-    conservative end) where I is singular (a pole) or nothing bends."""
+    curvatures.  Exact on spheres (N = X / r) and cylinders; ratio 1 (the
+    conservative end) and |k1| 0 (no say) where I is singular (a pole);
+    ratio 1 where nothing bends."""
     xu = 0.5 * ((p[:, 1] - p[:, 0]) + (p[:, 2] - p[:, 3]))
     xv = 0.5 * ((p[:, 3] - p[:, 0]) + (p[:, 2] - p[:, 1]))
     nu = 0.5 * ((n[:, 1] - n[:, 0]) + (n[:, 2] - n[:, 3]))
@@ -291,7 +293,8 @@ def _cell_ratio(p, n):
         k_mean = 0.5 * (e * nn - 2.0 * f * m + g * l) / det_i
         disc = np.sqrt(np.maximum(k_mean * k_mean - k_gauss, 0.0))
     ratio = curvature_ratio(k_mean + disc, k_mean - disc)
-    return np.where(ok, ratio, 1.0)
+    k1 = np.abs(k_mean) + disc
+    return np.where(ok, ratio, 1.0), np.where(ok & np.isfinite(k1), k1, 0.0)
 
 
 class _Corners:
@@ -376,8 +379,15 @@ def plan_curvature(surface, bounds, phi, inside=None, min_size=0.0, max_depth=6,
         if depth == max_depth:
             split[:] = False
         stay = ~split
-        leaves.append((cu[stay], cv[stay], np.full(stay.sum(), depth), r_c[stay],
-                       np.arccos(min_dot[stay]), h, _cell_ratio(p[stay], n[stay])))
+        ratio, k1 = _cell_ratio(p[stay], n[stay])
+        # eq. 9 on the six corner pairs sees |S t| along their directions
+        # only, up to cos 22.5 deg = 0.92 of k1 when k1 runs between them
+        # (splinecage's leaves: radii 15 % above OCC's at the 90th
+        # percentile); the shape operator's |k1| sees every direction
+        with np.errstate(divide="ignore"):
+            r_k1 = np.where(k1 > 0, 1.0 / np.where(k1 > 0, k1, 1.0), np.inf)
+        leaves.append((cu[stay], cv[stay], np.full(stay.sum(), depth),
+                       np.minimum(r_c[stay], r_k1), np.arccos(min_dot[stay]), h, ratio))
         hh = h // 2
         su, sv = cu[split], cv[split]
         cu = np.concatenate([su, su + hh, su, su + hh])
