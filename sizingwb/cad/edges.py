@@ -9,15 +9,25 @@ the curve:
 
 * the global size d_global;
 * curvature under the maximum spanning angle phi: the target
-  TARGET_FRACTION x d_phi, d_phi = 2 r sin(phi / 2) (eq. 8, the maximum
-  size; see ``core/sources/curvature.py``), r = 1 / curvature of the edge, and
-  r = the smallest principal radius of every face the edge bounds (its nodes
-  are those faces' boundary);
+  f x d_phi, d_phi = 2 r sin(phi / 2) (eq. 8, the maximum size; f from
+  ``anisotropic_fraction``, see ``core/sources/curvature.py``) with
+  r = 1 / curvature of the edge (f = CYLINDER_FRACTION: a curve bends along
+  itself only), and r = the smallest principal radius of every face the
+  edge bounds, f from that face's |k2| / |k1| there (its nodes are those
+  faces' boundary, sized by the faces' interior rule);
 * on boundary-layer edges the first-layer size alpha;
 * clipped below by min_size;
 * graded: the size may grow at most by about `growth_ratio` (within EPS_LENGTH) from one segment to the
   next, along edges and across vertices (small sizes spread from where they
-  are set).
+  are set).  The paper has no such limit (sizes between sources come from
+  the background mesh's interpolation); it is ours, so that the boundary
+  triangles grown from neighboring segments stay well shaped.  It does
+  cost triangles (trj7: 1183 edge segments against 985 with no grading,
+  1077 at 1.5; at 1.5 the sample part had 10 % fewer triangles at the same
+  quality), but it also covers what the curvature samples miss: at 1.5 the
+  max chordal deviation of trj7 rose from 0.095 to 0.213 and of hammer
+  from 21.8 to 29.4, above Gmsh's 0.196 and 27.3 (bench/spanning_angle.py),
+  so the default stays 1.25.
 
 The number of segments is the nearest whole number to a = integral ds / h(s),
 but at least ceil(a / (1 + EPS_LENGTH)), and nodes sit at equal increments of
@@ -40,7 +50,7 @@ import math
 
 import numpy as np
 
-from ..core.sources.curvature import curvature_target
+from ..core.sources.curvature import curvature_ratio, curvature_target
 
 #: Segments may exceed the local size by this fraction (see module docstring).
 EPS_LENGTH = 0.05
@@ -254,10 +264,14 @@ class EdgeMesh:
                 except Exception:
                     kappa = 0.0
                 if kappa > 0:
-                    h[j] = min(h[j], float(curvature_target(1.0 / kappa, phi)))
+                    # a curve bends along itself only: the fraction of a
+                    # cylinder's k1 direction (ratio 0); its segments run
+                    # at most EPS_LENGTH long, well within d_phi
+                    h[j] = min(h[j], float(curvature_target(1.0 / kappa, phi, 0.0)))
         if phi is not None:
             for f in self._edge_faces.get(self._edges.find(e), ()):
-                h = np.minimum(h, curvature_target(self._surface_radius(f, e, t), phi))
+                radius, ratio = self._surface_radius(f, e, t)
+                h = np.minimum(h, curvature_target(radius, phi, ratio))
         return t, s, h, curve_type
 
     @staticmethod
@@ -266,31 +280,41 @@ class EdgeMesh:
         (world), at the edge parameters ``t``: the edge's nodes are also the
         boundary of that surface, so they must honor its curvature (a torus
         seam circle of radius R + r would otherwise get sizes of the curve's
-        own radius, several times the surface's tube radius r)."""
+        own radius, several times the surface's tube radius r).
+
+        Returns (radius, ratio), both (len(t),): ratio = |k2| / |k1| there
+        (``curvature_ratio``), for the face's target fraction
+        (``anisotropic_fraction``, the same rule as the face interior's
+        quadtree leaves, so the boundary does not undercut the interior)."""
         if type(face.Surface).__name__ == "Plane":
-            return np.full(len(t), np.inf)
+            return np.full(len(t), np.inf), np.ones(len(t))
         try:
             c2d, a, b = face.curveOnSurface(edge)
         except Exception:
-            return np.full(len(t), np.inf)
+            return np.full(len(t), np.inf), np.ones(len(t))
         t0, t1 = float(t[0]), float(t[-1])
         ts = np.linspace(t0, t1, min(samples, len(t)))
         radius = np.full(len(ts), np.inf)
+        ratio = np.ones(len(ts))
         for j, x in enumerate(ts):
             xp = a + (x - t0) * (b - a) / (t1 - t0) if t1 != t0 else a
             try:
                 uv = c2d.value(float(xp))
-                k = max(abs(c) for c in face.curvatureAt(uv.x, uv.y))
+                k1, k2 = face.curvatureAt(uv.x, uv.y)
+                k = max(abs(k1), abs(k2))
             except Exception:
                 continue
             if k > 0:
                 radius[j] = 1.0 / k
+                ratio[j] = float(curvature_ratio(k1, k2))
         # conservative between samples: the smaller of the two neighbors
+        # (radius), the larger (ratio: the smaller fraction)
         lo = np.minimum(radius, np.r_[radius[1:], radius[-1]])
+        hi = np.maximum(ratio, np.r_[ratio[1:], ratio[-1]])
         if not np.isfinite(lo).all():
             # flat spots (or failed evaluations): use the tightest radius seen
-            return np.full(len(t), lo.min())
-        return np.interp(t, ts, lo)
+            return np.full(len(t), lo.min()), np.full(len(t), hi.max())
+        return np.interp(t, ts, lo), np.interp(t, ts, hi)
 
     def _mesh(self):
         n_edges = len(self.edges)

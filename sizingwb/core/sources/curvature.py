@@ -17,7 +17,8 @@ angle *exceeds* phi (the paper's text says "less than"; splitting flat cells
 and keeping curved ones whole would be backwards), limited by ``min_size``
 (a cell is not split when its longest side is shorter than 2 min_size, world)
 and ``max_depth``.  Every leaf proposes a vertex at its uv centroid with size
-``min(TARGET_FRACTION * d_phi, d_before)``, d_before being the background mesh's size there
+``min(f * d_phi, d_before)`` (f from the leaf's principal curvature ratio,
+see below), d_before being the background mesh's size there
 before any curvature vertex was added (one batched ``sizes_at`` call), and
 the vertex goes in only if it changes the size by more than epsilon
 (``BackgroundMesh.insert_if_changes``).
@@ -32,12 +33,45 @@ inserted.
 
 d_phi is the paper's *maximum* element size; the sizing function is the
 *target* (median) edge length, and a mesh sized to a target has edges and
-circumradii up to about 1.35 times it. So a leaf proposes
-``TARGET_FRACTION * d_phi`` (0.8): then the elements' edges stay near or
-below d_phi and the chordal deviation of a triangle's centroid stays within
-1.5 times the sagitta of a d_phi chord, r (1 - cos(phi / 2)) (with 1.0 the
-worst triangles on a sphere reach 1.4 times that; 0.85 still fails at some
-radii; measured in tests/cad/test_mesh.py).
+circumradii up to about 1.35 times it (the longest edge of a triangle is
+1.03 times the size at the median, 1.33 at the 99th percentile, measured on
+a sphere).  So a leaf proposes ``f * d_phi`` with f below 1, chosen by the
+leaf's principal curvature ratio |k2| / |k1| (``anisotropic_fraction``):
+
+* TARGET_FRACTION (0.8) at |k2| = |k1| (a sphere, an umbilic point): every
+  edge direction spans the full |S t| L = L / r, so the realized spanning
+  angle (the largest angle between the normals at two nodes of a triangle)
+  is the longest edge's, and 0.8 gives median 0.84 phi, p99 1.09 phi on a
+  sphere (Gmsh at the same settings: 0.90 and 1.47).  p99 <= phi would need
+  f = 0.73 and then the median falls to 0.77 phi: with this triangulator's
+  edge spread (p99 / median of the longest edge over the size, 1.29) no
+  isotropic size reaches both p99 <= phi and median >= 0.8 phi there.  The
+  chordal deviation of a triangle's centroid stays within 1.5 times the
+  sagitta of a d_phi chord, r (1 - cos(phi / 2)) (measured in
+  tests/cad/test_mesh.py; with 1.0 the worst triangles reach 1.4 times
+  that);
+* CYLINDER_FRACTION (0.85) at k2 = 0 (a cylinder, a cone, a fillet):
+  an edge at the angle a to the k1 direction spans
+  L sqrt(k1^2 cos^2 a + k2^2 sin^2 a), and of a triangle's three edges 60
+  degrees apart usually none lies along k1, so the realized angle is 0.90
+  (median) of the longest edge's and the long edges rarely lie along k1.
+  On the torus R 10, r 3 (|k2| / |k1| 0 to 0.43) 0.8 everywhere gave median
+  0.75 phi with p99 0.93 phi; 0.87 at k2 = 0 reached p99 0.99 phi and the
+  Figure 9 bump's p99 1.07, so 0.85 (torus: median 0.76-0.77, p99 0.96-0.97,
+  4 % to 8 % fewer triangles; bench/spanning_angle.py);
+* linear between (saddles count by |k2|).
+
+What makes the median realized angle low, measured per triangle on the
+cases of bench/spanning_angle.py (sizes at centroids against 0.8 x the
+eq. 8 size from OCC's curvature there, and against the realized edges):
+the fraction itself (linear), the edge directions off k1 (0.85-0.91 at the
+median on the torus and the models), and on the models the sizes that
+spread from smaller ones nearby (size over target 0.75-0.91 at the median,
+lowest within one target of a boundary: the edges' grading, see
+``cad/edges.py``).  The epsilon filter is not among them: epsilon 0, 0.05
+and 0.2 changed the median by under 1 % (trj7, torus); its sizes err
+small by up to epsilon where the target varies.  The leaves' eq. 9 radii
+agree with OCC's at their centroids within 1 % (median).
 
 Sizes are world lengths: eq. 10 rescales d_phi into uv for a mesher working
 in isotropic parametric space.  Our background mesh stores world sizes and
@@ -58,14 +92,21 @@ from ._geometry import as_surface, check_epsilon
 __all__ = ["CurvaturePlan", "CurvatureReport", "spanning_angle_size",
            "radius_from_normals", "grid_shape", "plan_curvature",
            "add_curvature_vertices", "curvature_target", "check_quadtree_grid",
-           "CURVATURE", "MIN_GRID", "MAX_GRID", "TARGET_FRACTION"]
+           "CURVATURE", "MIN_GRID", "MAX_GRID", "TARGET_FRACTION",
+           "CYLINDER_FRACTION", "anisotropic_fraction", "curvature_ratio"]
 
 CURVATURE = "curvature"
 #: Root grid points of the quadtree along u and along v (the paper: "a
 #: maximum value for N or M defined as 10"; two points make one cell).
 MIN_GRID, MAX_GRID = 2, 10
-#: Target size over the maximum size d_phi of eq. 8 (see the module text).
+#: Target size over the maximum size d_phi of eq. 8 where the surface bends
+#: equally in every direction (umbilic, |k2| = |k1|: spheres; see the
+#: module text).
 TARGET_FRACTION = 0.8
+#: Target size over d_phi where the surface bends in one direction only
+#: (|k2| = 0: cylinders, cones, the flanks of fillets); between the two the
+#: fraction is linear in |k2| / |k1| (:func:`anisotropic_fraction`).
+CYLINDER_FRACTION = 0.85
 _PAIRS = ((0, 1), (1, 2), (2, 3), (3, 0), (0, 2), (1, 3))
 
 
@@ -104,10 +145,38 @@ def spanning_angle_size(r_c, phi):
     return 2.0 * np.asarray(r_c, dtype=float) * math.sin(0.5 * _check_phi(phi))
 
 
-def curvature_target(r_c, phi):
+def anisotropic_fraction(ratio):
+    """Target size over d_phi (eq. 8) for the principal curvature ratio
+    ``ratio`` = |k2| / |k1| in [0, 1] (|k1| >= |k2|; NaN counts as 1):
+    TARGET_FRACTION at 1 (a sphere), CYLINDER_FRACTION at 0 (a cylinder),
+    linear between.  Why (the module text has the measurements): an element
+    edge in the world direction t spans |S t| L, S the shape operator, and
+    |S t|^2 = k1^2 cos^2 + k2^2 sin^2 of its angle to the k1 direction, so
+    only edges along k1 span the full phi of eqs. 8-9; on a sphere every
+    edge does."""
+    r = np.asarray(ratio, dtype=float)
+    r = np.clip(np.where(np.isfinite(r), r, 1.0), 0.0, 1.0)
+    return CYLINDER_FRACTION + (TARGET_FRACTION - CYLINDER_FRACTION) * r
+
+
+def curvature_ratio(k1, k2):
+    """|k2| / |k1| with |k1| >= |k2| (either order accepted); 1 where both
+    vanish or are not finite (the conservative end of
+    :func:`anisotropic_fraction`)."""
+    a, b = np.abs(np.asarray(k1, dtype=float)), np.abs(np.asarray(k2, dtype=float))
+    hi, lo = np.maximum(a, b), np.minimum(a, b)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = np.where(hi > 0, lo / np.where(hi > 0, hi, 1.0), 1.0)
+    return np.where(np.isfinite(r), r, 1.0)
+
+
+def curvature_target(r_c, phi, ratio=1.0):
     """Target element size (world) where curvature binds:
-    ``TARGET_FRACTION * d_phi`` (eq. 8, see the module text)."""
-    return TARGET_FRACTION * spanning_angle_size(r_c, phi)
+    ``anisotropic_fraction(ratio) * d_phi`` (eq. 8), ``ratio`` = |k2| / |k1|
+    of the surface there; the default 1 gives ``TARGET_FRACTION * d_phi``
+    (an umbilic point, the conservative end); a curve's own curvature
+    uses ratio 0 (it bends along itself only, ``cad/edges.py``)."""
+    return anisotropic_fraction(ratio) * spanning_angle_size(r_c, phi)
 
 
 def radius_from_normals(h, dot):
@@ -162,7 +231,9 @@ class CurvaturePlan:
     centroid (n, 2) uv, d_phi (n,) world (inf on flat leaves), r_c (n,)
     world, angle (n,) spanned angle in radians, depth (n,) quadtree level,
     inside (n,) the trimming mask; grid the root grid points (N, M);
-    normal_calls the number of batched normal evaluations (one per level).
+    normal_calls the number of batched normal evaluations (one per level);
+    ratio (n,) |k2| / |k1| of the leaf (``_cell_ratio``), which sets its
+    target fraction (:func:`anisotropic_fraction`).
     """
     centroid: np.ndarray
     d_phi: np.ndarray
@@ -173,6 +244,7 @@ class CurvaturePlan:
     grid: tuple
     normal_calls: int
     phi: float
+    ratio: np.ndarray = None
 
 
 @dataclass
@@ -192,6 +264,37 @@ class CurvatureReport:
                 % (p.phi, p.grid[0], p.grid[1], len(p.depth),
                    int(p.depth.max()) if len(p.depth) else 0, self.proposed,
                    self.inserted, self.epsilon, p.normal_calls))
+
+
+def _cell_ratio(p, n):
+    """(|k2| / |k1|, |k1|) of quadtree cells from their corner points ``p``
+    and unit normals ``n`` (both (c, 4, 3), corners counter-clockwise from
+    (u, v)).
+
+    Differences over the cell give X_u, X_v, N_u, N_v; the first and second
+    fundamental forms I = [X_a . X_b], II = -[X_a . N_b] (symmetrized) give
+    the shape operator I^-1 II, whose eigenvalues are the principal
+    curvatures.  Exact on spheres (N = X / r) and cylinders; ratio 1 (the
+    conservative end) and |k1| 0 (no say) where I is singular (a pole);
+    ratio 1 where nothing bends."""
+    xu = 0.5 * ((p[:, 1] - p[:, 0]) + (p[:, 2] - p[:, 3]))
+    xv = 0.5 * ((p[:, 3] - p[:, 0]) + (p[:, 2] - p[:, 1]))
+    nu = 0.5 * ((n[:, 1] - n[:, 0]) + (n[:, 2] - n[:, 3]))
+    nv = 0.5 * ((n[:, 3] - n[:, 0]) + (n[:, 2] - n[:, 1]))
+
+    def dot(a, b):
+        return np.einsum("ij,ij->i", a, b)
+    e, f, g = dot(xu, xu), dot(xu, xv), dot(xv, xv)
+    l, m, nn = -dot(xu, nu), -0.5 * (dot(xu, nv) + dot(xv, nu)), -dot(xv, nv)
+    det_i = e * g - f * f
+    ok = det_i > 1e-12 * np.maximum(e * g, 1e-300)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        k_gauss = (l * nn - m * m) / det_i
+        k_mean = 0.5 * (e * nn - 2.0 * f * m + g * l) / det_i
+        disc = np.sqrt(np.maximum(k_mean * k_mean - k_gauss, 0.0))
+    ratio = curvature_ratio(k_mean + disc, k_mean - disc)
+    k1 = np.abs(k_mean) + disc
+    return np.where(ok, ratio, 1.0), np.where(ok & np.isfinite(k1), k1, 0.0)
 
 
 class _Corners:
@@ -276,19 +379,27 @@ def plan_curvature(surface, bounds, phi, inside=None, min_size=0.0, max_depth=6,
         if depth == max_depth:
             split[:] = False
         stay = ~split
-        leaves.append((cu[stay], cv[stay], np.full(stay.sum(), depth), r_c[stay],
-                       np.arccos(min_dot[stay]), h))
+        ratio, k1 = _cell_ratio(p[stay], n[stay])
+        # eq. 9 on the six corner pairs sees |S t| along their directions
+        # only, up to cos 22.5 deg = 0.92 of k1 when k1 runs between them
+        # (splinecage's leaves: radii 15 % above OCC's at the 90th
+        # percentile); the shape operator's |k1| sees every direction
+        with np.errstate(divide="ignore"):
+            r_k1 = np.where(k1 > 0, 1.0 / np.where(k1 > 0, k1, 1.0), np.inf)
+        leaves.append((cu[stay], cv[stay], np.full(stay.sum(), depth),
+                       np.minimum(r_c[stay], r_k1), np.arccos(min_dot[stay]), h, ratio))
         hh = h // 2
         su, sv = cu[split], cv[split]
         cu = np.concatenate([su, su + hh, su, su + hh])
         cv = np.concatenate([sv, sv, sv + hh, sv + hh])
 
-    cen, dep, rad, ang = [], [], [], []
-    for lu, lv, d, r, a, h in leaves:
+    cen, dep, rad, ang, rat = [], [], [], [], []
+    for lu, lv, d, r, a, h, q in leaves:
         cen.append(np.column_stack([lu + 0.5 * h, lv + 0.5 * h]) * step + [umin, vmin])
         dep.append(d)
         rad.append(r)
         ang.append(a)
+        rat.append(q)
     centroid = np.concatenate(cen)
     r_c = np.concatenate(rad)
     d_phi = 2.0 * r_c * math.sin(0.5 * phi_rad)
@@ -301,7 +412,7 @@ def plan_curvature(surface, bounds, phi, inside=None, min_size=0.0, max_depth=6,
     return CurvaturePlan(centroid=centroid, d_phi=d_phi, r_c=r_c,
                          angle=np.concatenate(ang), depth=np.concatenate(dep),
                          inside=mask, grid=(nu, nv), normal_calls=corners.calls,
-                         phi=float(phi))
+                         phi=float(phi), ratio=np.concatenate(rat))
 
 
 def add_curvature_vertices(background, surface, phi, bounds=None, inside=None,
@@ -310,8 +421,8 @@ def add_curvature_vertices(background, surface, phi, bounds=None, inside=None,
     """Insert curvature sizing vertices (source ``"curvature"``) into ``background``.
 
     ``bounds`` defaults to the background mesh's uv bounds.  Each leaf inside
-    the trimming proposes ``min(TARGET_FRACTION * d_phi, size before)``
-    (world); proposals go
+    the trimming proposes ``min(anisotropic_fraction(ratio) * d_phi, size
+    before)`` (world, ratio = |k2| / |k1| of the leaf); proposals go
     through ``background.insert_if_changes(..., epsilon)`` in increasing
     size.  The background mesh must already hold the boundary vertices.
     No proposal is below ``min_size`` (world): where the curvature radius
@@ -326,7 +437,7 @@ def add_curvature_vertices(background, surface, phi, bounds=None, inside=None,
     idx = np.nonzero(plan.inside)[0]
     uv = plan.centroid[idx]
     before = background.sizes_at(uv) if len(idx) else np.zeros(0)
-    target = TARGET_FRACTION * plan.d_phi[idx]
+    target = anisotropic_fraction(plan.ratio[idx]) * plan.d_phi[idx]
     # r_c -> 0 at a cone's apex: the spanning angle alone would ask for
     # sizes down to round-off (and interpolated sizes of either sign)
     size = np.maximum(np.minimum(target, before), min_size)
