@@ -201,6 +201,7 @@ def run_jobs(field, jobs, workers, executor=None, cancel=None, poll=0.1):
         pool = executor
         key, blob = _payload(field)
     futures = {}
+    finished = False
     try:
         # the workers start during the submissions; a new process closes
         # sys.stdin first, which FreeCAD's GUI replaces by an object that
@@ -241,11 +242,15 @@ def run_jobs(field, jobs, workers, executor=None, cancel=None, poll=0.1):
                 if status == "unavailable":
                     raise ParallelUnavailable(value)
                 yield futures[fut], value
+        finished = True
     finally:
         for fut in futures:
             fut.cancel()
         if own:
-            _stop_pool(pool)
+            if finished:
+                pool.shutdown(wait=True)  # every job is done: the workers exit
+            else:
+                _stop_pool(pool)
             _FORKED_FIELD = None
 
 
@@ -266,6 +271,9 @@ def _stop_pool(pool):
     for p in procs:
         try:
             p.join(5)
+            if p.is_alive():  # SIGTERM handled (FreeCAD installs handlers)
+                p.kill()
+                p.join(5)
         except Exception:
             pass
 
