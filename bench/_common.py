@@ -53,12 +53,22 @@ def setup_paths():
         sys.path.insert(0, REPO_ROOT)
 
 
-def model_paths():
-    """{name: path} of the shared STEP models (empty when the folder is absent)."""
+#: The CAD files the benches read from ../shared/models.
+CAD_EXTENSIONS = (".stp", ".step", ".igs", ".iges", ".brep", ".brp")
+
+
+def model_paths(extensions=(".stp", ".step")):
+    """{name: path} of the shared models whose names end in ``extensions``
+    (default STEP only; empty when the folder is absent)."""
     if not os.path.isdir(MODELS_DIR):
         return {}
     return {f: os.path.join(MODELS_DIR, f) for f in sorted(os.listdir(MODELS_DIR))
-            if f.lower().endswith((".stp", ".step"))}
+            if f.lower().endswith(extensions)}
+
+
+def model_files():
+    """{name: path} of every STEP, IGES and BREP file in ../shared/models."""
+    return model_paths(CAD_EXTENSIONS)
 
 
 class Sample:

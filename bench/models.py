@@ -56,16 +56,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import _common as C  # noqa: E402  (pins BLAS threads before numpy loads)
 import _meshcompare as MC  # noqa: E402
 
-EXTENSIONS = (".stp", ".step", ".igs", ".iges", ".brep", ".brp")
 QUICK_MODELS = ("splinecage.stp", "bug24283_spheres.stp", "face_recognition_sample_part.stp")
-
-
-def model_files():
-    """{name: path} of every STEP, IGES and BREP file in ../shared/models."""
-    if not os.path.isdir(C.MODELS_DIR):
-        return {}
-    return {f: os.path.join(C.MODELS_DIR, f) for f in sorted(os.listdir(C.MODELS_DIR))
-            if f.lower().endswith(EXTENSIONS)}
 
 
 def parse(argv):
@@ -269,7 +260,7 @@ def main(argv=None):
     C.setup_paths()
     sys.path.insert(0, C.BENCH_DIR)
     import _venv
-    files = model_files()
+    files = C.model_files()
     if not files:
         sys.exit("no models: %s is absent" % C.MODELS_DIR)
     names = args.models if args.models else list(files)

@@ -40,15 +40,6 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import _common as C  # noqa: E402  (pins BLAS threads before numpy loads)
 
-EXTENSIONS = (".stp", ".step", ".igs", ".iges", ".brep", ".brp")
-
-
-def model_files():
-    if not os.path.isdir(C.MODELS_DIR):
-        return {}
-    return {f: os.path.join(C.MODELS_DIR, f) for f in sorted(os.listdir(C.MODELS_DIR))
-            if f.lower().endswith(EXTENSIONS)}
-
 
 def parse(argv):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
@@ -234,7 +225,7 @@ def main(argv=None):
         with open(args.from_json) as f:
             rows = json.load(f)
         return report(args, rows)
-    models = model_files()
+    models = C.model_files()
     if not models:
         print("SKIP: %s not found" % C.MODELS_DIR)
         return 0
