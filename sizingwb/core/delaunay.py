@@ -116,7 +116,40 @@ def spatial_order(xy, seed=0):
     return np.concatenate(out)
 
 
-class VertexGrid:
+class OwnerGrid:
+    """A uniform g x g grid over points (px, py) whose every cell names one
+    of their ``ids`` (a point in that cell, else the one of the nearest
+    filled cell): a start for walks near any query.  g grows as the square
+    root of the point count (at most 1024)."""
+
+    def __init__(self, px, py, ids):
+        self.lo = (float(px.min()), float(py.min()))
+        sx = float(px.max()) - self.lo[0]
+        sy = float(py.max()) - self.lo[1]
+        g = int(max(1, min(1024, math.sqrt(len(ids) / 2.0))))
+        self.g = g
+        self.scale = (g / sx if sx > 0 else 1.0, g / sy if sy > 0 else 1.0)
+        owner = np.full(g * g, -1, dtype=np.int64)
+        owner[self.cells(px, py)] = ids
+        owner = owner.reshape(g, g)
+        while (owner < 0).any():
+            filled = owner.copy()
+            for shift, axis in ((1, 0), (-1, 0), (1, 1), (-1, 1)):
+                src = np.roll(owner, shift, axis=axis)
+                take = (filled < 0) & (src >= 0)
+                filled[take] = src[take]
+            owner = filled
+        self.owner = owner.ravel()
+
+    def cells(self, qx, qy):
+        """Cell index of each query point (numpy arrays)."""
+        g = self.g
+        i = np.clip(((qx - self.lo[0]) * self.scale[0]).astype(np.int64), 0, g - 1)
+        j = np.clip(((qy - self.lo[1]) * self.scale[1]).astype(np.int64), 0, g - 1)
+        return i * g + j
+
+
+class VertexGrid(OwnerGrid):
     """A uniform grid over the vertices: every cell names a nearby vertex.
 
     Point location starts its walk from that vertex's triangle, so walks stay
@@ -129,34 +162,10 @@ class VertexGrid:
         x = np.asarray(x, dtype=float)
         y = np.asarray(y, dtype=float)
         vt = np.asarray(vt, dtype=np.int64)
-        used = vt >= 0
-        self.n_at_build = int(used.sum())
-        self.lo = (float(x[used].min()), float(y[used].min()))
-        sx = float(x[used].max()) - self.lo[0]
-        sy = float(y[used].max()) - self.lo[1]
-        g = int(max(1, min(1024, math.sqrt(used.sum() / 2.0))))
-        self.g = g
-        self.scale = (g / sx if sx > 0 else 1.0, g / sy if sy > 0 else 1.0)
-        ids = np.nonzero(used)[0]
-        owner = np.full(g * g, -1, dtype=np.int64)
-        owner[self.cells(x[ids], y[ids])] = ids
-        owner = owner.reshape(g, g)
-        while (owner < 0).any():
-            filled = owner.copy()
-            for shift, axis in ((1, 0), (-1, 0), (1, 1), (-1, 1)):
-                src = np.roll(owner, shift, axis=axis)
-                take = (filled < 0) & (src >= 0)
-                filled[take] = src[take]
-            owner = filled
-        self.owner = owner.ravel()
+        ids = np.nonzero(vt >= 0)[0]
+        self.n_at_build = int(len(ids))
+        super().__init__(x[ids], y[ids], ids)
         self.owner_list = self.owner.tolist()
-
-    def cells(self, qx, qy):
-        """Cell index of each query point (numpy arrays)."""
-        g = self.g
-        i = np.clip(((qx - self.lo[0]) * self.scale[0]).astype(np.int64), 0, g - 1)
-        j = np.clip(((qy - self.lo[1]) * self.scale[1]).astype(np.int64), 0, g - 1)
-        return i * g + j
 
     def cell(self, px, py):
         """Cell index of one point (floats)."""

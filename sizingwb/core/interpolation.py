@@ -36,7 +36,7 @@ import math
 
 import numpy as np
 
-from .delaunay import GHOST, Delaunay, validate_points
+from .delaunay import GHOST, Delaunay, OwnerGrid, validate_points
 from .predicates import incircle_batch, orient2d_batch
 
 __all__ = ["LinearInterpolator", "NaturalNeighborInterpolator", "interpolate_batch",
@@ -507,7 +507,7 @@ def _orient_rows(ax, ay, bx, by, cx, cy):
     return det
 
 
-class _TriangleGrid:
+class _TriangleGrid(OwnerGrid):
     """A uniform grid over a triangulation's box whose every cell names a
     finite triangle near it (one whose centroid is in the cell, else the
     nearest filled cell's): start triangles for batched walks, shorter than
@@ -520,28 +520,7 @@ class _TriangleGrid:
         v = tv[fin]
         cx = (x[v[:, 0]] + x[v[:, 1]] + x[v[:, 2]]) / 3.0
         cy = (y[v[:, 0]] + y[v[:, 1]] + y[v[:, 2]]) / 3.0
-        self.lo = (float(cx.min()), float(cy.min()))
-        sx, sy = float(cx.max()) - self.lo[0], float(cy.max()) - self.lo[1]
-        g = int(max(1, min(1024, math.sqrt(len(fin) / 2.0))))
-        self.g = g
-        self.scale = (g / sx if sx > 0 else 1.0, g / sy if sy > 0 else 1.0)
-        owner = np.full(g * g, -1, dtype=np.int64)
-        owner[self.cells(cx, cy)] = fin
-        owner = owner.reshape(g, g)
-        while (owner < 0).any():
-            filled = owner.copy()
-            for shift, axis in ((1, 0), (-1, 0), (1, 1), (-1, 1)):
-                src = np.roll(owner, shift, axis=axis)
-                take = (filled < 0) & (src >= 0)
-                filled[take] = src[take]
-            owner = filled
-        self.owner = owner.ravel()
-
-    def cells(self, qx, qy):
-        g = self.g
-        i = np.clip(((qx - self.lo[0]) * self.scale[0]).astype(np.int64), 0, g - 1)
-        j = np.clip(((qy - self.lo[1]) * self.scale[1]).astype(np.int64), 0, g - 1)
-        return i * g + j
+        super().__init__(cx, cy, fin)
 
     def start(self, qx, qy):
         return self.owner[self.cells(qx, qy)]
