@@ -244,7 +244,7 @@ def mesh(field, progress=None, cancel=None, max_triangles=MAX_TRIANGLES, workers
             report(fi)
     if n > 1:
         # a fork-started worker has the faces already; others get them
-        fork = executor is None and parallel._start_method() == "fork"
+        fork = parallel.forks(executor)
         jobs = [(_mesh_job, fi, (None if fork else field.faces[fi], opts, budget_s))
                 for fi in todo]
         try:
@@ -263,9 +263,7 @@ def mesh(field, progress=None, cancel=None, max_triangles=MAX_TRIANGLES, workers
             continue
         if cancel is not None and cancel():
             raise BuildCancelled("meshing cancelled at face %d of %d" % (fi, total))
-        tf = time.perf_counter()
         outcomes[fi] = _mesh_one(field, fi, field.faces[fi], opts, budget_s)
-        outcomes[fi]["time_s"] = time.perf_counter() - tf
         report(fi)
     res = _assemble(field, outcomes, est)
     res.stats["time_s"] = time.perf_counter() - t0
@@ -284,10 +282,7 @@ def _mesh_job(field, fi, arg):
         fs = field.faces[fi]
     else:
         fs = state.attach(field.input_faces[fi])
-    t0 = time.perf_counter()
-    out = _mesh_one(field, fi, fs, options, budget_s)
-    out["time_s"] = time.perf_counter() - t0
-    return out
+    return _mesh_one(field, fi, fs, options, budget_s)
 
 
 def _mesh_one(field, fi, fs, options, budget_s):
@@ -297,7 +292,8 @@ def _mesh_one(field, fi, fs, options, budget_s):
     ``uv`` (n, 2), ``triangles`` (m, 3) local, ``n_boundary``, ``xyz`` of
     the interior nodes (world), ``note`` (fallback used or None), ``fs``
     (the rebuilt FaceSizing when the last route was used, else None), or
-    ``error`` (the face's reason, naming it)."""
+    ``error`` (the face's reason, naming it); ``time_s`` in both."""
+    t0 = time.perf_counter()
     try:
         try:
             res, note = _mesh_face_robust(fs, budget_s, options)
@@ -324,10 +320,12 @@ def _mesh_one(field, fi, fs, options, budget_s):
     except BuildCancelled:
         raise
     except Exception as exc:
-        return {"error": "face %s: %s" % (fs.name, _reason(exc)), "built": True}
+        return {"error": "face %s: %s" % (fs.name, _reason(exc)), "built": True,
+                "time_s": time.perf_counter() - t0}
     nb = res.n_boundary
     return {"uv": res.uv, "triangles": res.triangles, "n_boundary": nb,
-            "xyz": fs.domain.xyz(res.uv[nb:]), "note": note, "fs": alt}
+            "xyz": fs.domain.xyz(res.uv[nb:]), "note": note, "fs": alt,
+            "time_s": time.perf_counter() - t0}
 
 
 def _assemble(field, outcomes, est):

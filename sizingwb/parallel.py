@@ -36,7 +36,7 @@ import pickle
 import sys
 import warnings
 
-__all__ = ["resolve_workers", "run_jobs", "ParallelUnavailable", "cpu_count",
+__all__ = ["resolve_workers", "run_jobs", "forks", "ParallelUnavailable", "cpu_count",
            "AUTO_MIN_FACES", "AUTO_MIN_TRIANGLES"]
 
 #: ``workers=None`` (auto) runs a field build in parallel from this many faces.
@@ -98,6 +98,12 @@ def _start_method():
     if forced:
         return forced
     return "fork" if sys.platform.startswith("linux") else "spawn"
+
+
+def forks(executor=None):
+    """True when :func:`run_jobs` with this ``executor`` forks its workers
+    (they then share the caller's field, built faces included)."""
+    return executor is None and _start_method() == "fork"
 
 
 def _python_executable():
@@ -284,9 +290,6 @@ _STATE = {}
 
 
 def _init_worker(key, blob):
-    # one BLAS thread per worker: the workers already fill the cores
-    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ.setdefault(var, "1")
     if key == "fork":
         _STATE["fork"] = _FORKED_FIELD
     elif blob is not None:
