@@ -281,6 +281,11 @@ class SizingField:
         (:func:`sizingwb.cad.heal.heal_shape`: ``fix``, ``sewShape``,
         ``removeSplitter`` where safe); what changed is in ``heal_report``.
         Valid shapes are left alone.
+    proximity : bool
+        Cap the boundary sizes of faces narrower than the size at
+        ``PROXIMITY_FACTOR`` times their width (``core/sources/proximity.py``):
+        chamfer rings and fillet strips then keep angles above about 20
+        degrees, at the cost of finer neighbors.  Default True.
     face_budget : float or None
         Seconds each face may take to build (and, in :func:`mesh`, to
         mesh); a face that runs out is a recorded failure naming the budget,
@@ -289,7 +294,7 @@ class SizingField:
 
     def __init__(self, shape_or_faces, global_size=5.0, min_size=None,
                  max_spanning_angle=None, epsilon=0.05, interpolation="natural",
-                 quadtree_grid=None, heal=False, face_budget=None):
+                 quadtree_grid=None, heal=False, face_budget=None, proximity=True):
         from .cad.selection import faces_from_selection
         self.global_size = _length(global_size, "global_size")
         self.min_size = _length(min_size, "min_size", allow_none=True)
@@ -316,6 +321,7 @@ class SizingField:
             raise ValueError("interpolation must be one of %s, got %r" % (METHODS, interpolation))
         self.interpolation = interpolation
         self.quadtree_grid = check_quadtree_grid(quadtree_grid)
+        self.proximity = bool(proximity)
         self.face_budget = None if face_budget is None else _length(face_budget,
                                                                      "face_budget")
         self.heal_report = None
@@ -431,7 +437,7 @@ class SizingField:
             layer_alpha[edge] = spec.first_size
         self.edge_mesh = EdgeMesh(self.input_faces, self.global_size, min_size=self.min_size,
                                   max_spanning_angle=self.max_spanning_angle,
-                                  layer_edges=layer_alpha or None)
+                                  layer_edges=layer_alpha or None, proximity=self.proximity)
         layer_ids = {}
         for _, edge, spec in self.layers:
             layer_ids[self.edge_mesh.edge_id(edge)] = spec

@@ -199,7 +199,8 @@ def run_mesh(args, out=None):
         shape, healed = heal_shape(shape)
     field = sizingwb.SizingField(shape, global_size=size, min_size=args.min_size,
                                  max_spanning_angle=args.angle,
-                                 face_budget=args.face_budget or None)
+                                 face_budget=args.face_budget or None,
+                                 proximity=not args.no_proximity)
     field.heal_report = healed
     if healed and healed["changed"]:
         print("  healed (%s): valid %s -> %s; faces %d -> %d, edges %d -> %d"
@@ -249,6 +250,7 @@ def run_mesh(args, out=None):
     rep["input"] = args.input or "bundled sample part"
     rep["parameters"] = {"global_size": size, "min_size": args.min_size,
                          "max_spanning_angle": args.angle,
+                         "proximity": field.proximity,
                          "layers": [{"edges": n, **k} for n, k in layers]}
     rep["field"] = field.summary()
     rep["workers"] = {"build": field.workers, "mesh": result.stats.get("workers", 1)}
@@ -362,6 +364,9 @@ def build_parser():
     m.add_argument("--no-heal", action="store_true",
                    help="do not repair an invalid shape first (default: Shape.fix, "
                         "sewShape, removeSplitter where safe)")
+    m.add_argument("--no-proximity", action="store_true",
+                   help="do not refine the edges of faces narrower than the size "
+                        "(fewer triangles; slivers on chamfer rings and fillet strips)")
     m.add_argument("--mesher", choices=("sizingwb", "gmsh"), default="sizingwb",
                    help="surface mesher: ours (default) or Gmsh sized by our field")
     m.add_argument("--volume", action="store_true",

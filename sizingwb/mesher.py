@@ -83,11 +83,14 @@ class MeshResult:
 
     # ------------------------------------------------------------ export
     def to_mesh(self):
-        """A FreeCAD ``Mesh.Mesh`` with the same nodes and triangles."""
+        """A FreeCAD ``Mesh.Mesh`` with the same nodes (in order) and
+        triangles.  Given by index, not as loose facets: FreeCAD merges loose
+        facets' corners by coordinate, and on the M6 screw that split one
+        node of a closed mesh in two (11 998 points for 11 997)."""
+        import FreeCAD
         import Mesh
-        m = Mesh.Mesh()
-        m.addFacets([tuple(map(tuple, self.points[t])) for t in self.triangles])
-        return m
+        pts = [FreeCAD.Vector(*map(float, p)) for p in self.points]
+        return Mesh.Mesh((pts, [tuple(map(int, t)) for t in self.triangles]))
 
     def to_femmesh(self, order=2, shape=None):
         """A FreeCAD ``Fem.FemMesh`` of 3-node (order 1) or 6-node (order 2)

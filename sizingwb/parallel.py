@@ -147,7 +147,7 @@ def _payload(field):
     params = {"global_size": field.global_size, "min_size": field.min_size,
               "max_spanning_angle": field.max_spanning_angle, "epsilon": field.epsilon,
               "interpolation": field.interpolation, "quadtree_grid": field.quadtree_grid,
-              "face_budget": field.face_budget}
+              "face_budget": field.face_budget, "proximity": field.proximity}
     layers = [(name, n + k, spec) for k, (name, _, spec) in enumerate(field.layers)]
     payload = {"cls": type(field), "brep": brep, "n_faces": n,
                "names": list(field.face_names),

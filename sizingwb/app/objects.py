@@ -76,6 +76,7 @@ def _field_kwargs(obj):
         epsilon=float(obj.Epsilon),
         interpolation=INTERPOLATIONS[obj.Interpolation],
         quadtree_grid=None if grid == [0, 0] else tuple(grid),
+        proximity=bool(obj.UseProximity),
     )
 
 
@@ -502,14 +503,15 @@ def _created(doc, title, create, check, undo=None):
 
 def make_sizing_field(doc, links, global_size=5.0, min_size=0.0, use_curvature=False,
                       max_spanning_angle=20.0, epsilon=0.05, interpolation="Natural neighbor",
-                      quadtree_grid=(0, 0), name="SizingField"):
+                      quadtree_grid=(0, 0), name="SizingField", use_proximity=True):
     """A new SizingField on ``links`` (``[(object, ["Face1", ...])]``; an
     empty list: all faces of the object), recomputed.
 
     Sizes are world lengths (mm); ``min_size`` 0 = automatic;
     ``max_spanning_angle`` in degrees, used when ``use_curvature``;
     ``interpolation`` "Natural neighbor" or "Linear"; ``quadtree_grid``
-    (0, 0) = automatic.  Raises ValueError / TypeError (nothing is added).
+    (0, 0) = automatic; ``use_proximity``: refine the edges of faces
+    narrower than the size.  Raises ValueError / TypeError (nothing is added).
     """
     if interpolation not in INTERPOLATIONS:
         raise ValueError("interpolation must be one of %s, got %r"
@@ -522,7 +524,7 @@ def make_sizing_field(doc, links, global_size=5.0, min_size=0.0, use_curvature=F
         global_size=global_size, min_size=min_size if min_size else None,
         max_spanning_angle=max_spanning_angle if use_curvature else None,
         epsilon=epsilon, interpolation=INTERPOLATIONS[interpolation],
-        quadtree_grid=None if grid == [0, 0] else grid)
+        quadtree_grid=None if grid == [0, 0] else grid, proximity=bool(use_proximity))
     # the API's checks first: a bad value never reaches the document
     api.SizingField(_links_of(faces), **kwargs)
 
@@ -536,6 +538,7 @@ def make_sizing_field(doc, links, global_size=5.0, min_size=0.0, use_curvature=F
         obj.Epsilon = (float(epsilon), 0.0, 0.99, 0.01)
         obj.Interpolation = interpolation
         obj.QuadtreeGrid = grid
+        obj.UseProximity = bool(use_proximity)
         _attach_view(obj, "attach_field")
 
     return _created(doc, "Create sizing field", create, ())

@@ -34,6 +34,9 @@ FIELD_PROPERTIES = (
      "size by more than this fraction (paper: 0.05)"),
     ("App::PropertyEnumeration", "Interpolation", "Sizing",
      "How sizes between sizing vertices are interpolated on the background mesh"),
+    ("App::PropertyBool", "UseProximity", "Sizing",
+     "Refine the edges of faces narrower than the size (chamfer rings, fillet strips) "
+     "so their triangles keep angles above about 20 degrees"),
     ("App::PropertyBool", "UseCurvature", "Curvature",
      "Refine by surface curvature so no element spans more than MaxSpanningAngle"),
     ("App::PropertyAngle", "MaxSpanningAngle", "Curvature",
@@ -56,6 +59,7 @@ FIELD_DEFAULTS = {
     "QuadtreeGrid": [0, 0],
     "GlobalSize": 5.0,
     "MaxSpanningAngle": 20.0,
+    "UseProximity": True,
 }
 
 LAYER_PROPERTIES = (

@@ -15,6 +15,9 @@ the curve:
   itself only), and r = the smallest principal radius of every face the
   edge bounds, f from that face's |k2| / |k1| there (its nodes are those
   faces' boundary, sized by the faces' interior rule);
+* proximity: at most PROXIMITY_FACTOR times the width of each face the edge
+  bounds, where the face is narrower than the size (a chamfer ring, a
+  fillet strip; ``core/sources/proximity.py``);
 * on boundary-layer edges the first-layer size alpha;
 * clipped below by min_size;
 * graded: the size may grow at most by about `growth_ratio` (within EPS_LENGTH) from one segment to the
@@ -51,6 +54,8 @@ import math
 import numpy as np
 
 from ..core.sources.curvature import curvature_ratio, curvature_target
+from ..core.sources.proximity import (PROXIMITY_FACTOR, SLIVER_FRACTION, face_widths,
+                                      proximity_target)
 
 #: Segments may exceed the local size by this fraction (see module docstring).
 EPS_LENGTH = 0.05
@@ -134,6 +139,7 @@ class EdgeMesh:
                                  keys are Part.Edge, an edge id (int), or
                                  "EdgeN" (N-th edge of a shape given as input)
     growth_ratio : float > 1     largest ratio between neighboring segments
+    proximity : bool             cap sizes by the width of narrow faces
 
     Attributes (per edge id i, 0 <= i < len(edges))
     ----------
@@ -149,7 +155,8 @@ class EdgeMesh:
     """
 
     def __init__(self, shape_or_faces, global_size, min_size=None,
-                 max_spanning_angle=None, layer_edges=None, growth_ratio=1.25):
+                 max_spanning_angle=None, layer_edges=None, growth_ratio=1.25,
+                 proximity=True):
         self.global_size = _positive(global_size, "global_size")
         self.min_size = None if min_size is None else _positive(min_size, "min_size")
         if self.min_size is not None and self.min_size > self.global_size:
@@ -163,6 +170,7 @@ class EdgeMesh:
             self.max_spanning_angle = phi
         else:
             self.max_spanning_angle = None
+        self.proximity = bool(proximity)
         self.growth_ratio = float(growth_ratio)
         if not (self.growth_ratio > 1.0 and math.isfinite(self.growth_ratio)):
             raise ValueError("growth_ratio must be > 1, got %r" % growth_ratio)
@@ -235,7 +243,8 @@ class EdgeMesh:
     # -- sizing --------------------------------------------------------------
 
     def _samples(self, e):
-        """Parameters, arc lengths and curve-driven sizes along one edge."""
+        """Parameters, arc lengths, curve-driven sizes and world points along
+        one edge."""
         t0, t1 = e.ParameterRange
         try:
             curve_type = type(e.Curve).__name__
@@ -272,7 +281,44 @@ class EdgeMesh:
             for f in self._edge_faces.get(self._edges.find(e), ()):
                 radius, ratio = self._surface_radius(f, e, t)
                 h = np.minimum(h, curvature_target(radius, phi, ratio))
-        return t, s, h, curve_type
+        return t, s, h, curve_type, p
+
+    def _proximity(self, samples, points):
+        """Cap the sample sizes of every edge by the width of each face it
+        bounds there (``core/sources/proximity.py``), in place; not below
+        min_size (nor SLIVER_FRACTION of the global size): narrower faces
+        are slivers it leaves alone.  The widths
+        are measured from the sizing samples to polylines of the other edges
+        within 1 % of the largest width that matters in deviation (the
+        sizing samples alone are too coarse on a helix: 64 points on nine
+        turns sag 0.3 mm, more than the thread's 0.125 mm strip)."""
+        limit = self.global_size / PROXIMITY_FACTOR
+        floor = max(self.min_size or 0.0, SLIVER_FRACTION * self.global_size)
+        dense = {}
+
+        def polyline(k):
+            if k not in dense:
+                try:
+                    q = np.array([_vec(p) for p in
+                                  self.edges[k].discretize(Deflection=0.01 * limit)])
+                except Exception:
+                    q = points[k]
+                dense[k] = q if len(q) >= 2 else points[k]
+            return dense[k]
+
+        for f in self.faces:
+            ids = []
+            for e in f.Edges:
+                k = self._edges.find(e)
+                if k is not None and samples[k] is not None and k not in ids:
+                    ids.append(k)
+            if len(ids) < 2:
+                continue
+            widths = face_widths([points[k] for k in ids], [polyline(k) for k in ids],
+                                 [self._ends[k] for k in ids], limit)
+            for k, w in zip(ids, widths):
+                if np.isfinite(w).any():
+                    samples[k][2] = np.minimum(samples[k][2], proximity_target(w, floor))
 
     @staticmethod
     def _surface_radius(face, edge, t, samples=33):
@@ -320,19 +366,25 @@ class EdgeMesh:
         n_edges = len(self.edges)
         lip = 2.0 * (self.growth_ratio - 1.0) / (self.growth_ratio + 1.0)
         samples = [None] * n_edges
+        points = [None] * n_edges
         offsets = [0] * n_edges
         total = 0
         for i, e in enumerate(self.edges):
             if self.degenerated[i]:
                 continue
-            t, s, h, ctype = self._samples(e)
-            if i in self.layer_sizes:
-                h[:] = self.layer_sizes[i]
-            if self.min_size is not None:
-                h = np.maximum(h, self.min_size)
+            t, s, h, ctype, points[i] = self._samples(e)
             samples[i] = [t, s, h, ctype]
             offsets[i] = total
             total += len(t)
+        if self.proximity:
+            self._proximity(samples, points)
+        for i, smp in enumerate(samples):
+            if smp is None:
+                continue
+            if i in self.layer_sizes:
+                smp[2][:] = self.layer_sizes[i]
+            if self.min_size is not None:
+                smp[2] = np.maximum(smp[2], self.min_size)
         n_vert = len(self._vertices.items)
         # Grading: h(x) <= h(y) + lip * dist(x, y) along the edge graph, where
         # lip = 2 (g - 1) / (g + 1) makes adjacent segments differ by <= g.

@@ -23,8 +23,8 @@ __all__ = ["SizingFieldTaskPanel", "PREVIEW_DELAY_MS", "PARAMETERS"]
 PREVIEW_DELAY_MS = 350
 
 #: Object properties the panel edits, in form order.
-PARAMETERS = ("GlobalSize", "MinSize", "UseCurvature", "MaxSpanningAngle", "Epsilon",
-              "Interpolation", "QuadtreeGrid")
+PARAMETERS = ("GlobalSize", "MinSize", "UseProximity", "UseCurvature", "MaxSpanningAngle",
+              "Epsilon", "Interpolation", "QuadtreeGrid")
 
 
 def _value(q):
@@ -35,6 +35,7 @@ def _value(q):
 def read_parameters(obj):
     """The edited parameters of `obj` as plain Python values."""
     return {"GlobalSize": _value(obj.GlobalSize), "MinSize": _value(obj.MinSize),
+            "UseProximity": bool(obj.UseProximity),
             "UseCurvature": bool(obj.UseCurvature),
             "MaxSpanningAngle": _value(obj.MaxSpanningAngle),
             "Epsilon": float(obj.Epsilon), "Interpolation": str(obj.Interpolation),
@@ -109,12 +110,17 @@ class SizingFieldTaskPanel:
             "every size source"))
         layout.addRow("Minimum size", length(
             "MinSize", 0.0, "Lower bound of the sizing function (0 = automatic)"))
-        cb = QtGui.QCheckBox("Refine by curvature")
-        cb.setObjectName("UseCurvature")
-        cb.setToolTip("Keep every element within the maximum spanning angle of a "
-                      "curved surface")
-        w["UseCurvature"] = cb
-        layout.addRow(cb)
+        for name, text, tip in (
+                ("UseProximity", "Refine narrow faces",
+                 "Put the boundary nodes of faces narrower than the size (chamfer rings, "
+                 "fillet strips) close enough for angles above about 20 degrees"),
+                ("UseCurvature", "Refine by curvature",
+                 "Keep every element within the maximum spanning angle of a curved surface")):
+            cb = QtGui.QCheckBox(text)
+            cb.setObjectName(name)
+            cb.setToolTip(tip)
+            w[name] = cb
+            layout.addRow(cb)
         ang = QtGui.QDoubleSpinBox()
         ang.setObjectName("MaxSpanningAngle")
         ang.setRange(0.1, 179.9)
@@ -166,6 +172,7 @@ class SizingFieldTaskPanel:
             w[name].setValue(v[name])
             w[name].blockSignals(False)
         w["UseCurvature"].setChecked(v["UseCurvature"])
+        w["UseProximity"].setChecked(v["UseProximity"])
         i = w["Interpolation"].findText(v["Interpolation"])
         w["Interpolation"].setCurrentIndex(max(i, 0))
         grid = (list(v["QuadtreeGrid"]) + [0, 0])[:2]
@@ -178,6 +185,7 @@ class SizingFieldTaskPanel:
         for name in ("GlobalSize", "MinSize", "MaxSpanningAngle", "Epsilon"):
             w[name].valueChanged.connect(self._changed)
         w["UseCurvature"].toggled.connect(self._changed)
+        w["UseProximity"].toggled.connect(self._changed)
         w["Interpolation"].currentIndexChanged.connect(self._changed)
         w["QuadtreeN"].valueChanged.connect(self._changed)
         w["QuadtreeM"].valueChanged.connect(self._changed)
@@ -186,6 +194,7 @@ class SizingFieldTaskPanel:
         """The parameters the form shows, as plain values."""
         w = self.widgets
         return {"GlobalSize": w["GlobalSize"].value(), "MinSize": w["MinSize"].value(),
+                "UseProximity": w["UseProximity"].isChecked(),
                 "UseCurvature": w["UseCurvature"].isChecked(),
                 "MaxSpanningAngle": w["MaxSpanningAngle"].value(),
                 "Epsilon": w["Epsilon"].value(),

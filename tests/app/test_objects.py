@@ -126,6 +126,28 @@ def test_curvature_switch(doc):
     assert f.BackgroundVertices > flat
 
 
+def test_proximity_switch(doc):
+    """UseProximity (default on, also for a file saved before it existed)
+    reaches the API: a plate 0.5 thick gets more background vertices with
+    it, the same as the API's own count either way."""
+    plate = doc.addObject("Part::Box", "Plate")
+    plate.Length, plate.Width, plate.Height = 40.0, 20.0, 0.5
+    doc.recompute()
+    f = O.make_sizing_field(doc, [plate], global_size=5.0)
+    assert f.UseProximity is True and f.Proxy.field.proximity is True
+    assert f.getGroupOfProperty("UseProximity") == "Sizing"
+    near = f.BackgroundVertices
+    assert near == api_vertices(plate.Shape, global_size=5.0)
+    f.UseProximity = False
+    doc.recompute()
+    assert f.Proxy.field.proximity is False
+    assert f.BackgroundVertices == api_vertices(plate.Shape, global_size=5.0, proximity=False)
+    assert f.BackgroundVertices < near
+    f.removeProperty("UseProximity")
+    f.Proxy.onDocumentRestored(f)
+    assert f.UseProximity is True
+
+
 @pytest.mark.parametrize("edit, words", [
     ({"GlobalSize": 0.0}, "global_size"),
     ({"MinSize": 8.0}, "min_size"),

@@ -191,6 +191,26 @@ def test_iges_input_ply_output_min_size_and_explicit_report_paths(tmp_path, caps
     assert sorted(os.listdir(tmp_path)) == ["m.ply", "p.png", "part.igs", "r"]
 
 
+def test_no_proximity_gives_the_plate_its_slivers_back(tmp_path):
+    """A plate 0.4 thick at size 5: by default its side faces' triangles
+    keep every angle above 20 degrees; --no-proximity meshes them with the
+    size alone (fewer triangles, right triangles of atan(0.4 / 5))."""
+    path = tmp_path / "plate.brep"
+    Part.makeBox(60, 30, 0.4).exportBrep(str(path))
+    reps = {}
+    for flag in ([], ["--no-proximity"]):
+        report = tmp_path / ("r%d.json" % len(flag))
+        assert main(["mesh", str(path), "-o", str(tmp_path / "m.stl"), "--size", "5",
+                     "--report", str(report)] + flag) == 0
+        reps[bool(flag)] = json.load(open(report))
+    on, off = reps[False], reps[True]
+    assert on["parameters"]["proximity"] is True and off["parameters"]["proximity"] is False
+    assert on["min_angle"]["min"] > 20.0
+    assert off["min_angle"]["min"] < 6.0
+    assert off["n_triangles"] < on["n_triangles"]
+    assert on["watertight"] and off["watertight"]
+
+
 def test_default_output_goes_to_out_name_stl(tmp_path):
     path = tmp_path / "blk.brep"
     Part.makeBox(10, 10, 10).exportBrep(str(path))

@@ -15,6 +15,7 @@ Part = pytest.importorskip("Part", reason="FreeCAD's Part module is not importab
 from sizingwb.cad.edges import EPS_LENGTH, EdgeMesh, face_boundary  # noqa: E402
 from sizingwb.cad.face import FaceDomain  # noqa: E402
 from sizingwb.core.sources.curvature import CYLINDER_FRACTION  # noqa: E402
+from sizingwb.core.sources.proximity import PROXIMITY_FACTOR  # noqa: E402
 
 
 def boundaries(shape, em):
@@ -147,6 +148,22 @@ def test_spanning_angle_on_circles(sample_shapes):
         assert ang.max() < phi
         assert segments(em.points[i]).max() <= 2 * e.Curve.Radius * math.sin(math.radians(phi) / 2)
     assert circles == 2
+
+
+def test_proximity_caps_the_edges_of_narrow_faces():
+    """A 60 x 30 x 0.5 plate at size 5: its side faces are 0.5 wide, so
+    their long edges get segments of at most PROXIMITY_FACTOR x 0.5 (facing
+    nodes then make right triangles of atan(1 / 2.5) = 21.8 degrees); the
+    same plate 10 thick keeps segments of 5, and a sliver 0.001 thick (its
+    proximity size below min_size) is left alone."""
+    for thick, want in ((0.5, PROXIMITY_FACTOR * 0.5), (10.0, 5.0), (0.001, 5.0)):
+        em = EdgeMesh(Part.makeBox(60, 30, thick), 5.0, min_size=0.05)
+        for i, e in enumerate(em.edges):
+            if e.Length < 20:
+                continue
+            seg = segments(em.points[i])
+            assert seg.max() <= want * (1 + EPS_LENGTH), (thick, e.Length, seg.max())
+            assert seg.max() >= 0.8 * want, (thick, e.Length, seg.max())
 
 
 def test_min_size_limits_curvature_refinement(sample_shapes):

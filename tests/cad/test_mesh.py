@@ -184,13 +184,12 @@ def test_curved_bspline_interior_is_one_lattice():
 
 #: STEP models of ../shared/models whose solids fail the quality bars, with
 #: the reason (strict xfail: passing makes the test fail).  The M6 screw's
-#: helical thread and chamfer strips, narrower than h, get triangles with
-#: boundary nodes only (issue 10 leaves this open; see test_real_models.py).
+#: thread strip (2.4 % of triangles below 20 degrees) passes since the
+#: proximity sizes; bug24595's bad triangles are not on narrow faces.
 SOLID_KNOWN = {
-    "M6-1x12-countersunk-screw.step": "2.4 % of angles below 20 degrees at h = diag/25 "
-                                      "(strips narrower than h along the thread)",
-    "bug24595_281390.stp": "0.67 % of angles below 20 degrees at h = diag/25 (its four "
-                           "faces with loop gaps build since issue 10; narrow strips)",
+    "bug24595_281390.stp": "0.69 % of triangles with an angle below 20 degrees at "
+                           "h = diag/25 (bar 0.5 %): on its large cylinder and its "
+                           "BSpline faces, not narrow strips; proximity does not change it",
 }
 SOLID_MODELS = ["M6-1x12-countersunk-screw.step", "as1-oc-214.stp", "bug24283_spheres.stp",
                 "bug24595_281390.stp", "face_recognition_sample_part.stp"]
@@ -230,8 +229,8 @@ def test_the_solid_list_covers_the_shared_step_models(shared_models_dir):
 
 #: Shells of models without solids that miss a quality bar, with the reason.
 SHELL_KNOWN = {
-    "trj7_k1-al-214.stp#2": "87 % of edges within [0.7, 1.4] x target at h = diag/25 "
-                            "(90 % bar; a sloppy export, issue 10 open)",
+    "trj7_k1-al-214.stp#2": "mean gamma 0.864 at h = diag/25 (bar 0.90; 328 triangles "
+                            "on a sloppy export's small shell, issue 10 open)",
 }
 
 
@@ -287,6 +286,25 @@ def test_narrow_curved_band_stays_on_its_surface(height=0.125):
     print("band %.3f: %d triangles, worst normal %.1f deg off the surface"
           % (height, len(res.triangles), math.degrees(math.acos(min(1.0, cos.min())))))
     assert cos.min() > math.cos(math.radians(45))
+
+
+def test_narrow_faces_get_no_sliver_triangles():
+    """A plate 0.4 thick at size 5 (its side faces 12 times narrower than
+    the size, like CrankArm's chamfer rings): no angle below 20 degrees
+    anywhere (oracle: the angles recomputed here from the world points).
+    Without proximity sizes the side faces get right triangles of
+    atan(0.4 / 5) = 4.6 degrees."""
+    plate = Part.makeBox(60, 30, 0.4)
+    res = sizingwb.mesh(sizingwb.SizingField(plate, global_size=5.0).build())
+    p = res.points[res.triangles]
+    worst = 180.0
+    for k in range(3):
+        a, b = p[:, (k + 1) % 3] - p[:, k], p[:, (k + 2) % 3] - p[:, k]
+        cos = np.einsum("ij,ij->i", a, b) / np.linalg.norm(a, axis=1) / np.linalg.norm(b, axis=1)
+        worst = min(worst, float(np.degrees(np.arccos(np.clip(cos, -1, 1))).min()))
+    print("plate 0.4 thick: %d triangles, smallest angle %.1f" % (len(p), worst))
+    assert q.is_watertight(res.triangles)
+    assert worst > 20.0
 
 
 def test_roundtrip_to_freecad_mesh_and_stl(tmp_path):

@@ -42,9 +42,6 @@ KNOWN = {
     "bug22869_Spring.igs": "invalid shape (isValid False after healing): at the "
                            "spring's tangent end the boundary edges of Face1 and Face6 "
                            "overlap within tolerance and their uv segments cross",
-    "CrankArm.brep": "0.53 % of angles below 20 degrees (BSpline blends; triangulator "
-                     "quality, not robustness)",
-    "M6-1x12-countersunk-screw.step": "0.58 % of angles below 20 degrees (helical thread)",
 }
 
 

@@ -58,6 +58,7 @@ def open_panel():
 panel = open_panel()
 result["open"] = bool(Gui.Control.activeDialog())
 result["form_value"] = panel.widgets["GlobalSize"].value()
+result["proximity_shown"] = panel.widgets["UseProximity"].isChecked()
 panel.widgets["GlobalSize"].setValue(old / 4)
 wait(1.5)                                   # the preview runs after a pause
 result["preview"] = {"GlobalSize": float(field.GlobalSize), "recomputes": panel.recomputes,
@@ -73,10 +74,13 @@ result["after_cancel"] = {"GlobalSize": float(field.GlobalSize), "dmax": vp.info
 panel = open_panel()
 panel.widgets["GlobalSize"].setValue(old / 2)
 panel.widgets["UseCurvature"].setChecked(True)
+panel.widgets["UseProximity"].setChecked(False)
 result["ok_clicked"] = click(QtGui.QDialogButtonBox.Ok)  # before the preview pause ends
 wait(0.5)
 result["after_ok"] = {"GlobalSize": float(field.GlobalSize), "dmax": vp.info["dmax"],
                       "UseCurvature": bool(field.UseCurvature),
+                      "UseProximity": bool(field.UseProximity),
+                      "proximity_api": field.Proxy.field.proximity,
                       "open": bool(Gui.Control.activeDialog()), "valid": field.isValid(),
                       "touched": "Touched" in field.State}
 result["undo"] = list(doc.UndoNames)
@@ -107,6 +111,7 @@ def test_taskpanel_cancel_restores_and_ok_keeps(run_freecad, fc_user_home, repo_
     r = run.result
     old = r["old"]
     assert r["open"] and r["form_value"] == pytest.approx(old)
+    assert r["proximity_shown"] is True          # the property's default
     p = r["preview"]
     assert p["GlobalSize"] == pytest.approx(old / 4) and p["recomputes"] == 1
     # a box has no size sources: the field is uniform, so the overlay's
@@ -121,6 +126,7 @@ def test_taskpanel_cancel_restores_and_ok_keeps(run_freecad, fc_user_home, repo_
     k = r["after_ok"]
     assert r["ok_clicked"]
     assert k["GlobalSize"] == pytest.approx(old / 2) and k["UseCurvature"]
+    assert k["UseProximity"] is False and k["proximity_api"] is False
     assert k["dmax"] == pytest.approx(r["old_dmax"] / 2, rel=1e-6)   # flat faces: no curvature
     assert not k["open"] and k["valid"] and not k["touched"]
     assert r["undo"] and r["undo"][0].startswith("Edit"), r["undo"]
