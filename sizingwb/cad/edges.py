@@ -289,7 +289,7 @@ class EdgeMesh:
         min_size (nor SLIVER_FRACTION of the global size): narrower faces
         are slivers it leaves alone.  The widths
         are measured from the sizing samples to polylines of the other edges
-        within 1 % of the largest width that matters in deviation (the
+        within 3 % of the largest width that matters in deviation (the
         sizing samples alone are too coarse on a helix: 64 points on nine
         turns sag 0.3 mm, more than the thread's 0.125 mm strip)."""
         limit = self.global_size / PROXIMITY_FACTOR
@@ -300,7 +300,7 @@ class EdgeMesh:
             if k not in dense:
                 try:
                     q = np.array([_vec(p) for p in
-                                  self.edges[k].discretize(Deflection=0.01 * limit)])
+                                  self.edges[k].discretize(Deflection=0.03 * limit)])
                 except Exception:
                     q = points[k]
                 dense[k] = q if len(q) >= 2 else points[k]

@@ -91,10 +91,13 @@ def face_widths(samples, polylines, ends, limit):
             hi = np.minimum(boxes[i][1], boxes[j][1])
             if np.linalg.norm(np.maximum(lo - hi, 0.0)) >= limit:
                 continue
-            out[i] = np.minimum(out[i], distances_to_polyline(samples[i], polylines[j],
-                                                              feet_only=True))
-            out[j] = np.minimum(out[j], distances_to_polyline(samples[j], polylines[i],
-                                                              feet_only=True))
+            for a, b in ((i, j), (j, i)):
+                # only the samples within limit of the other edge's box
+                near = np.all((samples[a] > boxes[b][0] - limit)
+                              & (samples[a] < boxes[b][1] + limit), axis=1)
+                if near.any():
+                    d = distances_to_polyline(samples[a][near], polylines[b], feet_only=True)
+                    out[a][near] = np.minimum(out[a][near], d)
     return [np.where(w < limit, w, np.inf) for w in out]
 
 
