@@ -338,6 +338,68 @@ def test_boundary_layer_on_the_paper_1_200_model():
     assert abs(med / alpha - 1.0) <= 0.25
 
 
+def _rotated_loops(fs, k):
+    """A copy of FaceSizing ``fs`` whose boundary loops start k nodes later
+    (the same nodes and segments; the triangulator's vertex order changes)."""
+    import copy
+    import types
+    out = copy.copy(fs)
+    out.boundary = types.SimpleNamespace(loops=[types.SimpleNamespace(
+        uv=np.roll(lp.uv, -k, axis=0), pole=np.roll(lp.pole, -k), seam=np.roll(lp.seam, -k))
+        for lp in fs.boundary.loops])
+    return out
+
+
+def test_a_sphere_meshes_without_flipped_triangles_on_the_main_route():
+    """Next to a pole the optimiser's edge swaps judged triangles in uv and
+    by their world shape: a triangle at a pole node could turn its normal
+    into the solid while both looked fine, and the mesher then ran its
+    fallback routes (three triangulations of the face instead of one).  At
+    the settings of the shared two-sphere model, started from every third
+    node of its loop (15 of the 58 starts left one such triangle), the main
+    route has none: the world normals are checked here against the
+    surface's."""
+    from sizingwb import mesher
+    h = 0.13369787868978375  # bug24283_spheres.stp at h = diagonal / 40
+    shape = Part.makeSphere(1.0, FreeCAD.Vector(0, 0, 0), FreeCAD.Vector(0, 0, -1))
+    field = sizingwb.SizingField(shape, global_size=h, min_size=h / 100,
+                                 max_spanning_angle=20).build(workers=1)
+    fs = field.faces[0]
+    n = len(fs.boundary.loops[0].uv)
+    flipped = {}
+    for k in range(0, n, 3):
+        rot = _rotated_loops(fs, k)
+        res = mesher._mesh_face(rot, **mesher.MESH_OPTIONS)
+        tri = res.triangles
+        p = fs.domain.xyz(res.uv)[tri]
+        normal = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+        centroid = p.mean(axis=1)  # the sphere's centre is the origin
+        sides = np.sort(np.linalg.norm(p - np.roll(p, 1, axis=1), axis=2), axis=1)
+        pole = sides[:, 0] < 1e-9  # the pole segments' own (zero-area) triangles
+        bad = int(np.count_nonzero((np.einsum("ij,ij->i", normal, centroid) <= 0) & ~pole))
+        assert bad == mesher._flipped(rot, res), k
+        if bad:
+            flipped[k] = bad
+    assert not flipped, "loop start -> flipped triangles: %s" % flipped
+
+
+def test_the_shared_spheres_mesh_on_the_main_route(shared_models_dir):
+    """The two spheres of bug24283_spheres.stp at the bench settings: no
+    face needs a fallback route of the mesher."""
+    from sizingwb import cli
+    path = os.path.join(shared_models_dir, "bug24283_spheres.stp")
+    if not os.path.exists(path):
+        pytest.skip("bug24283_spheres.stp is not in %s" % shared_models_dir)
+    shape = cli.load_shape(path)
+    h = shape.BoundBox.DiagonalLength / 40
+    field = sizingwb.SizingField(shape, global_size=h, min_size=h / 100,
+                                 max_spanning_angle=20).build(workers=1)
+    res = sizingwb.mesh(field, workers=1)
+    assert len(res.stats["faces"]) == 2
+    assert res.stats["fallbacks"] == []
+    check_faces_valid(res)
+
+
 @pytest.mark.parametrize("r, phi", [(10.0, 15.0), (10.0, 30.0), (10.0, 10.0), (3.0, 15.0)])
 def test_sphere_chordal_deviation_under_spanning_angle_bound(r, phi):
     shape = Part.makeSphere(r)

@@ -75,6 +75,19 @@ SAG_MAX = 0.088
 STILL = 0.03
 
 
+def _pole_lines(mesh, poles):
+    """{vertex: (du, dv)}: the unit uv direction of the pole line through
+    each end of a pole segment (see ``Optimizer._pole_ccw``)."""
+    out = {}
+    U, V = mesh.U, mesh.V
+    for a, b in poles:
+        du, dv = U[b] - U[a], V[b] - V[a]
+        ln = math.hypot(du, dv)
+        if ln > 0.0:
+            out[a] = out[b] = (du / ln, dv / ln)
+    return out
+
+
 class Optimizer:
     """Swaps and smoothing on a TriMesh (see module text).
 
@@ -96,6 +109,7 @@ class Optimizer:
         self.grid = grid
         self.xyz = xyz
         self.poles = set(poles)
+        self._pole_line = _pole_lines(mesh, self.poles)
         self.X = self.Y = self.Z = None
         self._ring_cache = None
         self._touched = set()   # vertices of flipped edges (swap_pass)
@@ -123,6 +137,8 @@ class Optimizer:
         auv = x1 * y2 - x2 * y1
         if auv <= 0.0:
             return -1.0
+        if self._pole_line and not self._pole_ccw(a, b, c):
+            return -1.0
         X = self.X
         if X is not None:
             Y, Z = self.Y, self.Z
@@ -149,6 +165,39 @@ class Optimizer:
         if s <= 0.0 or det <= 0.0:
             return 0.0
         return 0.5 * _Q * auv * math.sqrt(det) / s
+
+    def _pole_ccw(self, a, b, c):
+        """False when triangle (a, b, c), counter-clockwise in uv, has one
+        pole vertex and is inverted on the surface.
+
+        A pole is one world point spread along a uv line, so the uv
+        position of its vertex says nothing about the triangle's world
+        orientation: near the pole the surface is polar coordinates about
+        it, the angle along the pole line, and the world triangle (pole, x,
+        y) is counter-clockwise exactly when x -> y turns the same way as
+        along the line.  That is the uv orientation with the pole vertex
+        moved onto its line abreast of the opposite edge (the projection of
+        the edge's midpoint).  Without this test an edge swap next to a
+        sphere's pole accepted a triangle whose world shape was fine but
+        whose normal pointed into the solid."""
+        line = self._pole_line
+        if a in line:
+            p, x, y = a, b, c
+        elif b in line:
+            p, x, y = b, c, a
+        elif c in line:
+            p, x, y = c, a, b
+        else:
+            return True
+        if x in line or y in line:
+            return True  # a pole segment's own triangle (zero world area)
+        du, dv = line[p]
+        U, V = self.m.U, self.m.V
+        pu, pv = U[p], V[p]
+        s = (0.5 * (U[x] + U[y]) - pu) * du + (0.5 * (V[x] + V[y]) - pv) * dv
+        pu += s * du
+        pv += s * dv
+        return (U[x] - pu) * (V[y] - pv) - (V[x] - pv) * (U[y] - pu) > 0.0
 
     def qt(self, t):
         T = self.m.T
