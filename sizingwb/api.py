@@ -202,7 +202,10 @@ class FaceSizing:
 
     def attach(self, face):
         """Give a FaceSizing that came from a worker process (pickled
-        without Part objects) this process's ``face`` again; returns self."""
+        without Part objects) this process's ``face`` again; returns self
+        (unchanged when it has that face already: it was built here)."""
+        if self.face is face:
+            return self
         self.face = face
         if self.domain is not None:
             self.domain.attach(face)

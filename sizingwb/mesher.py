@@ -32,10 +32,19 @@ def estimate_triangles(field, samples=400, seed=0, per_face=False):
     """Expected triangle count: the integral of 1 / (equilateral area of d)
     over every face, by sampling each face's sizing function (world).
     With ``per_face=True`` returns (total, [(face name, count)]) too."""
+    counts = _face_estimates(field, samples, seed)
+    total = float(sum(counts.values()))
+    if not per_face:
+        return total
+    return total, [(field.faces[fi].name, n) for fi, n in counts.items()]
+
+
+def _face_estimates(field, samples=400, seed=0):
+    """{face index: expected triangle count} over the built faces (see
+    estimate_triangles), in face order."""
     rng = np.random.default_rng(seed)
-    total = 0.0
-    faces = []
-    for fs in field.faces:
+    out = {}
+    for fi, fs in enumerate(field.faces):
         if not fs.ok:
             continue
         try:
@@ -45,10 +54,8 @@ def estimate_triangles(field, samples=400, seed=0, per_face=False):
         if not len(uv):
             continue
         d = fs.sizes_at(uv)
-        n = fs.face.Area * float(np.mean(1.0 / (_SQRT3_4 * d * d)))
-        total += n
-        faces.append((fs.name, n))
-    return (total, faces) if per_face else total
+        out[fi] = fs.face.Area * float(np.mean(1.0 / (_SQRT3_4 * d * d)))
+    return out
 
 
 def _worst_faces(faces, total, k=5):
@@ -216,11 +223,13 @@ def mesh(field, progress=None, cancel=None, max_triangles=MAX_TRIANGLES, workers
         field.build(max_triangles=max_triangles, workers=workers, executor=executor)
     if all(not fs.ok for fs in field.faces):
         raise SizingError("no face can be meshed: %s" % field.failures_message())
-    est, est_faces = estimate_triangles(field, per_face=True)
+    est_faces = _face_estimates(field)
+    est = float(sum(est_faces.values()))
     if max_triangles is not None and est > max_triangles:
+        worst = [(field.faces[fi].name, n) for fi, n in est_faces.items()]
         raise SizingError("the sizing function asks for about %.3g triangles (limit %d): "
                           "refusing; raise the sizes or max_triangles; most asked by %s"
-                          % (est, max_triangles, _worst_faces(est_faces, est)))
+                          % (est, max_triangles, _worst_faces(worst, est)))
     budget_s = getattr(field, "face_budget", None)
     opts = {**MESH_OPTIONS, **options}
     total = len(field.faces)
@@ -248,8 +257,9 @@ def mesh(field, progress=None, cancel=None, max_triangles=MAX_TRIANGLES, workers
         jobs = [(_mesh_job, fi, (None if fork else field.faces[fi], opts, budget_s))
                 for fi in todo]
         try:
+            costs = [est_faces.get(fi, 0.0) for fi in todo]
             for j, out in parallel.run_jobs(field, jobs, n, executor=executor,
-                                            cancel=cancel):
+                                            cancel=cancel, costs=costs):
                 fi = todo[j]
                 if out.get("fs") is not None:
                     out["fs"].attach(field.input_faces[fi])

@@ -162,58 +162,93 @@ def _digest(nodes):
     return hashlib.sha1(np.ascontiguousarray(nodes, dtype=float).tobytes()).hexdigest()
 
 
-def run_jobs(field, jobs, workers, executor=None, cancel=None, poll=0.1):
+def run_jobs(field, jobs, workers, executor=None, cancel=None, poll=0.1, costs=None):
     """Run ``jobs`` [(function, face index, argument)] for ``field``;
     yields (job index, outcome) in completion order.
 
-    Each job runs ``function(worker_field, face index, argument)`` in a
-    worker, where worker_field is the worker's copy of ``field`` (with its
-    edge mesh; for a fork, the very object); ``function`` must be a
-    module-level function (it travels by name) returning a picklable
-    outcome (:func:`sizingwb.api._build_job`, :func:`sizingwb.mesher._mesh_job`).
-    ``cancel()`` is polled while waiting; when it returns True the pending
-    jobs are dropped, the workers stopped and
+    Each job runs ``function(worker_field, face index, argument)``, where
+    worker_field is the worker's copy of ``field`` (with its edge mesh; for
+    a fork, the very object); ``function`` must be a module-level function
+    (it travels by name) returning a picklable outcome
+    (:func:`sizingwb.api._build_job`, :func:`sizingwb.mesher._mesh_job`).
+
+    With this module's own pool, ``workers`` processes run jobs at once:
+    this one and ``workers - 1`` started ones.  This process is one of them
+    (it runs a job with its own ``field`` whenever no other job is done
+    yet), so a small model pays for one process start fewer, and its own
+    outcomes do not travel.  ``costs`` (one number per job, optional) is the
+    expected work: the started workers take the dearest jobs first and this
+    process the cheapest, so the last job to finish is a short one.  With a
+    foreign ``executor`` every job goes to it.
+
+    ``cancel()`` is polled between jobs and while waiting; when it returns
+    True the pending jobs are dropped, the workers stopped and
     :class:`~sizingwb.errors.BuildCancelled` raised.  Raises
     :class:`ParallelUnavailable` when the pool cannot run the jobs (the
-    caller then runs them serially); an exception inside a job is the job's
-    own outcome, never raised here.
+    caller then runs the missing ones serially); an exception inside a
+    started worker's job is the job's own outcome, never raised here.
     """
+    if executor is not None:
+        yield from _run_on_executor(field, jobs, executor, cancel, poll)
+        return
+    import collections
     import concurrent.futures as cf
+    import queue as queue_mod
+    import threading
     from .errors import BuildCancelled
-    own = executor is None
-    method = _start_method() if own else "spawn"
+    method = _start_method()
     global _FORKED_FIELD
-    if own:
-        import multiprocessing as mp
-        try:
-            ctx = mp.get_context(method)
-        except ValueError as exc:
-            raise ParallelUnavailable(str(exc))
-        if method == "fork":
-            _FORKED_FIELD = field
-            key, blob = "fork", None
-            init_args = ("fork", None)
-        else:
-            ctx.set_executable(_python_executable())
-            key, blob = _payload(field)
-            init_args = (key, blob)
-        try:
-            pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
-                                          initializer=_init_worker, initargs=init_args)
-        except Exception as exc:
-            raise ParallelUnavailable("cannot start %d workers: %s" % (workers, exc))
-        blob = None  # the initializer carries it
-    else:
-        pool = executor
-        key, blob = _payload(field)
-    futures = {}
-    finished = False
+    import multiprocessing as mp
     try:
-        # the workers start during the submissions; a new process closes
-        # sys.stdin first, which FreeCAD's GUI replaces by an object that
-        # cannot be closed (the worker would die of an AttributeError)
+        ctx = mp.get_context(method)
+    except ValueError as exc:
+        raise ParallelUnavailable(str(exc))
+    if method == "fork":
+        _FORKED_FIELD = field
+        key, init_args = "fork", ("fork", None)
+    else:
+        ctx.set_executable(_python_executable())
+        key, blob = _payload(field)
+        init_args = (key, blob)
+    order = list(range(len(jobs)))
+    if costs is not None:
+        order.sort(key=lambda j: -costs[j])  # stable: ties keep the job order
+    todo = collections.deque(order)
+    lock = threading.Lock()
+    finished = queue_mod.Queue()
+    futures = {}
+    state = {"stop": False}
+    try:
+        pool = cf.ProcessPoolExecutor(max_workers=max(1, workers - 1), mp_context=ctx,
+                                      initializer=_init_worker, initargs=init_args)
+    except Exception as exc:
+        _FORKED_FIELD = None
+        raise ParallelUnavailable("cannot start %d workers: %s" % (workers - 1, exc))
+
+    def feed(_done=None):
+        # a started worker is free (at the start, or its job is done, this
+        # being that job's callback): give it the dearest job left
+        with lock:
+            if state["stop"] or not todo:
+                return
+            j = todo.popleft()
+        fn, fi, arg = jobs[j]
+        try:
+            fut = pool.submit(_run_job, key, None, fn, fi, arg)
+        except Exception as exc:
+            finished.put((j, None, "cannot submit face jobs: %s" % exc))
+            return
+        futures[fut] = j
+        fut.add_done_callback(lambda f, j=j: (finished.put((j, f, None)), feed()))
+
+    remaining = len(jobs)
+    done_ok = False
+    try:
+        # a new process closes sys.stdin first, which FreeCAD's GUI replaces
+        # by an object that cannot be closed (the worker would die of an
+        # AttributeError); the workers start at the first submission
         stdin = sys.stdin
-        if own and not callable(getattr(stdin, "close", None)):
+        if not callable(getattr(stdin, "close", None)):
             sys.stdin = open(os.devnull)
         try:
             with warnings.catch_warnings():
@@ -224,15 +259,78 @@ def run_jobs(field, jobs, workers, executor=None, cancel=None, poll=0.1):
                 # tests.  SIZINGWB_START_METHOD=spawn avoids fork altogether.
                 warnings.filterwarnings("ignore", category=DeprecationWarning,
                                         message=".*fork.*")
-                for j, (fn, fi, arg) in enumerate(jobs):
-                    fut = pool.submit(_run_job, key, blob, fn, fi, arg)
-                    futures[fut] = j
-        except Exception as exc:
-            raise ParallelUnavailable("cannot submit face jobs: %s" % exc)
+                for _ in range(max(1, workers - 1)):
+                    feed()
         finally:
             if sys.stdin is not stdin:
                 sys.stdin.close()
                 sys.stdin = stdin
+
+        def outcome(item):
+            j, fut, why = item
+            if why is not None:
+                raise ParallelUnavailable(why)
+            try:
+                status, value = fut.result()
+            except Exception as exc:  # the worker died, or unpicklable
+                raise ParallelUnavailable("a worker failed: %s: %s"
+                                          % (type(exc).__name__, exc))
+            if status == "unavailable":
+                raise ParallelUnavailable(value)
+            return j, value
+
+        while remaining:
+            if cancel is not None and cancel():
+                raise BuildCancelled("cancelled with %d of %d faces left"
+                                     % (remaining, len(jobs)))
+            try:
+                item = finished.get_nowait()
+            except queue_mod.Empty:
+                item = None
+            if item is None:
+                with lock:
+                    j = todo.pop() if todo else None
+                if j is not None:
+                    # this process's own share: the cheapest job left
+                    fn, fi, arg = jobs[j]
+                    value = fn(field, fi, arg)
+                    remaining -= 1
+                    yield j, value
+                    continue
+                try:
+                    item = finished.get(timeout=poll)
+                except queue_mod.Empty:
+                    continue
+            j, value = outcome(item)
+            remaining -= 1
+            yield j, value
+        done_ok = True
+    finally:
+        with lock:
+            state["stop"] = True
+            todo.clear()
+        for fut in list(futures):
+            fut.cancel()
+        if done_ok:
+            pool.shutdown(wait=True)  # every job is done: the workers exit
+        else:
+            _stop_pool(pool)
+        _FORKED_FIELD = None
+
+
+def _run_on_executor(field, jobs, executor, cancel, poll):
+    """run_jobs on a foreign executor: every job goes to it, with the
+    field's payload (its workers are spawned: they rebuild the field)."""
+    import concurrent.futures as cf
+    from .errors import BuildCancelled
+    key, blob = _payload(field)
+    futures = {}
+    try:
+        try:
+            for j, (fn, fi, arg) in enumerate(jobs):
+                futures[executor.submit(_run_job, key, blob, fn, fi, arg)] = j
+        except Exception as exc:
+            raise ParallelUnavailable("cannot submit face jobs: %s" % exc)
         pending = set(futures)
         while pending:
             if cancel is not None and cancel():
@@ -248,16 +346,9 @@ def run_jobs(field, jobs, workers, executor=None, cancel=None, poll=0.1):
                 if status == "unavailable":
                     raise ParallelUnavailable(value)
                 yield futures[fut], value
-        finished = True
     finally:
         for fut in futures:
             fut.cancel()
-        if own:
-            if finished:
-                pool.shutdown(wait=True)  # every job is done: the workers exit
-            else:
-                _stop_pool(pool)
-            _FORKED_FIELD = None
 
 
 def _stop_pool(pool):
