@@ -251,3 +251,23 @@ def test_cli_workers(tmp_path, capsys):
         assert why in capsys.readouterr().err
     assert not (tmp_path / "x.stl").exists()
     assert os.path.exists(str(tmp_path / "w2.png"))
+
+
+def _pid_job(field, fi, arg):
+    """A run_jobs job: the id of the process that ran it."""
+    return os.getpid()
+
+
+def test_this_process_is_one_of_the_workers(part):
+    """run_jobs with workers=2 starts one process and runs jobs here too:
+    the started worker takes the dearest job, this process the cheapest;
+    with more jobs both run some, and every job runs once."""
+    field = _field(part)
+    out = dict(parallel.run_jobs(field, [(_pid_job, 0, None), (_pid_job, 1, None)], 2,
+                                 costs=[1.0, 5.0]))
+    assert out[0] == os.getpid() and out[1] != os.getpid()
+    jobs = [(_pid_job, i, None) for i in range(12)]
+    seen = list(parallel.run_jobs(field, jobs, 2, costs=list(range(12))))
+    assert sorted(j for j, _ in seen) == list(range(12))
+    assert {pid for _, pid in seen} >= {os.getpid()} and len({pid for _, pid in seen}) == 2
+    _no_children_left()
