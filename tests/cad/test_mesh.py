@@ -573,3 +573,28 @@ def test_bundled_sample_has_the_mix_and_meets_the_bars():
     check_faces_valid(result)
     check_quality(result, "sample part")
     check_closed(result, shape, "sample part")
+
+
+def test_triangle_estimate():
+    """estimate_triangles integrates 1 / (equilateral area of d) over the
+    faces with the background mesh's linear interpolant: on a box at one
+    size it is the area over the equilateral triangle's (exact oracle); on
+    a graded field (curvature sizes on the sample part) it is within 5 % of
+    the same integral of the natural-neighbor sizing function."""
+    from sizingwb import mesher
+    from sizingwb.cad.sample import sample_part
+    box = Part.makeBox(40, 30, 20)
+    field = sizingwb.SizingField(box, global_size=2.0).build(workers=1)
+    exact = box.Area / (math.sqrt(3.0) / 4.0 * 4.0)
+    assert mesher.estimate_triangles(field) == pytest.approx(exact, rel=1e-6)
+    field = sizingwb.SizingField(sample_part(), global_size=5.0,
+                                 max_spanning_angle=20.0).build(workers=1)
+    rng = np.random.default_rng(0)
+    natural = 0.0
+    for fs in field.faces:
+        d = fs.sizes_at(fs.domain.sample_interior(400, rng))
+        natural += fs.face.Area * float(np.mean(1.0 / (math.sqrt(3.0) / 4.0 * d * d)))
+    est, per = mesher.estimate_triangles(field, per_face=True)
+    assert est == pytest.approx(natural, rel=0.05)
+    assert est == pytest.approx(sum(n for _, n in per))
+    assert [name for name, _ in per] == [fs.name for fs in field.faces]
