@@ -258,14 +258,17 @@ def test_exact_fallback_and_outside_queries_return_the_exact_function():
     assert small(3.0, 1.5) == bm.size_at(3.0, 1.5)
 
 
-def test_outside_raster_classifies_the_domain_and_keeps_its_boundary_inside():
+@pytest.mark.parametrize("max_cells", [1024, 128, 16])
+def test_outside_raster_classifies_the_domain_and_keeps_its_boundary_inside(max_cells):
     """Even-odd over the outer loop and a hole: outside is the hole and
     beyond the box, never a point on a loop (on a vertical, a horizontal
-    or a slanted segment), exact a cell or less from the boundary too."""
+    or a slanted segment), exact a cell or less from the boundary too,
+    whatever the grid's resolution (it decides speed, never the answer)."""
     outer = np.array([(0.0, 0.0), (40.0, 0.0), (40.0, 20.0), (0.0, 20.0)])
     a = np.linspace(0.0, -2 * np.pi, 161)[:-1]
     hole = np.column_stack([14.0 + 4.0 * np.cos(a), 10.0 + 4.0 * np.sin(a)])
-    raster = OutsideRaster([outer, hole], (0.0, 40.0, 0.0, 20.0))
+    raster = OutsideRaster([outer, hole], (0.0, 40.0, 0.0, 20.0), max_cells=max_cells)
+    assert max(raster.nu, raster.nv) <= max_cells
     rng = np.random.default_rng(4)
     p = rng.random((5000, 2)) * [40.0, 20.0]
     r = np.hypot(p[:, 0] - 14.0, p[:, 1] - 10.0)
