@@ -598,3 +598,53 @@ def test_triangle_estimate():
     assert est == pytest.approx(natural, rel=0.05)
     assert est == pytest.approx(sum(n for _, n in per))
     assert [name for name, _ in per] == [fs.name for fs in field.faces]
+
+
+@pytest.mark.parametrize("model, max_exact", [("OCC8842_cone_CATIA.igs", 0.25),
+                                              ("CrankArm.brep", 0.7)])
+def test_size_cache_on_shared_models(shared_models_dir, monkeypatch, model, max_exact):
+    """The triangulator's size cache while every face of a shared model is
+    meshed (bench settings): every answer it gives from a leaf is within
+    2.5 x its tolerance of the exact sizing function (CrankArm's had errors
+    up to 10 % when sites a side away went unchecked inside the leaves),
+    and it sends at most ``max_exact`` of the queries, counting its own
+    corner and centre evaluations, to the exact function (the cone's
+    surfaces of revolution sent 80 % when every site within half a side
+    had to fit a corner's Taylor model)."""
+    from sizingwb import cli, mesher
+    import sizingwb.core.triangulate as tri
+    from sizingwb.core.triangulate.sizecache import SizeCache
+    path = os.path.join(shared_models_dir, model)
+    if not os.path.exists(path):
+        pytest.skip("%s is not in %s" % (model, shared_models_dir))
+    answers, caches = [], []
+
+    class Recording(SizeCache):
+        def __init__(self, *a, **k):
+            super().__init__(*a, **k)
+            caches.append(self)
+
+        def __call__(self, u, v):
+            before = self.n_fallback
+            h = super().__call__(u, v)
+            if self.n_fallback == before:
+                answers.append((self, u, v, h))
+            return h
+
+    monkeypatch.setattr(tri, "SizeCache", Recording)
+    shape = cli.load_shape(path)
+    h = shape.BoundBox.DiagonalLength / 40
+    field = sizingwb.SizingField(shape, global_size=h, min_size=h / 100,
+                                 max_spanning_angle=20).build(workers=1)
+    queries = 0
+    for fs in field.faces:
+        res = mesher._mesh_face(fs, **mesher.MESH_OPTIONS)
+        queries += res.stats["size_calls"]
+    assert caches and answers
+    err = np.array([abs(math.log(hc / c.size(u, v))) for c, u, v, hc in answers])
+    tol = math.log1p(caches[0].tol)
+    exact = sum(c.n_grad + c.n_fallback + getattr(c, "n_center", 0) for c in caches)
+    print("%s: %d queries, %d exact evaluations, cached error max %.3g, p99 %.3g"
+          % (model, queries, exact, err.max(), np.percentile(err, 99)))
+    assert err.max() <= 2.5 * tol
+    assert exact <= max_exact * queries

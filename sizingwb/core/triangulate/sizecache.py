@@ -30,9 +30,11 @@ Leaves and error control
       ``max_leaf`` times the smallest corner size;
     * every sizing site (background vertex) in its closed box is reproduced
       within ``tol`` by the bilinear interpolant, and caps the rectangle at
-      ``site_leaf`` times its size; sites within half the larger uv side
-      around the box must fit the nearest corner's first-order Taylor model
-      within ``tol`` (a cone there could hide a bend between the corners).
+      ``site_leaf`` times its size; sites just outside (within ``RING`` of
+      the sides) must fit the nearest corner's first-order Taylor model
+      within ``tol`` (a cone there could hide a bend between the corners);
+      with sites further out but within half the larger uv side, the
+      patch must match the exact size at the centre within ``tol``.
 
     Inside an accepted leaf the cache returns the Coons patch of the four
     Hermite edge curves (the bilinear interpolant plus each edge's Hermite
@@ -92,6 +94,14 @@ DEFAULT_TOL = 0.01
 UNBUILT, SPLIT, LEAF, EXACT = 0, 1, 2, 3
 #: Sites within this fraction of a node's larger uv side count as near it.
 NEAR = 0.5
+#: Near sites within this fraction of the node's sides (per axis) must fit
+#: the nearest corner's Taylor model; the others make a would-be leaf check
+#: its centre.  The Taylor test refused most of a surface of revolution's
+#: leaves (OCC8842's cone: 19 700 of 26 200 queries exact) for sites up to
+#: a side away whose cones never reached them; the centre value, one exact
+#: evaluation, cut that to 700 with the same accuracy (the largest error
+#: over every cached query 1.2 % either way).
+RING = 0.1
 #: Lattice levels beyond isotropic refinement to min_leaf, for nodes split
 #: along one axis only.
 EXTRA_DEPTH = 3
@@ -207,6 +217,7 @@ class SizeCache:
         self._last = _NO_LEAF
         self._hmin = hmin
         self.n_grad = 0        # exact value + gradient evaluations (corners)
+        self.n_center = 0      # exact values at would-be leaves' centres
         self.n_fallback = 0    # queries answered by the exact function
         self.n_leaves = 0
         self.n_exact_nodes = 0
@@ -393,21 +404,27 @@ class SizeCache:
         hmin = math.exp(min(f00, f10, f01, f11))
         a, b, c, d = f00, f10 - f00, f01 - f00, f11 - f10 - f01 + f00
         ltol = self._ltol
-        # sites: inside, the leaf must reproduce a site's own size; nearby,
-        # the first-order Taylor model of the nearest corner must reach it
-        # (a site that does not fit marks a cone whose kink may hide
-        # between the corners)
+        # sites: inside, the leaf must reproduce a site's own size; just
+        # outside (within RING of the sides), the first-order Taylor model
+        # of the nearest corner must reach it (a site that does not fit
+        # marks a cone whose kink may hide between the corners); further
+        # out, a would-be leaf checks its centre instead (below)
         esite = 0.0
+        far = False
         if near:
+            lo_r, hi_r = -RING, 1.0 + RING
             for su, sv, _, lh in near:
                 s = (su - u0) / du
                 t = (sv - v0) / dv
                 if -1e-9 <= s <= 1.0 + 1e-9 and -1e-9 <= t <= 1.0 + 1e-9:
                     e = abs(lh - (a + b * s + t * (c + d * s)))
-                else:
+                elif lo_r <= s <= hi_r and lo_r <= t <= hi_r:
                     cc = (c00 if t < 0.5 else c01) if s < 0.5 else (c10 if t < 0.5 else c11)
                     e = abs(lh - (cc[0] + cc[1] * (su - u0 - (s >= 0.5) * du)
                                   + cc[2] * (sv - v0 - (t >= 0.5) * dv)))
+                else:
+                    far = True
+                    continue
                 if e > esite:
                     esite = e
         # edge estimates (log h): p = a - m and q = m - b, the corner
@@ -431,6 +448,19 @@ class SizeCache:
         if esite > err:
             err = esite
         cap = self.max_leaf * hmin
+        if far and err <= ltol and wu <= cap and wv <= cap:
+            # a site's cone near the leaf bends the function inside it where
+            # the edge estimates do not look: the centre, where the patch is
+            # furthest from its edges, must match the exact size
+            x = (a + 0.5 * b + 0.5 * (c + 0.5 * d)
+                 + 0.25 * (pb + 0.5 * (qb - pb) + 0.5 * (pt - pb + 0.5 * (qt - pt - qb + pb)))
+                 + 0.25 * (pl + 0.5 * (ql - pl) + 0.5 * (pr - pl + 0.5 * (qr - pr - ql + pl))))
+            lo, hi = min(f00, f10, f01, f11), max(f00, f10, f01, f11)
+            x = lo if x < lo else (hi if x > hi else x)
+            self.n_center += 1
+            e = abs(x - math.log(self.size(u0 + 0.5 * du, v0 + 0.5 * dv)))
+            if e > err:
+                err = esite = e
         if err <= ltol and wu <= cap and wv <= cap:
             # Coons patch of the four cubic Hermite edge curves: the bilinear
             # interpolant plus, along each edge x in [0, 1], its Hermite
@@ -511,6 +541,7 @@ class SizeCache:
         """Counters: exact gradient evaluations, fallback queries, leaves,
         exact nodes, nodes."""
         return dict(cache_exact_grad=self.n_grad, cache_fallback=self.n_fallback,
+                    cache_center=self.n_center,
                     cache_leaves=self.n_leaves, cache_exact_nodes=self.n_exact_nodes,
                     cache_nodes=len(self._kind))
 
