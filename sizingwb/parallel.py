@@ -3,8 +3,9 @@
 Once the shared :class:`~sizingwb.cad.edges.EdgeMesh` is built, every face's
 sizing function and triangulation depend only on that face and on the edge
 nodes, so faces run independently.  This module runs them in a process pool
-(or any :class:`concurrent.futures.Executor`, such as a
-``dask.distributed`` client's ``get_executor()``) and hands each outcome back
+of which the calling process is one worker (``workers - 1`` are started;
+see :func:`run_jobs`), or on any :class:`concurrent.futures.Executor`, such
+as a ``dask.distributed`` client's ``get_executor()``, and hands each outcome back
 to the caller, which assembles the results in face order: the mesh is the
 same whatever the number of workers or the order the jobs finish in.
 
