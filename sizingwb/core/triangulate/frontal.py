@@ -154,29 +154,56 @@ class FrontalMesher:
         return _SQRT3 * r / h, h
 
     def classify(self, t):
-        """Set ST[t] to DONE or WAIT from its ratio; the centroid size is
-        queried only for a triangle that would otherwise be done."""
-        ratio, h = self._ratio(t)
+        """Set ST[t] to DONE or WAIT from its ratio (:meth:`_ratio`); the
+        centroid size is queried only for a triangle that would otherwise be
+        done. Returns DONE, or (ratio, h) of a waiting triangle.  (The ratio
+        is computed inline: this runs for every triangle an insertion
+        changes.)"""
+        m = self.m
+        T, U, V = m.T, m.U, m.V
+        k = 3 * t
+        a, b, c = T[k], T[k + 1], T[k + 2]
+        ME, MF, MG, H = m.ME, m.MF, m.MG, self.H
+        e = (ME[a] + ME[b] + ME[c]) * (1.0 / 3.0)
+        f = (MF[a] + MF[b] + MF[c]) * (1.0 / 3.0)
+        g = (MG[a] + MG[b] + MG[c]) * (1.0 / 3.0)
+        ua, va, ub, vb, uc, vc = U[a], V[a], U[b], V[b], U[c], V[c]
+        x1, y1 = ub - ua, vb - va
+        x2, y2 = uc - ua, vc - va
+        x3, y3 = x2 - x1, y2 - y1
+        l1 = e * x1 * x1 + 2.0 * f * x1 * y1 + g * y1 * y1
+        l2 = e * x2 * x2 + 2.0 * f * x2 * y2 + g * y2 * y2
+        l3 = e * x3 * x3 + 2.0 * f * x3 * y3 + g * y3 * y3
+        det = e * g - f * f
+        ia, ib, ic = 1.0 / H[a], 1.0 / H[b], 1.0 / H[c]
+        h = 3.0 / (ia + ib + ic)
+        area2 = (x1 * y2 - x2 * y1) * math.sqrt(det if det > 0.0 else 0.0)
+        if area2 <= 0.0:
+            self.ST[t] = WAIT
+            return math.inf, h
+        # R = l1 l2 l3 / (4 A) with lengths; area2 = 2 A
+        ratio = _SQRT3 * (math.sqrt(l1 * l2 * l3) / (2.0 * area2)) / h
         limit = self.limit
         if ratio < limit:
-            m = self.m
-            T = m.T
-            k = 3 * t
-            a, b, c = T[k], T[k + 1], T[k + 2]
-            hc = self._size((m.U[a] + m.U[b] + m.U[c]) / 3.0,
-                            (m.V[a] + m.V[b] + m.V[c]) / 3.0)
+            hc = self._size((ua + ub + uc) / 3.0, (va + vb + vc) / 3.0)
             # weighted harmonic mean: vertices weight 1 each, centroid 3
-            H = self.H
-            h2 = 6.0 / (1.0 / H[a] + 1.0 / H[b] + 1.0 / H[c] + 3.0 / hc)
+            h2 = 6.0 / (ia + ib + ic + 3.0 / hc)
             if ratio * h / h2 < limit:
                 # the sampled queries may all miss a small size: a sizing
-                # vertex inside the triangle has the last word
-                hs, j = self._site_size(a, b, c)
-                if not (ratio * h / hs >= limit and
-                        (SITE_MISS * hs < h2 or j in self.sites.missed)):
+                # vertex inside the triangle has the last word; only one
+                # asking for at most ratio h / limit can (the margin covers
+                # the rounding of that quotient)
+                sites = self.sites
+                if sites is None:
                     self.ST[t] = DONE
                     return DONE
-                self.sites.missed.add(j)
+                hs, j = sites.smallest_inside(ua, va, ub, vb, uc, vc,
+                                              below=ratio * h / limit * (1.0 + 1e-9))
+                if not (ratio * h / hs >= limit and
+                        (SITE_MISS * hs < h2 or j in sites.missed)):
+                    self.ST[t] = DONE
+                    return DONE
+                sites.missed.add(j)
                 h2 = hs
             ratio = ratio * h / h2
             h = h2
@@ -245,9 +272,20 @@ class FrontalMesher:
 
     def activate(self, t, ratio, h):
         """Queue waiting triangle t if it has a front edge."""
-        i, late = self._front_edge(t)
-        if i < 0:
-            return
+        if self.L is None:
+            # no lineage: a front edge is never late (_front_edge, inline)
+            k = 3 * t
+            C, N, ST = self.m.C, self.m.N, self.ST
+            if not (C[k] or C[k + 1] or C[k + 2]):
+                n0, n1, n2 = N[k], N[k + 1], N[k + 2]
+                if not ((n0 >= 0 and ST[n0] == DONE) or (n1 >= 0 and ST[n1] == DONE)
+                        or (n2 >= 0 and ST[n2] == DONE)):
+                    return
+            late = 0
+        else:
+            i, late = self._front_edge(t)
+            if i < 0:
+                return
         self.ST[t] = ACTIVE
         b = int(math.floor(math.log(h) * self.inv_log_bin))
         heapq.heappush(self.heap, (b, late, -ratio, self.VER[t], t))
@@ -421,7 +459,7 @@ class FrontalMesher:
         if self.d1 is not None:
             x = self._world_apex(a, b, x)
         xu, xv = x
-        s, code = m.locate(xu, xv, t, blocked=self._blocked_view())
+        s, code = m.locate(xu, xv, t, state=self.ST, wall=OUTSIDE)
         if code < 0:
             self.stats["rejected_outside"] += 1
             return None
@@ -470,33 +508,42 @@ class FrontalMesher:
         else:
             tris = m.split_edge(s, code - 1, p)
             self.stats["edge_splits"] = self.stats.get("edge_splits", 0) + 1
+        VER, ST = self.VER, self.ST
+        grow = len(m.T) // 3 - len(VER)
+        if grow > 0:
+            VER.extend([0] * grow)
+            ST.extend([WAIT] * grow)
         for tt in tris:
-            self._touch(tt)
+            VER[tt] += 1
         changed = set(tris)
-        stack = [(tt, m.index_in(tt, p)) for tt in tris]
+        # in each new triangle p is local vertex 2, except the second and
+        # fourth of an edge split, where it is 1 (``split``, ``split_edge``)
+        if code == 0:
+            stack = [(tt, 2) for tt in tris]
+        else:
+            stack = [(tt, 2 if n % 2 == 0 else 1) for n, tt in enumerate(tris)]
         self.stats["flips"] += m.legalize(p, stack, metric=True, changed=changed)
         self.stats["inserted"] += 1
-        ST = self.ST
         for tt in changed:
-            self.VER[tt] += 1
+            VER[tt] += 1
+        classify, activate = self.classify, self.activate
         waiting = []
         for tt in changed:
-            r = self.classify(tt)
+            r = classify(tt)
             if r != DONE:
                 waiting.append((tt, r))
-        N = m.N
         for tt, (ratio, hh) in waiting:
-            self.activate(tt, ratio, hh)
+            activate(tt, ratio, hh)
         # neighbors of new done triangles may have become active
+        N = m.N
         for tt in changed:
             if ST[tt] != DONE:
                 continue
             kk = 3 * tt
-            for j in range(3):
-                n = N[kk + j]
+            for n in (N[kk], N[kk + 1], N[kk + 2]):
                 if n >= 0 and ST[n] == WAIT and n not in changed:
                     r = self._ratio(n)
-                    self.activate(n, r[0], r[1])
+                    activate(n, r[0], r[1])
         return changed
 
     def inside_flags(self):
@@ -660,7 +707,7 @@ class FrontalMesher:
         large whatever the sizing function says near the new point."""
         m = self.m
         if at is None:
-            s, code = m.locate(xu, xv, t, blocked=self._blocked_view())
+            s, code = m.locate(xu, xv, t, state=self.ST, wall=OUTSIDE)
         else:
             s, code = at
         if code < 0 or (code > 0 and m.C[3 * s + code - 1]):
@@ -799,9 +846,6 @@ class FrontalMesher:
                 clearly_ccw(U[q0], V[q0], U[p2], V[p2], xu, xv) and
                 clearly_ccw(U[q0], V[q0], xu, xv, U[p1], V[p1]))
 
-    def _blocked_view(self):
-        return _Outside(self.ST)
-
     def _too_close(self, s, xu, xv, E, F, G, h):
         """True when (xu, xv) is within min_dist*h (metric at x) of a vertex
         of s or of its neighbors, or within min_bnd_dist*h of a boundary
@@ -853,6 +897,9 @@ class _Sites:
             key = (self._iu(self.u[i]), self._iv(self.v[i]))
             cells.setdefault(key, []).append(i)
         self.cells = cells
+        #: smallest size per bucket, and over all sites
+        self.cmin = {key: min(self.h[i] for i in idx) for key, idx in cells.items()}
+        self.hmin = min(self.h) if n else math.inf
         # bucket by bucket, snaking: consecutive sites lie close together
         #: indices of the sites the sampled queries missed (see SITE_MISS)
         self.missed = set()
@@ -866,22 +913,30 @@ class _Sites:
     def _iv(self, v):
         return min(self.nv - 1, max(0, int((v - self.v0) / self.sv)))
 
-    def smallest_inside(self, ax, ay, bx, by, cx, cy):
+    def smallest_inside(self, ax, ay, bx, by, cx, cy, below=math.inf):
         """(h, index) of the smallest site strictly inside the
         counter-clockwise triangle a, b, c (a site on an edge or a vertex
-        does not count: boundary nodes are vertices), or (inf, -1)."""
+        does not count: boundary nodes are vertices), or (inf, -1).  With
+        ``below``: only sites with h < below count (the caller's answer
+        does not change for larger ones), so buckets whose smallest size is
+        not below it are skipped."""
+        if not below > self.hmin:
+            return math.inf, -1
         lo_u, hi_u = min(ax, bx, cx), max(ax, bx, cx)
         lo_v, hi_v = min(ay, by, cy), max(ay, by, cy)
-        i0, i1 = self._iu(lo_u), self._iu(hi_u)
-        j0, j1 = self._iv(lo_v), self._iv(hi_v)
         if (hi_u < self.u0 or hi_v < self.v0 or lo_u > self.u0 + self.nu * self.su
                 or lo_v > self.v0 + self.nv * self.sv):
             return math.inf, -1
-        U, V, H, cells = self.u, self.v, self.h, self.cells
-        best, which = math.inf, -1
+        i0, i1 = self._iu(lo_u), self._iu(hi_u)
+        j0, j1 = self._iv(lo_v), self._iv(hi_v)
+        U, V, H, cells, cmin = self.u, self.v, self.h, self.cells, self.cmin
+        best, which = below, -1
         for i in range(i0, i1 + 1):
             for j in range(j0, j1 + 1):
-                for k in cells.get((i, j), ()):
+                key = (i, j)
+                if not cmin.get(key, math.inf) < best:
+                    continue
+                for k in cells[key]:
                     x, y = U[k], V[k]
                     if not (lo_u < x < hi_u and lo_v < y < hi_v) or H[k] >= best:
                         continue
@@ -889,6 +944,8 @@ class _Sites:
                             and (cx - bx) * (y - by) - (cy - by) * (x - bx) > 0.0
                             and (ax - cx) * (y - cy) - (ay - cy) * (x - cx) > 0.0):
                         best, which = H[k], k
+        if which < 0:
+            return math.inf, -1
         return best, which
 
 
@@ -907,18 +964,6 @@ def _world_ratios(m, H, p):
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = np.where(area2 > 0.0, _SQRT3 * prod / (2.0 * area2) / h, np.inf)
     return ratio, h
-
-
-class _Outside:
-    """Read-only view: True for triangles outside the domain."""
-
-    __slots__ = ("st",)
-
-    def __init__(self, st):
-        self.st = st
-
-    def __getitem__(self, t):
-        return self.st[t] == OUTSIDE
 
 
 def _seg_dist2(ax, ay, bx, by, x, y, E, F, G):

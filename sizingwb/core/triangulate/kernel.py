@@ -68,6 +68,21 @@ def _brio_order(us, vs, umin, umax, vmin, vmax):
     return order
 
 
+class _Either:
+    """Read-only view: True for the triangles marked in ``blocked`` (or
+    None) or whose ``state`` is ``wall`` (``locate``'s two walls)."""
+
+    __slots__ = ("blocked", "state", "wall")
+
+    def __init__(self, blocked, state, wall):
+        self.blocked = blocked
+        self.state = state
+        self.wall = wall
+
+    def __getitem__(self, t):
+        return bool((self.blocked is not None and self.blocked[t]) or self.state[t] == self.wall)
+
+
 class TriMesh:
     """A triangulation of uv points with neighbor links and constraints."""
 
@@ -245,8 +260,23 @@ class TriMesh:
         T[ku], T[ku + 1], T[ku + 2] = q0, p2, p0
         N[ku], N[ku + 1], N[ku + 2] = tA, t, uB
         C[ku], C[ku + 1], C[ku + 2] = cA, False, cuB
-        self._backlink(uA, u, t)
-        self._backlink(tA, t, u)
+        # _backlink(uA, u, t) and _backlink(tA, t, u), inline (hot path)
+        if uA >= 0:
+            kk = 3 * uA
+            if N[kk] == u:
+                N[kk] = t
+            elif N[kk + 1] == u:
+                N[kk + 1] = t
+            else:
+                N[kk + 2] = t
+        if tA >= 0:
+            kk = 3 * tA
+            if N[kk] == t:
+                N[kk] = u
+            elif N[kk + 1] == t:
+                N[kk + 1] = u
+            else:
+                N[kk + 2] = u
         VT = self.VT
         VT[p0] = t
         VT[p1] = t
@@ -381,19 +411,22 @@ class TriMesh:
         return flips
 
     # ------------------------------------------------------ point location
-    def locate(self, x, y, t=None, blocked=None, max_steps=None):
+    def locate(self, x, y, t=None, blocked=None, max_steps=None, state=None, wall=None):
         """Walk from triangle t to the triangle containing (x, y).
 
         Returns ``(t, code)``: code 0 strictly inside, 1 + i when (x, y) is
         (nearly) on the edge opposite local vertex i, -1 when the walk would
         leave the triangulation or cross a constrained edge or a triangle
         marked in ``blocked`` (a list/bytearray indexed by triangle; the walk
-        never enters a triangle with a true entry there).
+        never enters a triangle with a true entry there). ``state`` and
+        ``wall`` (both or neither): a list indexed by triangle and a value;
+        the walk never enters a triangle n with ``state[n] == wall`` either
+        (a plain list read, where a ``blocked`` view costs a call per step).
         """
         T, N, C, U, V = self.T, self.N, self.C, self.U, self.V
-        if t is None or t < 0 or t >= len(T) // 3:
-            t = self.last
         nt = len(T) // 3
+        if t is None or t < 0 or t >= nt:
+            t = self.last
         if max_steps is None:
             max_steps = 4 * nt + 100
         rnd = self.rng.random
@@ -405,32 +438,38 @@ class TriMesh:
             o1 = (ax - cx) * (y - cy) - (ay - cy) * (x - cx)  # opposite b
             o2 = (bx - ax) * (y - ay) - (by - ay) * (x - ax)  # opposite c
             s = rnd() * 3.0
+            if o0 >= 0.0 and o1 >= 0.0 and o2 >= 0.0:
+                # inside or on the boundary of t
+                self.last = t
+                tol = 1e-10 * abs(o0 + o1 + o2)
+                if o0 <= tol:
+                    return t, 1
+                if o1 <= tol:
+                    return t, 2
+                if o2 <= tol:
+                    return t, 3
+                return t, 0
             order = (0, 1, 2) if s < 1.0 else ((1, 2, 0) if s < 2.0 else (2, 0, 1))
-            moved = False
             os_ = (o0, o1, o2)
-            hit_wall = False
             for i in order:
                 if os_[i] < 0.0:
                     n = N[k + i]
-                    if n < 0 or C[k + i] or (blocked is not None and blocked[n]):
-                        hit_wall = True
+                    if (n < 0 or C[k + i] or (state is not None and state[n] == wall)
+                            or (blocked is not None and blocked[n])):
                         continue
                     t = n
-                    moved = True
                     break
-            if hit_wall and not moved:
+            else:
+                # every edge the point lies beyond is a wall
                 self.last = t
                 return t, -1
-            if not moved:
-                # inside or on the boundary of t
-                self.last = t
-                area = o0 + o1 + o2
-                tol = 1e-10 * abs(area)
-                for i in range(3):
-                    if os_[i] <= tol:
-                        return t, 1 + i
-                return t, 0
-        # Walk did not converge (should not happen): scan.
+        if state is not None:
+            blocked = _Either(blocked, state, wall)
+        return self._locate_scan(x, y, nt, blocked)
+
+    def _locate_scan(self, x, y, nt, blocked):
+        """Walk did not converge (should not happen): scan."""
+        T, U, V = self.T, self.U, self.V
         for t in range(nt):
             if blocked is not None and blocked[t]:
                 continue

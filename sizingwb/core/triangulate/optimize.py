@@ -178,9 +178,64 @@ class Optimizer:
 
     # -------------------------------------------------------------- swaps
     def _qcache(self):
+        """Q: the shape measure of every triangle (2.0 outside the domain),
+        all at once (:meth:`q_all`)."""
+        import numpy as np
         m = self.m
-        inside = self.inside
-        self.Q = [self.qt(t) if inside[t] else 2.0 for t in range(m.ntri)]
+        q = self.q_all()
+        ins = np.array(self.inside[:m.ntri], dtype=bool)
+        self.Q = np.where(ins, q, 2.0).tolist()
+
+    def q_all(self):
+        """(ntri,) array: :meth:`q3` of every triangle, vectorized with the
+        same operations in the same order (so the same floats)."""
+        import numpy as np
+        m = self.m
+        T = np.asarray(m.T, dtype=np.int64).reshape(-1, 3)
+        a, b, c = T[:, 0], T[:, 1], T[:, 2]
+        U = np.asarray(m.U, dtype=float)
+        V = np.asarray(m.V, dtype=float)
+        au, av = U[a], V[a]
+        x1, y1 = U[b] - au, V[b] - av
+        x2, y2 = U[c] - au, V[c] - av
+        auv = x1 * y2 - x2 * y1
+        out = np.full(len(T), np.nan)
+        todo = auv > 0.0
+        out[~todo] = -1.0
+        X = self.X
+        with np.errstate(invalid="ignore", divide="ignore"):
+            if X is not None:
+                X = np.asarray(X, dtype=float)
+                Y = np.asarray(self.Y, dtype=float)
+                Z = np.asarray(self.Z, dtype=float)
+                ux, uy, uz = X[b] - X[a], Y[b] - Y[a], Z[b] - Z[a]
+                vx, vy, vz = X[c] - X[a], Y[c] - Y[a], Z[c] - Z[a]
+                wx, wy, wz = vx - ux, vy - uy, vz - uz
+                cx = uy * vz - uz * vy
+                cy = uz * vx - ux * vz
+                cz = ux * vy - uy * vx
+                sw = (ux * ux + uy * uy + uz * uz + vx * vx + vy * vy + vz * vz +
+                      wx * wx + wy * wy + wz * wz)
+                a2 = np.sqrt(cx * cx + cy * cy + cz * cz)
+                world = todo & (sw > 0.0) & (a2 > 1e-9 * sw)
+                out[world] = (0.5 * _Q * a2[world]) / sw[world]
+                todo = todo & ~world
+            ME = np.asarray(m.ME, dtype=float)
+            MF = np.asarray(m.MF, dtype=float)
+            MG = np.asarray(m.MG, dtype=float)
+            e = ME[a] + ME[b] + ME[c]
+            f = MF[a] + MF[b] + MF[c]
+            g = MG[a] + MG[b] + MG[c]
+            x3, y3 = x2 - x1, y2 - y1
+            sm = (e * (x1 * x1 + x2 * x2 + x3 * x3) +
+                  2.0 * f * (x1 * y1 + x2 * y2 + x3 * y3) +
+                  g * (y1 * y1 + y2 * y2 + y3 * y3))
+            det = e * g - f * f
+            bad = todo & ((sm <= 0.0) | (det <= 0.0))
+            out[bad] = 0.0
+            good = todo & ~bad
+            out[good] = (0.5 * _Q * auv[good] * np.sqrt(det[good])) / sm[good]
+        return out
 
     def swap_pass(self, good=0.8):
         """One sweep of quality-improving flips over the triangles whose shape
