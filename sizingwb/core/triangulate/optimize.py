@@ -291,6 +291,9 @@ class Optimizer:
         return self._ring_cache
 
     def _build_rings(self):
+        """The rings as a dict v -> list of triangles (ascending), and, in
+        ``_ring_flat``, the same as two flat arrays (vertex, triangle)
+        sorted by vertex, for the vectorized sweeps."""
         import numpy as np
         m = self.m
         T = np.asarray(m.T, dtype=np.int64).reshape(-1, 3)
@@ -301,6 +304,7 @@ class Optimizer:
         tri, ver = tri[keep], ver[keep]
         order = np.argsort(ver, kind="stable")  # triangles ascending per vertex
         ver, tri = ver[order], tri[order]
+        self._ring_flat = (ver, tri)
         if not len(ver):
             return {}
         cut = np.flatnonzero(np.diff(ver)) + 1
@@ -308,6 +312,73 @@ class Optimizer:
         ends = np.concatenate([cut, [len(ver)]]).tolist()
         tl = tri.tolist()
         return {v: tl[i:j] for v, i, j in zip(ver[starts].tolist(), starts, ends)}
+
+    def ideal_moves(self, relax=1.0, good=0.995, active=None):
+        """The candidate moves of :meth:`smooth_pass`, vectorized: dict
+        v -> (u, v) new uv position for each free vertex (in ``active``
+        when given) whose ring has an element with shape measure below
+        ``good`` and whose ideal point (the mean over its ring of the apex
+        of the equilateral element on the opposite edge, in the vertex's
+        metric; scaled by ``relax``) is not within STILL x its size of
+        where it is; ascending v. The sums run in the ring order, so the
+        floats are those of the scalar loop."""
+        import numpy as np
+        self._rings()
+        ver, tri = self._ring_flat
+        if active is not None:
+            ver_sel = np.fromiter(active, dtype=np.int64, count=len(active))
+            pick = np.isin(ver, ver_sel)
+            ver, tri = ver[pick], tri[pick]
+        if not len(ver):
+            return {}
+        m = self.m
+        T = np.asarray(m.T, dtype=np.int64).reshape(-1, 3)
+        U = np.asarray(m.U, dtype=float)
+        V = np.asarray(m.V, dtype=float)
+        Q = np.asarray(self.Q, dtype=float)
+        first = np.concatenate([[True], ver[1:] != ver[:-1]])
+        starts = np.flatnonzero(first)
+        group = np.cumsum(first) - 1
+        verts = ver[starts]
+        ng = len(verts)
+        # the vertices with a poor element in the ring and a metric
+        poor = np.minimum.reduceat(Q[tri], starts) < good
+        e = np.asarray(m.ME, dtype=float)[verts]
+        f = np.asarray(m.MF, dtype=float)[verts]
+        g = np.asarray(m.MG, dtype=float)[verts]
+        det = e * g - f * f
+        use_v = poor & (det > 0.0)
+        Tt = T[tri]
+        i = np.argmax(Tt == ver[:, None], axis=1)
+        rows = np.arange(len(tri))
+        b = Tt[rows, (i + 1) % 3]
+        c = Tt[rows, (i + 2) % 3]
+        eu, ev = U[c] - U[b], V[c] - V[b]
+        ee, ff, gg = e[group], f[group], g[group]
+        al = ee * eu + ff * ev
+        be = ff * eu + gg * ev
+        l2 = eu * al + ev * be
+        use = use_v[group] & (l2 > 0.0)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            sv_ = (0.5 * math.sqrt(3.0)) / np.sqrt(det)
+            s = sv_[group]
+            cu = U[b] + 0.5 * eu - be * s
+            cv = V[b] + 0.5 * ev + al * s
+            gu = group[use]
+            n = np.bincount(gu, minlength=ng)
+            su = np.bincount(gu, weights=cu[use], minlength=ng)
+            sv = np.bincount(gu, weights=cv[use], minlength=ng)
+            uv0, vv0 = U[verts], V[verts]
+            du = relax * (su / n - uv0)
+            dv = relax * (sv / n - vv0)
+            ok = use_v & (n > 0)
+            if self.H is not None:
+                Hv = np.asarray(self.H, dtype=float)[verts]
+                still = STILL * STILL
+                ok &= ~(e * du * du + 2.0 * f * du * dv + g * dv * dv < still * Hv * Hv)
+        nu = (uv0 + du)[ok].tolist()
+        nv = (vv0 + dv)[ok].tolist()
+        return dict(zip(verts[ok].tolist(), zip(nu, nv)))
 
     def smooth_pass(self, relax=1.0, good=0.995, active=None):
         """One sweep of ideal-point smoothing of the vertices whose ring has
@@ -318,47 +389,8 @@ class Optimizer:
         T, U, V = m.T, m.U, m.V
         ME, MF, MG = m.ME, m.MF, m.MG
         rings = self._rings()
-        half_s3 = 0.5 * math.sqrt(3.0)
-        H = self.H
-        still = STILL * STILL
-        cand = {}
-        Q = self.Q
-        if active is None:
-            todo = rings.items()
-        else:
-            todo = [(v, rings[v]) for v in sorted(active) if v in rings]
         self._moved = moved_list = []
-        for v, tris in todo:
-            if min([Q[t] for t in tris]) >= good:
-                continue
-            e, f, g = ME[v], MF[v], MG[v]
-            det = e * g - f * f
-            if det <= 0.0:
-                continue
-            su = sv = 0.0
-            n = 0
-            for t in tris:
-                k = 3 * t
-                i = 0 if T[k] == v else (1 if T[k + 1] == v else 2)
-                b, c = T[k + _NEXT[i]], T[k + _PREV[i]]
-                eu, ev = U[c] - U[b], V[c] - V[b]
-                al = e * eu + f * ev
-                be = f * eu + g * ev
-                l2 = eu * al + ev * be
-                if l2 <= 0.0:
-                    continue
-                # unit metric normal left of b -> c, scaled by the edge length
-                s = half_s3 / math.sqrt(det)
-                su += U[b] + 0.5 * eu - be * s
-                sv += V[b] + 0.5 * ev + al * s
-                n += 1
-            if n:
-                du = relax * (su / n - U[v])
-                dv = relax * (sv / n - V[v])
-                if H is not None and (e * du * du + 2.0 * f * du * dv + g * dv * dv
-                                      < still * H[v] * H[v]):
-                    continue  # already (nearly) at its ideal point
-                cand[v] = (U[v] + du, V[v] + dv)
+        cand = self.ideal_moves(relax, good, active)
         if not cand:
             return 0
         verts = list(cand)
