@@ -467,22 +467,7 @@ class Optimizer:
         T, N, C, U, V = m.T, m.N, m.C, m.U, m.V
         inside, H, Q = self.inside, self.H, self.Q
         size = self.size
-        cand = []
-        for t in range(m.ntri):
-            if not inside[t]:
-                continue
-            k = 3 * t
-            for i in range(3):
-                u = N[k + i]
-                if u < t or C[k + i] or not inside[u]:
-                    continue  # each interior edge once
-                a, b = T[k + _NEXT[i]], T[k + _PREV[i]]
-                ha, hb = H[a], H[b]
-                if ha > SIZE_STEP * hb or hb > SIZE_STEP * ha:
-                    continue
-                # the mean of the end sizes preselects; the midpoint decides
-                if self._length(a, b) > 0.95 * SIZE_SPLIT * 0.5 * (ha + hb):
-                    cand.append((t, a, b))
+        cand = self._split_candidates()
         done = 0
         for t, a, b in cand:
             i = m.edge_index(t, a, b)
@@ -528,6 +513,49 @@ class Optimizer:
         if done:
             self._ring_cache = None
         return done
+
+    def _split_candidates(self):
+        """(t, a, b) for each interior edge a-b (once, from the triangle t
+        with the smaller id; ascending t, then local index) whose end sizes
+        agree within SIZE_STEP and whose length (:meth:`_length`, the same
+        floats) exceeds 0.95 SIZE_SPLIT x their mean: the edges
+        :meth:`split_pass` then tests at their midpoint size."""
+        import numpy as np
+        m = self.m
+        nt = m.ntri
+        T = np.asarray(m.T, dtype=np.int64).reshape(-1, 3)
+        N = np.asarray(m.N, dtype=np.int64).reshape(-1, 3)
+        C = np.asarray(m.C, dtype=bool).reshape(-1, 3)
+        ins = np.array(self.inside[:nt], dtype=bool)
+        tt = np.arange(nt)[:, None]
+        nb = np.where(N >= 0, N, 0)
+        keep = ins[:, None] & (N >= tt) & ~C & ins[nb] & (N >= 0)
+        t_idx, i_idx = np.nonzero(keep)  # row-major: ascending t, then i
+        a = T[t_idx, (i_idx + 1) % 3]
+        b = T[t_idx, (i_idx + 2) % 3]
+        H = np.asarray(self.H, dtype=float)
+        ha, hb = H[a], H[b]
+        same = ~((ha > SIZE_STEP * hb) | (hb > SIZE_STEP * ha))
+        t_idx, a, b, ha, hb = t_idx[same], a[same], b[same], ha[same], hb[same]
+        if self.X is not None:
+            X = np.asarray(self.X, dtype=float)
+            Y = np.asarray(self.Y, dtype=float)
+            Z = np.asarray(self.Z, dtype=float)
+            dx, dy, dz = X[b] - X[a], Y[b] - Y[a], Z[b] - Z[a]
+            ln = np.sqrt(dx * dx + dy * dy + dz * dz)
+        else:
+            U = np.asarray(m.U, dtype=float)
+            V = np.asarray(m.V, dtype=float)
+            du, dv = U[b] - U[a], V[b] - V[a]
+            ME = np.asarray(m.ME, dtype=float)
+            MF = np.asarray(m.MF, dtype=float)
+            MG = np.asarray(m.MG, dtype=float)
+            e = 0.5 * (ME[a] + ME[b])
+            f = 0.5 * (MF[a] + MF[b])
+            g = 0.5 * (MG[a] + MG[b])
+            ln = np.sqrt(np.maximum(e * du * du + 2.0 * f * du * dv + g * dv * dv, 0.0))
+        long = ln > 0.95 * SIZE_SPLIT * 0.5 * (ha + hb)
+        return list(zip(t_idx[long].tolist(), a[long].tolist(), b[long].tolist()))
 
     def chord_ratio(self, a, b):
         """World chord of edge a-b over its length in the surface metric
@@ -658,14 +686,14 @@ class Optimizer:
 
     def _neighbors(self, verts):
         """The vertices of the rings of ``verts`` (a set)."""
-        rings = self._rings()
-        T = self.m.T
-        out = set()
-        for v in verts:
-            for t in rings.get(v, ()):
-                k = 3 * t
-                out.update((T[k], T[k + 1], T[k + 2]))
-        return out
+        import numpy as np
+        self._rings()
+        ver, tri = self._ring_flat
+        if not verts or not len(ver):
+            return set()
+        pick = np.isin(ver, np.fromiter(verts, dtype=np.int64, count=len(verts)))
+        T = np.asarray(self.m.T, dtype=np.int64).reshape(-1, 3)
+        return set(np.unique(T[tri[pick]]).tolist())
 
     def _on_pole(self, t):
         """True when triangle t has a pole segment as an edge."""
