@@ -273,14 +273,10 @@ class FrontalMesher:
     def activate(self, t, ratio, h):
         """Queue waiting triangle t if it has a front edge."""
         if self.L is None:
-            # no lineage: a front edge is never late (_front_edge, inline)
-            k = 3 * t
-            C, N, ST = self.m.C, self.m.N, self.ST
-            if not (C[k] or C[k + 1] or C[k + 2]):
-                n0, n1, n2 = N[k], N[k + 1], N[k + 2]
-                if not ((n0 >= 0 and ST[n0] == DONE) or (n1 >= 0 and ST[n1] == DONE)
-                        or (n2 >= 0 and ST[n2] == DONE)):
-                    return
+            # no lineage: a front edge is never late
+            m = self.m
+            if _plain_front_edge(m.C, m.N, self.ST, 3 * t) < 0:
+                return
             late = 0
         else:
             i, late = self._front_edge(t)
@@ -328,12 +324,16 @@ class FrontalMesher:
         ST, VER = self.ST, self.VER
         stats = self.stats
         max_points = self.max_points
+        L, C, N = self.L, self.m.C, self.m.N
         while heap:
             _, _, _, ver, t = heapq.heappop(heap)
             if ST[t] != ACTIVE or VER[t] != ver:
                 continue
             stats["pops"] += 1
-            i = self._front_edge(t)[0]
+            if L is None:
+                i = _plain_front_edge(C, N, ST, 3 * t)
+            else:
+                i = self._front_edge(t)[0]
             if i < 0:
                 ST[t] = WAIT
                 continue
@@ -964,6 +964,29 @@ def _world_ratios(m, H, p):
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = np.where(area2 > 0.0, _SQRT3 * prod / (2.0 * area2) / h, np.inf)
     return ratio, h
+
+
+def _plain_front_edge(C, N, ST, k):
+    """``FrontalMesher._front_edge`` without lineage (none is late), for the
+    triangle whose entries start at k = 3 t in the mesh's C and N lists:
+    the local index of its first boundary segment, else of its first edge
+    next to a done triangle, else -1."""
+    if C[k]:
+        return 0
+    if C[k + 1]:
+        return 1
+    if C[k + 2]:
+        return 2
+    n = N[k]
+    if n >= 0 and ST[n] == DONE:
+        return 0
+    n = N[k + 1]
+    if n >= 0 and ST[n] == DONE:
+        return 1
+    n = N[k + 2]
+    if n >= 0 and ST[n] == DONE:
+        return 2
+    return -1
 
 
 def _seg_dist2(ax, ay, bx, by, x, y, E, F, G):

@@ -260,23 +260,8 @@ class TriMesh:
         T[ku], T[ku + 1], T[ku + 2] = q0, p2, p0
         N[ku], N[ku + 1], N[ku + 2] = tA, t, uB
         C[ku], C[ku + 1], C[ku + 2] = cA, False, cuB
-        # _backlink(uA, u, t) and _backlink(tA, t, u), inline (hot path)
-        if uA >= 0:
-            kk = 3 * uA
-            if N[kk] == u:
-                N[kk] = t
-            elif N[kk + 1] == u:
-                N[kk + 1] = t
-            else:
-                N[kk + 2] = t
-        if tA >= 0:
-            kk = 3 * tA
-            if N[kk] == t:
-                N[kk] = u
-            elif N[kk + 1] == t:
-                N[kk + 1] = u
-            else:
-                N[kk + 2] = u
+        self._backlink(uA, u, t)
+        self._backlink(tA, t, u)
         VT = self.VT
         VT[p0] = t
         VT[p1] = t

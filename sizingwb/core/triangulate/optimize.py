@@ -291,7 +291,8 @@ class Optimizer:
         return self._ring_cache
 
     def _build_rings(self):
-        """The rings as a dict v -> list of triangles (ascending), and, in
+        """The rings (:class:`_Rings`: v -> list of triangles, ascending),
+        and, in
         ``_ring_flat``, the same as two flat arrays (vertex, triangle)
         sorted by vertex, for the vectorized sweeps."""
         import numpy as np
@@ -305,13 +306,7 @@ class Optimizer:
         order = np.argsort(ver, kind="stable")  # triangles ascending per vertex
         ver, tri = ver[order], tri[order]
         self._ring_flat = (ver, tri)
-        if not len(ver):
-            return {}
-        cut = np.flatnonzero(np.diff(ver)) + 1
-        starts = np.concatenate([[0], cut]).tolist()
-        ends = np.concatenate([cut, [len(ver)]]).tolist()
-        tl = tri.tolist()
-        return {v: tl[i:j] for v, i, j in zip(ver[starts].tolist(), starts, ends)}
+        return _Rings(ver, tri, len(m.U))
 
     def ideal_moves(self, relax=1.0, good=0.995, active=None):
         """The candidate moves of :meth:`smooth_pass`, vectorized: dict
@@ -766,3 +761,34 @@ class Optimizer:
         stats["worst_moves"] = self.worst_pass()
         stats["swaps"] += self.swap_pass()
         return stats
+
+
+class _Rings:
+    """Per free vertex v, ``rings[v]``: the list of interior triangles
+    around it (ascending), sliced on demand from the flat arrays (vertex,
+    triangle) sorted by vertex; ``v in rings`` and ``rings.get(v)`` as for
+    a dict (the sweeps read a few rings, building them all cost more)."""
+
+    def __init__(self, ver, tri, nv):
+        import numpy as np
+        first = np.concatenate([[True], ver[1:] != ver[:-1]]) if len(ver) else \
+            np.zeros(0, dtype=bool)
+        starts = np.flatnonzero(first)
+        ends = np.concatenate([starts[1:], [len(ver)]]).astype(np.int64)
+        lo = np.full(nv, -1, dtype=np.int64)
+        hi = np.full(nv, -1, dtype=np.int64)
+        lo[ver[starts]] = starts
+        hi[ver[starts]] = ends
+        self._lo, self._hi = lo.tolist(), hi.tolist()
+        self._tri = tri.tolist()
+
+    def __contains__(self, v):
+        return 0 <= v < len(self._lo) and self._lo[v] >= 0
+
+    def __getitem__(self, v):
+        if v not in self:
+            raise KeyError(v)
+        return self._tri[self._lo[v]:self._hi[v]]
+
+    def get(self, v, default=None):
+        return self[v] if v in self else default
