@@ -459,7 +459,7 @@ class Optimizer:
         one element in a right-angled corner of the boundary, whose long
         edge is sqrt(2) x the segments. Returns the split count."""
         m = self.m
-        T, N, C, U, V = m.T, m.N, m.C, m.U, m.V
+        T, N, U, V = m.T, m.N, m.U, m.V
         inside, H, Q = self.inside, self.H, self.Q
         size = self.size
         cand = self._split_candidates()
