@@ -101,6 +101,7 @@ class FrontalMesher:
         self.seams_and_poles = seams | self.poles
         self.d1 = d1
         self._world = {}
+        self._centroid = None  # (a, b, h): see _advance and classify
         self.size = size
         self.grid = grid
         self.limit = limit
@@ -153,12 +154,15 @@ class FrontalMesher:
         r = math.sqrt(l1 * l2 * l3) / (2.0 * area2)
         return _SQRT3 * r / h, h
 
-    def classify(self, t):
+    def classify(self, t, centroid=None):
         """Set ST[t] to DONE or WAIT from its ratio (:meth:`_ratio`); the
         centroid size is queried only for a triangle that would otherwise be
         done. Returns DONE, or (ratio, h) of a waiting triangle.  (The ratio
         is computed inline: this runs for every triangle an insertion
-        changes.)"""
+        changes.)  ``centroid``: ((a, b, c), h), the size h known at the
+        centroid of the triangle of those vertices (the front's new
+        element: :meth:`_advance` asked for it), used instead of a query
+        when t is that triangle."""
         m = self.m
         T, U, V = m.T, m.U, m.V
         k = 3 * t
@@ -185,7 +189,11 @@ class FrontalMesher:
         ratio = _SQRT3 * (math.sqrt(l1 * l2 * l3) / (2.0 * area2)) / h
         limit = self.limit
         if ratio < limit:
-            hc = self._size((ua + ub + uc) / 3.0, (va + vb + vc) / 3.0)
+            if (centroid is not None and a in centroid[0] and b in centroid[0]
+                    and c in centroid[0]):
+                hc = centroid[1]
+            else:
+                hc = self._size((ua + ub + uc) / 3.0, (va + vb + vc) / 3.0)
             # weighted harmonic mean: vertices weight 1 each, centroid 3
             h2 = 6.0 / (ia + ib + ic + 3.0 / hc)
             if ratio * h / h2 < limit:
@@ -447,6 +455,7 @@ class FrontalMesher:
             return None
         hx = self._size(x[0], x[1])
         hc = self._size((U[a] + U[b] + x[0]) / 3.0, (V[a] + V[b] + x[1]) / 3.0)
+        x_hc = x
         # weighted harmonic mean: edge ends 1 each, new point 1, centroid 2
         h = 5.0 / (1.0 / ha + 1.0 / hb + 1.0 / hx + 2.0 / hc)
         if h > hcap:
@@ -457,7 +466,12 @@ class FrontalMesher:
                 return None
             hx = self._size(x[0], x[1])
         if self.d1 is not None:
-            x = self._world_apex(a, b, x)
+            # the world correction moves the point by at most 2 % of the
+            # height: the centroid size asked before it still holds
+            moved = self._world_apex(a, b, x)
+            if x is x_hc:
+                x_hc = moved
+            x = moved
         xu, xv = x
         s, code = m.locate(xu, xv, t, state=self.ST, wall=OUTSIDE)
         if code < 0:
@@ -489,6 +503,9 @@ class FrontalMesher:
                 lin = 0 if ((min(a, b), max(a, b)) in self.seams_and_poles) else 1
             else:
                 lin = L[a] | L[b]
+        # the new element on the front edge has its centroid where hc was
+        # asked (unless the point was placed again since): classify reuses it
+        self._centroid = (a, b, hc) if x is x_hc else None
         # under the gradation cap the new vertex carries the capped size, so
         # the next layer grows from it by at most ``growth``
         return self._insert(s, code, xu, xv, E, F, G, min(hx, hcap), lin)
@@ -501,6 +518,10 @@ class FrontalMesher:
         m, H = self.m, self.H
         p = m.add_vertex(xu, xv, E, F, G)
         H.append(hx)
+        memo = self._centroid
+        self._centroid = None
+        if memo is not None:
+            memo = ((memo[0], memo[1], p), memo[2])
         if self.L is not None:
             self.L.append(lineage)
         if code == 0:
@@ -529,7 +550,7 @@ class FrontalMesher:
         classify, activate = self.classify, self.activate
         waiting = []
         for tt in changed:
-            r = classify(tt)
+            r = classify(tt, memo)
             if r != DONE:
                 waiting.append((tt, r))
         for tt, (ratio, hh) in waiting:

@@ -296,3 +296,59 @@ def test_locate_with_a_state_wall_walks_like_a_blocked_view():
             for p, q in ((a, b), (b, c), (c, a)):
                 o = ((m.U[q] - m.U[p]) * (y - m.V[p]) - (m.V[q] - m.V[p]) * (x - m.U[p]))
                 assert o >= -1e-12
+
+
+# ------------------------------------------------------------ size reuse
+def test_the_new_elements_centroid_size_is_reused_not_guessed(monkeypatch):
+    """The front's new element takes the size _advance asked at its
+    centroid instead of asking again: the same mesh as with every
+    centroid asked (the oracle), with fewer size queries."""
+    import sys
+    import os
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    import cases
+    from sizingwb.core.triangulate import frontal, triangulate
+
+    def run():
+        # graded sizes (no size cache: every query reaches the function)
+        domain = cases.plate_with_holes(h=lambda u, v: 0.03 + 0.05 * u * v)[1]
+        return triangulate(domain, size_cache=False)
+
+    fast = run()
+    classify = frontal.FrontalMesher.classify
+    monkeypatch.setattr(frontal.FrontalMesher, "classify",
+                        lambda self, t, centroid=None: classify(self, t))
+    slow = run()
+    assert np.array_equal(fast.triangles, slow.triangles)
+    assert np.array_equal(fast.uv, slow.uv)
+    assert fast.stats["size_calls"] < 0.9 * slow.stats["size_calls"]
+
+
+def test_classify_takes_the_given_centroid_size_only_for_its_triangle():
+    from sizingwb.core.triangulate.frontal import FrontalMesher
+    m, inside, rng = random_mesh(12, n=60, metric=False)
+    calls = []
+
+    def size(u, v):
+        calls.append((u, v))
+        return 10.0  # huge: without a small centroid size all are done
+
+    H = [0.2] * len(m.U)
+    fm = FrontalMesher(m, [1] * m.ntri, size, grid=None, H=H)
+    checked = 0
+    for t in range(m.ntri):
+        a, b, c = m.T[3 * t:3 * t + 3]
+        ratio, h = fm._ratio(t)
+        if not ratio < fm.limit:
+            continue
+        checked += 1
+        other = (a, b, next(w for w in range(len(m.U)) if w not in (a, b, c)))
+        del calls[:]
+        assert fm.classify(t, (other, 1e-3)) == DONE  # not its triangle: asked
+        assert len(calls) == 1
+        del calls[:]
+        got = fm.classify(t, ((c, a, b), 1e-3))  # its triangle, any order
+        assert calls == []
+        h2 = 6.0 / (1.0 / H[a] + 1.0 / H[b] + 1.0 / H[c] + 3.0 / 1e-3)
+        assert got == pytest.approx((ratio * h / h2, h2), rel=1e-12)
+    assert checked > 20
