@@ -826,12 +826,7 @@ class FrontalMesher:
         ex, ey, ez = pb[0] - pa[0], pb[1] - pa[1], pb[2] - pa[2]
         u, v = x0, y0
         d1 = self.d1
-        for it in range(2):
-            if it and e * du * du + 2.0 * f * du * dv + g * dv * dv <= 1e-4 * d2:
-                # the first step moved by at most 1 % of the height: Newton
-                # converges quadratically, the second would move by about
-                # 1e-4 of it (one surface evaluation saved)
-                break
+        for _ in range(2):
             p, su, sv = d1(u, v)
             rx, ry, rz = p[0] - mx, p[1] - my, p[2] - mz
             f1 = rx * ex + ry * ey + rz * ez  # along the edge: 0 wanted
@@ -843,10 +838,8 @@ class FrontalMesher:
             det = j11 * j22 - j12 * j21
             if not (det != 0.0 and math.isfinite(det)):
                 return x
-            du = (f1 * j22 - f2 * j12) / det
-            dv = (j11 * f2 - j21 * f1) / det
-            u -= du
-            v -= dv
+            u -= (f1 * j22 - f2 * j12) / det
+            v -= (j11 * f2 - j21 * f1) / det
         cu, cv = u - x0, v - y0
         # The correction is second order (about 0.3 % of the height on the
         # splinecage face). More than 2 % means the metric varies too much
