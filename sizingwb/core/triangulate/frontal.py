@@ -466,12 +466,7 @@ class FrontalMesher:
                 return None
             hx = self._size(x[0], x[1])
         if self.d1 is not None:
-            # the world correction moves the point by at most 2 % of the
-            # height: the centroid size asked before it still holds
-            moved = self._world_apex(a, b, x)
-            if x is x_hc:
-                x_hc = moved
-            x = moved
+            x = self._world_apex(a, b, x)
         xu, xv = x
         s, code = m.locate(xu, xv, t, state=self.ST, wall=OUTSIDE)
         if code < 0:
@@ -504,7 +499,7 @@ class FrontalMesher:
             else:
                 lin = L[a] | L[b]
         # the new element on the front edge has its centroid where hc was
-        # asked (unless the point was placed again since): classify reuses it
+        # asked (unless the point moved since): classify reuses it
         self._centroid = (a, b, hc) if x is x_hc else None
         # under the gradation cap the new vertex carries the capped size, so
         # the next layer grows from it by at most ``growth``
