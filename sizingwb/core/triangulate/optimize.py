@@ -227,9 +227,64 @@ class Optimizer:
 
     # -------------------------------------------------------------- swaps
     def _qcache(self):
+        """Q: the shape measure of every triangle (2.0 outside the domain),
+        all at once (:meth:`q_all`)."""
+        import numpy as np
         m = self.m
-        inside = self.inside
-        self.Q = [self.qt(t) if inside[t] else 2.0 for t in range(m.ntri)]
+        q = self.q_all()
+        ins = np.array(self.inside[:m.ntri], dtype=bool)
+        self.Q = np.where(ins, q, 2.0).tolist()
+
+    def q_all(self):
+        """(ntri,) array: :meth:`q3` of every triangle, vectorized with the
+        same operations in the same order (so the same floats)."""
+        import numpy as np
+        m = self.m
+        T = np.asarray(m.T, dtype=np.int64).reshape(-1, 3)
+        a, b, c = T[:, 0], T[:, 1], T[:, 2]
+        U = np.asarray(m.U, dtype=float)
+        V = np.asarray(m.V, dtype=float)
+        au, av = U[a], V[a]
+        x1, y1 = U[b] - au, V[b] - av
+        x2, y2 = U[c] - au, V[c] - av
+        auv = x1 * y2 - x2 * y1
+        out = np.full(len(T), np.nan)
+        todo = auv > 0.0
+        out[~todo] = -1.0
+        X = self.X
+        with np.errstate(invalid="ignore", divide="ignore"):
+            if X is not None:
+                X = np.asarray(X, dtype=float)
+                Y = np.asarray(self.Y, dtype=float)
+                Z = np.asarray(self.Z, dtype=float)
+                ux, uy, uz = X[b] - X[a], Y[b] - Y[a], Z[b] - Z[a]
+                vx, vy, vz = X[c] - X[a], Y[c] - Y[a], Z[c] - Z[a]
+                wx, wy, wz = vx - ux, vy - uy, vz - uz
+                cx = uy * vz - uz * vy
+                cy = uz * vx - ux * vz
+                cz = ux * vy - uy * vx
+                sw = (ux * ux + uy * uy + uz * uz + vx * vx + vy * vy + vz * vz +
+                      wx * wx + wy * wy + wz * wz)
+                a2 = np.sqrt(cx * cx + cy * cy + cz * cz)
+                world = todo & (sw > 0.0) & (a2 > 1e-9 * sw)
+                out[world] = (0.5 * _Q * a2[world]) / sw[world]
+                todo = todo & ~world
+            ME = np.asarray(m.ME, dtype=float)
+            MF = np.asarray(m.MF, dtype=float)
+            MG = np.asarray(m.MG, dtype=float)
+            e = ME[a] + ME[b] + ME[c]
+            f = MF[a] + MF[b] + MF[c]
+            g = MG[a] + MG[b] + MG[c]
+            x3, y3 = x2 - x1, y2 - y1
+            sm = (e * (x1 * x1 + x2 * x2 + x3 * x3) +
+                  2.0 * f * (x1 * y1 + x2 * y2 + x3 * y3) +
+                  g * (y1 * y1 + y2 * y2 + y3 * y3))
+            det = e * g - f * f
+            bad = todo & ((sm <= 0.0) | (det <= 0.0))
+            out[bad] = 0.0
+            good = todo & ~bad
+            out[good] = (0.5 * _Q * auv[good] * np.sqrt(det[good])) / sm[good]
+        return out
 
     def swap_pass(self, good=0.8):
         """One sweep of quality-improving flips over the triangles whose shape
@@ -285,6 +340,10 @@ class Optimizer:
         return self._ring_cache
 
     def _build_rings(self):
+        """The rings (:class:`_Rings`: v -> list of triangles, ascending),
+        and, in
+        ``_ring_flat``, the same as two flat arrays (vertex, triangle)
+        sorted by vertex, for the vectorized sweeps."""
         import numpy as np
         m = self.m
         T = np.asarray(m.T, dtype=np.int64).reshape(-1, 3)
@@ -295,13 +354,75 @@ class Optimizer:
         tri, ver = tri[keep], ver[keep]
         order = np.argsort(ver, kind="stable")  # triangles ascending per vertex
         ver, tri = ver[order], tri[order]
+        self._ring_flat = (ver, tri)
+        return _Rings(ver, tri, len(m.U))
+
+    def ideal_moves(self, relax=1.0, good=0.995, active=None):
+        """The candidate moves of :meth:`smooth_pass`, vectorized: dict
+        v -> (u, v) new uv position for each free vertex (in ``active``
+        when given) whose ring has an element with shape measure below
+        ``good`` and whose ideal point (the mean over its ring of the apex
+        of the equilateral element on the opposite edge, in the vertex's
+        metric; scaled by ``relax``) is not within STILL x its size of
+        where it is; ascending v. The sums run in the ring order, so the
+        floats are those of the scalar loop."""
+        import numpy as np
+        self._rings()
+        ver, tri = self._ring_flat
+        if active is not None:
+            ver_sel = np.fromiter(active, dtype=np.int64, count=len(active))
+            pick = np.isin(ver, ver_sel)
+            ver, tri = ver[pick], tri[pick]
         if not len(ver):
             return {}
-        cut = np.flatnonzero(np.diff(ver)) + 1
-        starts = np.concatenate([[0], cut]).tolist()
-        ends = np.concatenate([cut, [len(ver)]]).tolist()
-        tl = tri.tolist()
-        return {v: tl[i:j] for v, i, j in zip(ver[starts].tolist(), starts, ends)}
+        m = self.m
+        T = np.asarray(m.T, dtype=np.int64).reshape(-1, 3)
+        U = np.asarray(m.U, dtype=float)
+        V = np.asarray(m.V, dtype=float)
+        Q = np.asarray(self.Q, dtype=float)
+        first = np.concatenate([[True], ver[1:] != ver[:-1]])
+        starts = np.flatnonzero(first)
+        group = np.cumsum(first) - 1
+        verts = ver[starts]
+        ng = len(verts)
+        # the vertices with a poor element in the ring and a metric
+        poor = np.minimum.reduceat(Q[tri], starts) < good
+        e = np.asarray(m.ME, dtype=float)[verts]
+        f = np.asarray(m.MF, dtype=float)[verts]
+        g = np.asarray(m.MG, dtype=float)[verts]
+        det = e * g - f * f
+        use_v = poor & (det > 0.0)
+        Tt = T[tri]
+        i = np.argmax(Tt == ver[:, None], axis=1)
+        rows = np.arange(len(tri))
+        b = Tt[rows, (i + 1) % 3]
+        c = Tt[rows, (i + 2) % 3]
+        eu, ev = U[c] - U[b], V[c] - V[b]
+        ee, ff, gg = e[group], f[group], g[group]
+        al = ee * eu + ff * ev
+        be = ff * eu + gg * ev
+        l2 = eu * al + ev * be
+        use = use_v[group] & (l2 > 0.0)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            sv_ = (0.5 * math.sqrt(3.0)) / np.sqrt(det)
+            s = sv_[group]
+            cu = U[b] + 0.5 * eu - be * s
+            cv = V[b] + 0.5 * ev + al * s
+            gu = group[use]
+            n = np.bincount(gu, minlength=ng)
+            su = np.bincount(gu, weights=cu[use], minlength=ng)
+            sv = np.bincount(gu, weights=cv[use], minlength=ng)
+            uv0, vv0 = U[verts], V[verts]
+            du = relax * (su / n - uv0)
+            dv = relax * (sv / n - vv0)
+            ok = use_v & (n > 0)
+            if self.H is not None:
+                Hv = np.asarray(self.H, dtype=float)[verts]
+                still = STILL * STILL
+                ok &= ~(e * du * du + 2.0 * f * du * dv + g * dv * dv < still * Hv * Hv)
+        nu = (uv0 + du)[ok].tolist()
+        nv = (vv0 + dv)[ok].tolist()
+        return dict(zip(verts[ok].tolist(), zip(nu, nv)))
 
     def smooth_pass(self, relax=1.0, good=0.995, active=None):
         """One sweep of ideal-point smoothing of the vertices whose ring has
@@ -312,47 +433,8 @@ class Optimizer:
         T, U, V = m.T, m.U, m.V
         ME, MF, MG = m.ME, m.MF, m.MG
         rings = self._rings()
-        half_s3 = 0.5 * math.sqrt(3.0)
-        H = self.H
-        still = STILL * STILL
-        cand = {}
-        Q = self.Q
-        if active is None:
-            todo = rings.items()
-        else:
-            todo = [(v, rings[v]) for v in sorted(active) if v in rings]
         self._moved = moved_list = []
-        for v, tris in todo:
-            if min([Q[t] for t in tris]) >= good:
-                continue
-            e, f, g = ME[v], MF[v], MG[v]
-            det = e * g - f * f
-            if det <= 0.0:
-                continue
-            su = sv = 0.0
-            n = 0
-            for t in tris:
-                k = 3 * t
-                i = 0 if T[k] == v else (1 if T[k + 1] == v else 2)
-                b, c = T[k + _NEXT[i]], T[k + _PREV[i]]
-                eu, ev = U[c] - U[b], V[c] - V[b]
-                al = e * eu + f * ev
-                be = f * eu + g * ev
-                l2 = eu * al + ev * be
-                if l2 <= 0.0:
-                    continue
-                # unit metric normal left of b -> c, scaled by the edge length
-                s = half_s3 / math.sqrt(det)
-                su += U[b] + 0.5 * eu - be * s
-                sv += V[b] + 0.5 * ev + al * s
-                n += 1
-            if n:
-                du = relax * (su / n - U[v])
-                dv = relax * (sv / n - V[v])
-                if H is not None and (e * du * du + 2.0 * f * du * dv + g * dv * dv
-                                      < still * H[v] * H[v]):
-                    continue  # already (nearly) at its ideal point
-                cand[v] = (U[v] + du, V[v] + dv)
+        cand = self.ideal_moves(relax, good, active)
         if not cand:
             return 0
         verts = list(cand)
@@ -426,25 +508,10 @@ class Optimizer:
         one element in a right-angled corner of the boundary, whose long
         edge is sqrt(2) x the segments. Returns the split count."""
         m = self.m
-        T, N, C, U, V = m.T, m.N, m.C, m.U, m.V
+        T, N, U, V = m.T, m.N, m.U, m.V
         inside, H, Q = self.inside, self.H, self.Q
         size = self.size
-        cand = []
-        for t in range(m.ntri):
-            if not inside[t]:
-                continue
-            k = 3 * t
-            for i in range(3):
-                u = N[k + i]
-                if u < t or C[k + i] or not inside[u]:
-                    continue  # each interior edge once
-                a, b = T[k + _NEXT[i]], T[k + _PREV[i]]
-                ha, hb = H[a], H[b]
-                if ha > SIZE_STEP * hb or hb > SIZE_STEP * ha:
-                    continue
-                # the mean of the end sizes preselects; the midpoint decides
-                if self._length(a, b) > 0.95 * SIZE_SPLIT * 0.5 * (ha + hb):
-                    cand.append((t, a, b))
+        cand = self._split_candidates()
         done = 0
         for t, a, b in cand:
             i = m.edge_index(t, a, b)
@@ -490,6 +557,49 @@ class Optimizer:
         if done:
             self._ring_cache = None
         return done
+
+    def _split_candidates(self):
+        """(t, a, b) for each interior edge a-b (once, from the triangle t
+        with the smaller id; ascending t, then local index) whose end sizes
+        agree within SIZE_STEP and whose length (:meth:`_length`, the same
+        floats) exceeds 0.95 SIZE_SPLIT x their mean: the edges
+        :meth:`split_pass` then tests at their midpoint size."""
+        import numpy as np
+        m = self.m
+        nt = m.ntri
+        T = np.asarray(m.T, dtype=np.int64).reshape(-1, 3)
+        N = np.asarray(m.N, dtype=np.int64).reshape(-1, 3)
+        C = np.asarray(m.C, dtype=bool).reshape(-1, 3)
+        ins = np.array(self.inside[:nt], dtype=bool)
+        tt = np.arange(nt)[:, None]
+        nb = np.where(N >= 0, N, 0)
+        keep = ins[:, None] & (N >= tt) & ~C & ins[nb] & (N >= 0)
+        t_idx, i_idx = np.nonzero(keep)  # row-major: ascending t, then i
+        a = T[t_idx, (i_idx + 1) % 3]
+        b = T[t_idx, (i_idx + 2) % 3]
+        H = np.asarray(self.H, dtype=float)
+        ha, hb = H[a], H[b]
+        same = ~((ha > SIZE_STEP * hb) | (hb > SIZE_STEP * ha))
+        t_idx, a, b, ha, hb = t_idx[same], a[same], b[same], ha[same], hb[same]
+        if self.X is not None:
+            X = np.asarray(self.X, dtype=float)
+            Y = np.asarray(self.Y, dtype=float)
+            Z = np.asarray(self.Z, dtype=float)
+            dx, dy, dz = X[b] - X[a], Y[b] - Y[a], Z[b] - Z[a]
+            ln = np.sqrt(dx * dx + dy * dy + dz * dz)
+        else:
+            U = np.asarray(m.U, dtype=float)
+            V = np.asarray(m.V, dtype=float)
+            du, dv = U[b] - U[a], V[b] - V[a]
+            ME = np.asarray(m.ME, dtype=float)
+            MF = np.asarray(m.MF, dtype=float)
+            MG = np.asarray(m.MG, dtype=float)
+            e = 0.5 * (ME[a] + ME[b])
+            f = 0.5 * (MF[a] + MF[b])
+            g = 0.5 * (MG[a] + MG[b])
+            ln = np.sqrt(np.maximum(e * du * du + 2.0 * f * du * dv + g * dv * dv, 0.0))
+        long = ln > 0.95 * SIZE_SPLIT * 0.5 * (ha + hb)
+        return list(zip(t_idx[long].tolist(), a[long].tolist(), b[long].tolist()))
 
     def chord_ratio(self, a, b):
         """World chord of edge a-b over its length in the surface metric
@@ -620,14 +730,14 @@ class Optimizer:
 
     def _neighbors(self, verts):
         """The vertices of the rings of ``verts`` (a set)."""
-        rings = self._rings()
-        T = self.m.T
-        out = set()
-        for v in verts:
-            for t in rings.get(v, ()):
-                k = 3 * t
-                out.update((T[k], T[k + 1], T[k + 2]))
-        return out
+        import numpy as np
+        self._rings()
+        ver, tri = self._ring_flat
+        if not verts or not len(ver):
+            return set()
+        pick = np.isin(ver, np.fromiter(verts, dtype=np.int64, count=len(verts)))
+        T = np.asarray(self.m.T, dtype=np.int64).reshape(-1, 3)
+        return set(np.unique(T[tri[pick]]).tolist())
 
     def _on_pole(self, t):
         """True when triangle t has a pole segment as an edge."""
@@ -700,3 +810,34 @@ class Optimizer:
         stats["worst_moves"] = self.worst_pass()
         stats["swaps"] += self.swap_pass()
         return stats
+
+
+class _Rings:
+    """Per free vertex v, ``rings[v]``: the list of interior triangles
+    around it (ascending), sliced on demand from the flat arrays (vertex,
+    triangle) sorted by vertex; ``v in rings`` and ``rings.get(v)`` as for
+    a dict (the sweeps read a few rings, building them all cost more)."""
+
+    def __init__(self, ver, tri, nv):
+        import numpy as np
+        first = np.concatenate([[True], ver[1:] != ver[:-1]]) if len(ver) else \
+            np.zeros(0, dtype=bool)
+        starts = np.flatnonzero(first)
+        ends = np.concatenate([starts[1:], [len(ver)]]).astype(np.int64)
+        lo = np.full(nv, -1, dtype=np.int64)
+        hi = np.full(nv, -1, dtype=np.int64)
+        lo[ver[starts]] = starts
+        hi[ver[starts]] = ends
+        self._lo, self._hi = lo.tolist(), hi.tolist()
+        self._tri = tri.tolist()
+
+    def __contains__(self, v):
+        return 0 <= v < len(self._lo) and self._lo[v] >= 0
+
+    def __getitem__(self, v):
+        if v not in self:
+            raise KeyError(v)
+        return self._tri[self._lo[v]:self._hi[v]]
+
+    def get(self, v, default=None):
+        return self[v] if v in self else default
