@@ -294,8 +294,8 @@ class EdgeMesh:
             return np.full(len(t), np.inf), np.ones(len(t))
         t0, t1 = float(t[0]), float(t[-1])
         ts = np.linspace(t0, t1, min(samples, len(t)))
-        radius = np.full(len(ts), np.inf)
-        ratio = np.ones(len(ts))
+        kmax = np.full(len(ts), np.nan)  # largest |principal curvature|, 1/world
+        ratio = np.full(len(ts), np.nan)
         for j, x in enumerate(ts):
             xp = a + (x - t0) * (b - a) / (t1 - t0) if t1 != t0 else a
             try:
@@ -304,17 +304,36 @@ class EdgeMesh:
                 k = max(abs(k1), abs(k2))
             except Exception:
                 continue
-            if k > 0:
-                radius[j] = 1.0 / k
-                ratio[j] = float(curvature_ratio(k1, k2))
-        # conservative between samples: the smaller of the two neighbors
-        # (radius), the larger (ratio: the smaller fraction)
-        lo = np.minimum(radius, np.r_[radius[1:], radius[-1]])
-        hi = np.maximum(ratio, np.r_[ratio[1:], ratio[-1]])
-        if not np.isfinite(lo).all():
-            # flat spots (or failed evaluations): use the tightest radius seen
-            return np.full(len(t), lo.min()), np.full(len(t), hi.max())
-        return np.interp(t, ts, lo), np.interp(t, ts, hi)
+            if math.isfinite(k):
+                kmax[j] = k
+                ratio[j] = float(curvature_ratio(k1, k2)) if k > 0 else 1.0
+        ok = np.isfinite(kmax)
+        if not ok.any():
+            return np.full(len(t), np.inf), np.ones(len(t))
+        if not ok.all():
+            # a failed evaluation (a cone's apex, a pole) takes the larger
+            # curvature of its nearest evaluated neighbors on either side,
+            # never the tightest of the whole edge (that sized a cone's
+            # 160-long generatrix everywhere by its apex: 3x Gmsh's
+            # triangles on OCC8842_cone)
+            j = np.arange(len(ts))
+            left = np.maximum.accumulate(np.where(ok, j, -1))
+            right = np.minimum.accumulate(np.where(ok, j, len(ts))[::-1])[::-1]
+            kl = np.where(left >= 0, kmax[np.clip(left, 0, None)], -np.inf)
+            kr = np.where(right < len(ts), kmax[np.clip(right, None, len(ts) - 1)], -np.inf)
+            ql = np.where(left >= 0, ratio[np.clip(left, 0, None)], -np.inf)
+            qr = np.where(right < len(ts), ratio[np.clip(right, None, len(ts) - 1)], -np.inf)
+            kmax = np.where(ok, kmax, np.maximum(kl, kr))
+            ratio = np.where(ok, ratio, np.maximum(ql, qr))
+        # conservative between samples: the larger curvature of the two
+        # neighbors, and the larger ratio (the smaller fraction); a flat
+        # spot (k = 0) interpolates like any other value
+        khi = np.maximum(kmax, np.r_[kmax[1:], kmax[-1]])
+        qhi = np.maximum(ratio, np.r_[ratio[1:], ratio[-1]])
+        k_t = np.interp(t, ts, khi)
+        with np.errstate(divide="ignore"):
+            radius = np.where(k_t > 0, 1.0 / np.where(k_t > 0, k_t, 1.0), np.inf)
+        return radius, np.interp(t, ts, qhi)
 
     def _mesh(self):
         n_edges = len(self.edges)

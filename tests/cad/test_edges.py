@@ -292,3 +292,31 @@ def test_bad_arguments(sample_shapes):
     # A face from another box: its edges are not in this mesh.
     with pytest.raises(ValueError):
         face_boundary(FaceDomain(Part.makeBox(2, 2, 2).Faces[0]), em)
+
+
+@pytest.mark.parametrize("name", ["cone", "cone_mirrored"])
+def test_cone_generatrix_sized_by_the_local_radius_not_the_apex(sample_shapes, name):
+    """The seam line of a cone runs from the apex (curvature undefined: OCC
+    raises there) to the base.  Its node spacing must follow the surface's
+    principal radius along it, rho / cos(alpha) at distance rho from the
+    axis, and not take the apex's size over the whole line."""
+    shape = sample_shapes[name]  # makeCone(3, 0, 5): base radius 3, height 5
+    phi = 20.0
+    em = EdgeMesh(shape, 5.0, min_size=0.01, max_spanning_angle=phi)
+    cos_a = 5.0 / math.hypot(3.0, 5.0)
+    apex = np.array(tuple(shape.Vertexes[0].Point)) if shape.Vertexes[0].Point.z > 2.5 \
+        else np.array(tuple(shape.Vertexes[1].Point))
+    seams = 0
+    for i, e in enumerate(em.edges):
+        if type(e.Curve).__name__ not in ("Line", "LineSegment"):
+            continue
+        seams += 1
+        p = em.points[i]
+        if np.linalg.norm(p[0] - apex) > np.linalg.norm(p[-1] - apex):
+            p = p[::-1]  # apex first
+        seg = segments(p)
+        r_base = 3.0 / cos_a
+        target = CYLINDER_FRACTION * 2 * r_base * math.sin(math.radians(phi) / 2)
+        assert target * 0.7 <= seg[-1] <= target * (1 + EPS_LENGTH) * 1.01
+        assert seg[0] < 0.25 * seg[-1]
+    assert seams == 1
