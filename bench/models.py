@@ -5,6 +5,7 @@ Run with Debian's interpreter (it has FreeCAD)::
     /usr/bin/python3 bench/models.py                # all 13 models of ../shared/models
     /usr/bin/python3 bench/models.py --quick        # 3 small models, smoke run
     /usr/bin/python3 bench/models.py --models as1-oc-214.stp --repeats 3
+    /usr/bin/python3 bench/models.py --models CrankArm.brep --per-face 10 --chordal-samples 0
 
 Settings, per model: h = bounding-box diagonal / 40 (``--divisions``),
 min size h / 100, spanning angle phi = 20 degrees (``--phi``).
@@ -33,12 +34,15 @@ same code for both (``bench/_meshcompare.py``): min angle, % of angles below
 20 degrees and mean gamma (``sizingwb.core.quality``), and the max chordal
 deviation: the distance from the centroid and edge midpoints of
 ``--chordal-samples`` random triangles (seeded) to the closest point of the
-triangle's CAD surface by OCC projection.  Gmsh's surfaces are matched to our
+triangle's CAD surface by OCC projection (``--chordal-samples 0``: every
+triangle; a sample can miss the worst one, e.g. Gmsh's 0.34 on CrankArm's
+Face2 against 0.21 sampled).  Gmsh's surfaces are matched to our
 faces by distance (the face nearest to each surface's largest triangles).
 
 Targets (issue 14), per model: wall time at most 2x Gmsh's; triangles at
 most 1.2x Gmsh's at an equal or smaller max chordal deviation.  ``--md``
-writes a markdown table (default ``bench/results/models.md`` on a full run
+writes a markdown table (``--per-face N`` adds, per model, the N faces
+with the largest triangle excess over Gmsh, to find where it comes from) (default ``bench/results/models.md`` on a full run
 of all models), ``--json`` the raw rows.
 """
 
@@ -73,11 +77,16 @@ def parse(argv):
                     help="cores for both (default all: %d)" % (os.cpu_count() or 1))
     ap.add_argument("--repeats", type=int, default=1)
     ap.add_argument("--chordal-samples", type=int, default=1500,
-                    help="triangles sampled per mesh for the chordal deviation")
+                    help="triangles sampled per mesh for the chordal deviation "
+                         "(0: every triangle)")
     ap.add_argument("--timeout", type=float, default=1200.0, help="seconds per run")
     ap.add_argument("--md", default=None, help="markdown output (default: "
                                                "bench/results/models.md on a full run)")
     ap.add_argument("--json", default=None, help="write the rows as JSON")
+    ap.add_argument("--per-face", type=int, default=0, metavar="N",
+                    help="also print, per model, the N faces where ours has the most "
+                         "triangles more than Gmsh (surface type, counts, median edge "
+                         "lengths): where the excess comes from")
     ap.add_argument("--one-ours", nargs=2, default=None, help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
     if a.quick and a.models is None:
@@ -176,7 +185,7 @@ def run_model(args, name, path, gmsh_py, tmp):
         m = np.load(ours_npz)
         row["ours_q"] = MC.quality(m["points"], m["triangles"])
         row["ours_chordal"] = MC.chordal_deviation(faces, m["points"], m["triangles"],
-                                                   m["face_ids"], args.chordal_samples)
+                                                   m["face_ids"], args.chordal_samples or None)
     if gmsh_runs:
         row["gmsh_s"] = statistics.median(g["mesh_s"] for g in gmsh_runs)
         row["gmsh_version"] = gmsh_runs[-1]["version"]
@@ -190,7 +199,11 @@ def run_model(args, name, path, gmsh_py, tmp):
         row["gmsh_unmatched_surfaces"] = int(np.sum(fmap < 0))
         row["gmsh_q"] = MC.quality(m["points"], m["triangles"])
         row["gmsh_chordal"] = MC.chordal_deviation(faces, m["points"], m["triangles"], tf,
-                                                   args.chordal_samples)
+                                                   args.chordal_samples or None)
+        if args.per_face and ours_runs:
+            o = np.load(ours_npz)
+            row["per_face"] = per_face(faces, (o["points"], o["triangles"], o["face_ids"]),
+                                       (m["points"], m["triangles"], tf), args.per_face)
     if ours_runs and gmsh_runs:
         row["time_ratio"] = row["ours_s"] / row["gmsh_s"] if row["gmsh_s"] > 0 else None
         row["tri_ratio"] = (row["ours_triangles"] / row["gmsh_triangles"]
@@ -201,6 +214,46 @@ def run_model(args, name, path, gmsh_py, tmp):
         row["pass_tris"] = (row["tri_ratio"] is not None and row["tri_ratio"] <= 1.2
                             and co <= cg * 1.0000001)
     return row
+
+
+def _median_edge(points, triangles):
+    import numpy as np
+    if not len(triangles):
+        return float("nan")
+    t = np.asarray(triangles)
+    e = np.unique(np.sort(np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]]), axis=1),
+                  axis=0)
+    return float(np.median(np.linalg.norm(points[e[:, 0]] - points[e[:, 1]], axis=1)))
+
+
+def per_face(faces, ours, gmsh, n):
+    """The ``n`` faces with the largest triangle excess (ours - Gmsh), each
+    {face, surface, area, ours, gmsh, edge_ours, edge_gmsh}: counts of
+    triangles and median world edge lengths per face; ``ours`` and
+    ``gmsh`` are (points, triangles, tri_face) with Gmsh's surfaces mapped
+    to our faces (-1 unmatched, not counted)."""
+    import numpy as np
+    out = []
+    for i, f in enumerate(faces):
+        to = ours[1][ours[2] == i]
+        tg = gmsh[1][gmsh[2] == i]
+        out.append({"face": i, "surface": type(f.Surface).__name__, "area": float(f.Area),
+                    "ours": int(len(to)), "gmsh": int(len(tg)),
+                    "edge_ours": _median_edge(ours[0], to),
+                    "edge_gmsh": _median_edge(gmsh[0], tg)})
+    out.sort(key=lambda r: r["gmsh"] - r["ours"])
+    return out[:n]
+
+
+PER_FACE_HEADER = ["model", "face", "surface", "area", "tris ours", "tris Gmsh", "excess",
+                   "median edge ours", "median edge Gmsh"]
+
+
+def per_face_rows(rows):
+    f = MC.fmt
+    return [[r["name"], "Face%d" % (p["face"] + 1), p["surface"], f(p["area"]), p["ours"],
+             p["gmsh"], p["ours"] - p["gmsh"], f(p["edge_ours"]), f(p["edge_gmsh"])]
+            for r in rows for p in r.get("per_face", ())]
 
 
 # ------------------------------------------------------------ tables
@@ -297,9 +350,14 @@ def main(argv=None):
     print(C.text_table(HEADER, table_rows(rows)))
     print()
     print(summary(rows))
+    if args.per_face:
+        print()
+        print(C.text_table(PER_FACE_HEADER, per_face_rows(rows)))
     if args.md:
         text = "\n".join(head) + "\n" + C.md_table(HEADER, table_rows(rows)) + "\n\n" \
             + summary(rows) + ".\n"
+        if args.per_face:
+            text += "\n" + C.md_table(PER_FACE_HEADER, per_face_rows(rows)) + "\n"
         print("wrote", C.write_result(args.md, text))
     if args.json:
         with open(args.json, "w") as fh:
