@@ -41,9 +41,9 @@ faces by distance (the face nearest to each surface's largest triangles).
 
 Targets (issue 14), per model: wall time at most 2x Gmsh's; triangles at
 most 1.2x Gmsh's at an equal or smaller max chordal deviation.  ``--md``
-writes a markdown table (``--per-face N`` adds, per model, the N faces
-with the largest triangle excess over Gmsh, to find where it comes from) (default ``bench/results/models.md`` on a full run
-of all models), ``--json`` the raw rows.
+writes a markdown table (default ``bench/results/models.md`` on a full run
+of all models), ``--json`` the raw rows.  ``--per-face N`` adds, per model, the N faces with
+the largest triangle excess over Gmsh (where it comes from).
 """
 
 import argparse
@@ -232,7 +232,6 @@ def per_face(faces, ours, gmsh, n):
     triangles and median world edge lengths per face; ``ours`` and
     ``gmsh`` are (points, triangles, tri_face) with Gmsh's surfaces mapped
     to our faces (-1 unmatched, not counted)."""
-    import numpy as np
     out = []
     for i, f in enumerate(faces):
         to = ours[1][ours[2] == i]
