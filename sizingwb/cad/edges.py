@@ -55,6 +55,12 @@ from ..core.sources.curvature import curvature_ratio, curvature_target
 #: Segments may exceed the local size by this fraction (see module docstring).
 EPS_LENGTH = 0.05
 
+#: Edge sizes stay within this many times the local width of every face the
+#: edge bounds (``EdgeMesh._narrow_caps``): a strip narrower than the size
+#: otherwise gets triangles with only boundary nodes, a long base over a
+#: short height (CrankArm's conical and cylindrical bands).
+NARROW_FACTOR = 2.0
+
 #: Pole segments per full turn of the face's parameter range (see face_boundary).
 POLE_FAN = 6
 
@@ -112,6 +118,23 @@ class _Registry:
             self.items.append(shape)
             self._by_hash.setdefault(shape.hashCode(), []).append(k)
         return k
+
+
+def _polyline_distance(q, p):
+    """(n,) world distance from each point of ``q`` (n, 3) to the polyline
+    through ``p`` (m, 3)."""
+    a, b = p[:-1], p[1:]
+    ab = b - a
+    den = np.einsum("ij,ij->i", ab, ab)
+    out = np.full(len(q), np.inf)
+    for k0 in range(0, len(q), 256):
+        qq = q[k0:k0 + 256, None, :]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            t = np.einsum("kij,ij->ki", qq - a[None], ab) / np.where(den > 0, den, 1.0)
+        t = np.clip(np.nan_to_num(t), 0.0, 1.0)
+        d = np.linalg.norm(qq - (a[None] + t[..., None] * ab[None]), axis=2)
+        out[k0:k0 + 256] = d.min(axis=1)
+    return out
 
 
 def _vec(p):
@@ -272,7 +295,7 @@ class EdgeMesh:
             for f in self._edge_faces.get(self._edges.find(e), ()):
                 radius, ratio = self._surface_radius(f, e, t)
                 h = np.minimum(h, curvature_target(radius, phi, ratio))
-        return t, s, h, curve_type
+        return t, s, h, curve_type, p
 
     @staticmethod
     def _surface_radius(face, edge, t, samples=33):
@@ -335,16 +358,63 @@ class EdgeMesh:
             radius = np.where(k_t > 0, 1.0 / np.where(k_t > 0, k_t, 1.0), np.inf)
         return radius, np.interp(t, ts, qhi)
 
+    def _narrow_caps(self, points):
+        """{edge id: (k,) world size caps at its samples}: NARROW_FACTOR times
+        the distance from each sample to the nearest other boundary edge of
+        a face the edge bounds (the face's local width), counted only for
+        edges sharing no vertex with it and only where that distance is
+        below the sample's distance to its own edge's ends (so a corner,
+        or a tiny edge between two others, is no narrow face); the samples
+        near the ends then take the nearest counted sample's cap; inf on
+        edges with none.  ``points``: {edge id: (k, 3) world samples}."""
+        caps = {i: np.full(len(p), np.inf) for i, p in points.items()}
+        reach = self.global_size / NARROW_FACTOR
+        box = {i: (p.min(axis=0), p.max(axis=0)) for i, p in points.items()}
+        ends = {i: np.linalg.norm(p - p[0], axis=1) for i, p in points.items()}
+        ends = {i: np.minimum(d, np.linalg.norm(points[i] - points[i][-1], axis=1))
+                for i, d in ends.items()}
+        for f in self.faces:
+            ids = sorted({self._edges.find(e) for e in f.Edges} & set(points))
+            for a in ids:
+                for b in ids:
+                    if a == b or set(self._ends[a]) & set(self._ends[b]):
+                        continue
+                    gap = np.maximum(0.0, np.maximum(box[a][0] - box[b][1],
+                                                     box[b][0] - box[a][1]))
+                    if float(np.linalg.norm(gap)) >= reach:
+                        continue
+                    d = _polyline_distance(points[a], points[b])
+                    across = d < ends[a]
+                    caps[a] = np.where(across, np.minimum(caps[a], NARROW_FACTOR * d), caps[a])
+        for i, c in caps.items():
+            ok = np.isfinite(c)
+            if ok.any() and not ok.all():
+                # the samples near the edge's ends (too close to them to
+                # tell) take the cap of the nearest sample that could
+                j = np.arange(len(c))
+                left = np.maximum.accumulate(np.where(ok, j, -1))
+                right = np.minimum.accumulate(np.where(ok, j, len(c))[::-1])[::-1]
+                near = np.where((left < 0) | ((right < len(c)) & (right - j < j - left)),
+                                right, left)
+                caps[i] = c[near]
+        return caps
+
     def _mesh(self):
         n_edges = len(self.edges)
         lip = 2.0 * (self.growth_ratio - 1.0) / (self.growth_ratio + 1.0)
         samples = [None] * n_edges
         offsets = [0] * n_edges
         total = 0
+        raw = {}
+        for i, e in enumerate(self.edges):
+            if not self.degenerated[i]:
+                raw[i] = self._samples(e)
+        caps = self._narrow_caps({i: r[4] for i, r in raw.items()})
         for i, e in enumerate(self.edges):
             if self.degenerated[i]:
                 continue
-            t, s, h, ctype = self._samples(e)
+            t, s, h, ctype, _ = raw[i]
+            h = np.minimum(h, caps[i])
             if i in self.layer_sizes:
                 h[:] = self.layer_sizes[i]
             if self.min_size is not None:

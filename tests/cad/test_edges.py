@@ -320,3 +320,23 @@ def test_cone_generatrix_sized_by_the_local_radius_not_the_apex(sample_shapes, n
         assert target * 0.7 <= seg[-1] <= target * (1 + EPS_LENGTH) * 1.01
         assert seg[0] < 0.25 * seg[-1]
     assert seams == 1
+
+
+def test_narrow_face_caps_its_edge_sizes_by_its_width(fc):
+    """A 40 x 0.5 strip meshed at size 5: its long edges are 0.5 apart, so
+    their segments stay within NARROW_FACTOR x 0.5 (with EPS_LENGTH), while
+    the short ends (whose only other edges share their vertices) and a wide
+    face's edges keep the global size."""
+    from sizingwb.cad.edges import NARROW_FACTOR
+    strip = Part.makePlane(40.0, 0.5)
+    em = EdgeMesh(strip, 5.0)
+    for i, e in enumerate(em.edges):
+        seg = segments(em.points[i])
+        if e.Length > 1.0:
+            assert seg.max() <= NARROW_FACTOR * 0.5 * (1 + EPS_LENGTH) + 1e-9
+            assert seg.min() >= 0.5 * NARROW_FACTOR * 0.5
+        else:
+            assert len(seg) == 1
+    wide = EdgeMesh(Part.makePlane(40.0, 20.0), 5.0)
+    for i, e in enumerate(wide.edges):
+        assert segments(wide.points[i]).max() == pytest.approx(e.Length / round(e.Length / 5.0))
