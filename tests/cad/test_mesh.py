@@ -511,3 +511,51 @@ def test_bundled_sample_has_the_mix_and_meets_the_bars():
     check_faces_valid(result)
     check_quality(result, "sample part")
     check_closed(result, shape, "sample part")
+
+
+def _cone_target(h, min_size, phi, radius=3.0, height=5.0):
+    """Target size (world) at points of makeCone(radius, 0, height) from
+    its exact principal radius rho / cos(alpha) (rho the distance to the
+    axis, alpha the half angle): CYLINDER_FRACTION x d_phi (eq. 8; a cone
+    bends in one direction), within [min_size, h]."""
+    from sizingwb.core.sources.curvature import CYLINDER_FRACTION
+    cos_a = height / math.hypot(radius, height)
+    s2 = 2.0 * math.sin(math.radians(phi) / 2.0)
+
+    def target(p):
+        rho = np.hypot(p[:, 0], p[:, 1])
+        return np.clip(CYLINDER_FRACTION * s2 * rho / cos_a, min_size, h)
+    return target
+
+
+def _cylinder_target(h, phi, radius=3.0):
+    from sizingwb.core.sources.curvature import CYLINDER_FRACTION
+    d = CYLINDER_FRACTION * 2.0 * radius * math.sin(math.radians(phi) / 2.0)
+    return lambda p: np.full(len(p), min(h, d))
+
+
+@pytest.mark.parametrize("name, face, h, target, band", [
+    ("plate", lambda: Part.makePlane(20.0, 10.0), 1.0, lambda p: np.full(len(p), 1.0),
+     (0.9, 1.1)),
+    ("cylinder", lambda: Part.makeCylinder(3.0, 10.0).Faces[0], 10.0,
+     _cylinder_target(10.0, 20.0), (0.9, 1.1)),
+    # the quadtree leaf takes the smallest radius over its cell, on a cone
+    # the apex side's: realized edges run about 0.8 of the exact target
+    ("cone", lambda: Part.makeCone(3.0, 0.0, 5.0).Faces[0], 10.0,
+     _cone_target(10.0, 0.05, 20.0), (0.7, 1.1)),
+])
+def test_realized_edge_length_follows_the_target(name, face, h, target, band):
+    """Mean world edge length over the exact target at its midpoint (an
+    independent oracle: the analytic curvature of the surface), within a
+    band: neither over-refined (a cone's generatrix once took the apex's
+    size along its whole length: 0.38) nor too coarse."""
+    res = sizingwb.mesh(sizingwb.SizingField(face(), global_size=h, min_size=0.05,
+                                             max_spanning_angle=20.0))
+    t = res.triangles
+    e = np.unique(np.sort(np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]]), axis=1),
+                  axis=0)
+    a, b = res.points[e[:, 0]], res.points[e[:, 1]]
+    ratio = np.linalg.norm(a - b, axis=1) / target(0.5 * (a + b))
+    print("%s: %d triangles, edge / target mean %.3f median %.3f"
+          % (name, len(t), ratio.mean(), np.median(ratio)))
+    assert band[0] <= ratio.mean() <= band[1]
