@@ -14,7 +14,16 @@ the curve:
   r = 1 / curvature of the edge (f = CYLINDER_FRACTION: a curve bends along
   itself only), and r = the smallest principal radius of every face the
   edge bounds, f from that face's |k2| / |k1| there (its nodes are those
-  faces' boundary, sized by the faces' interior rule);
+  faces' boundary, sized by the faces' interior rule; where OCC cannot
+  evaluate a face's curvature, at a cone's apex or a pole, the sample takes
+  its evaluated neighbors' curvature);
+* narrow faces: at most NARROW_FACTOR (2) times the face's local width,
+  the distance from the edge to the face's facing boundary edges (those
+  sharing no vertex with it; see ``EdgeMesh._narrow_caps``).  Not in the
+  paper, whose sizes come from the boundary's own segments: a strip
+  narrower than the size has no room for interior nodes, so its triangles
+  are a long segment over a short height (CrankArm's conical bands, width
+  0.77 at size 3.2: every triangle had an angle under 20 degrees);
 * on boundary-layer edges the first-layer size alpha;
 * clipped below by min_size;
 * graded: the size may grow at most by about `growth_ratio` (within EPS_LENGTH) from one segment to the
