@@ -141,6 +141,13 @@ class _BudgetedSurface:
         return self._domain.d1(uv)
 
 
+def _face_grading(edge_mesh):
+    """The ``grading`` argument of add_curvature_vertices (FACE_GRADING)."""
+    if FACE_GRADING is True:
+        return edge_mesh.growth_ratio
+    return FACE_GRADING or None
+
+
 def _reason(exc):
     """A one-line reason for a face failure (the face name is added by the
     caller when the message does not carry it)."""
@@ -152,6 +159,14 @@ def _reason(exc):
         msg = "%s: %s" % (type(exc).__name__, msg)
     return msg
 
+
+#: Growth ratio of the sizes spreading from the sizing vertices into a face
+#: (``add_curvature_vertices(grading=)``, with a spanning angle): True
+#: takes the edges' ``growth_ratio`` (1.25), a number > 1 that ratio, False
+#: the paper's rule (the interpolated size before curvature, unbounded
+#: spread of small boundary sizes; about 1.3x the triangles on hammer and
+#: as1, see docs/architecture.md).
+FACE_GRADING = True
 
 #: A face whose area is below this fraction of its bounding box diagonal
 #: squared is a zero-area face: it has nothing to mesh.
@@ -566,7 +581,8 @@ class SizingField:
             fs.curvature_report = add_curvature_vertices(
                 bm, domain, self.max_spanning_angle, inside=domain.inside,
                 min_size=min_size, grid=self.quadtree_grid, epsilon=self.epsilon,
-                floor=_pole_floor(boundary, domain))
+                floor=_pole_floor(boundary, domain), grading=_face_grading(self.edge_mesh),
+                max_size=self.global_size)
         fs.background = bm
 
     # ------------------------------------------------------------ results

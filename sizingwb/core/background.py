@@ -243,7 +243,8 @@ class BackgroundMesh:
         one-at-a-time path by rounding only (a batched sum in another
         order); ``epsilon = 0``, where rounding decides, takes that path.
         The points must lie strictly inside the corner nodes' hull
-        (any point within the bounds does).
+        (any point within the bounds does).  ``source``: one string, or one
+        per point.
         """
         uv = np.asarray(uv, dtype=float).reshape(-1, 2)
         sizes = np.asarray(sizes, dtype=float).reshape(-1)
@@ -256,13 +257,16 @@ class BackgroundMesh:
         if m == 0:
             return out
         sz = [_check_size(s) for s in sizes.tolist()]
+        srcs = [str(source)] * m if isinstance(source, str) else [str(x) for x in source]
+        if len(srcs) != m:
+            raise ValueError("need one source per uv point (or one for all)")
         uv = self._check_points(uv)
         uvl = uv.tolist()
         # epsilon = 0 decides on rounding noise (a proposal equal to the
         # size before): there only the one-at-a-time path gives its answers
         if self._method != "natural" or len(self._sizes) == 4 or m < 8 or epsilon == 0:
             for k in range(m):
-                out[k] = self.insert_if_changes(uvl[k][0], uvl[k][1], sz[k], epsilon, source)
+                out[k] = self.insert_if_changes(uvl[k][0], uvl[k][1], sz[k], epsilon, srcs[k])
             return out
         eps = float(epsilon)
         if current is None:
@@ -302,7 +306,7 @@ class BackgroundMesh:
             disks = [] if cav is None else [self._disks(cav, edges, u, v)]
             n_before = len(self._sizes)
             corners = self._sizes[:4]
-            i, changed = self._add(u, v, size, source, cavity=cav)
+            i, changed = self._add(u, v, size, srcs[k], cavity=cav)
             out[k] = changed
             if not changed:
                 continue

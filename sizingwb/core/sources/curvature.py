@@ -80,6 +80,27 @@ the triangulator measures with the surface metric, so d_phi itself is stored.
 Proposals are inserted in increasing size: a small curvature size then
 spreads into flatter surroundings only until the flatter proposals, judged
 after it, restore the size they had before.
+
+Grading (``grading=g``, what ``SizingField`` passes: the edges' growth
+ratio 1.25; not in the paper).  The paper's size before is the
+background mesh's interpolation of the boundary sizes, and natural
+neighbors spread a small boundary size (a fillet's, set on the shared edge
+by the fillet's curvature) over the whole neighboring face: on trj7's
+Face27 the interpolated size was 0.74 at the median against a curvature
+target of 1.13 and boundary sizes of 1.07 (2 201 triangles, Gmsh 807).
+With grading the size before is at least ``graded_size``: the smallest
+d_v + lip |X - X_v| over the sizing vertices v already in the mesh
+(boundary, layer, transition), lip = 2 (g - 1) / (g + 1), capped at the
+global size -- the cone the edges' own grading uses, which is what the
+paper's transition vertices P_t do for boundary layers (the size grows
+from alpha to d_t over chi = (d_t - alpha) / (growth - 1)).  A leaf
+whose curvature does not bind then proposes that larger size and the
+epsilon filter inserts it where the interpolation is more than epsilon
+below (source ``"transition"``).  Face27: 1 159 triangles; whole models
+5 to 31 % fewer triangles (hammer 27 219 to 18 691, as1-oc-214 49 206
+to 38 424; bench/models.py, README), the max chordal deviation still
+within Gmsh's, the mean gamma 0.001 to 0.012 lower (more of the
+triangles now sit at the boundary).
 """
 
 import math
@@ -93,9 +114,13 @@ __all__ = ["CurvaturePlan", "CurvatureReport", "spanning_angle_size",
            "radius_from_normals", "grid_shape", "plan_curvature",
            "add_curvature_vertices", "curvature_target", "check_quadtree_grid",
            "CURVATURE", "MIN_GRID", "MAX_GRID", "TARGET_FRACTION",
-           "CYLINDER_FRACTION", "anisotropic_fraction", "curvature_ratio"]
+           "CYLINDER_FRACTION", "anisotropic_fraction", "curvature_ratio",
+           "graded_size", "TRANSITION"]
 
 CURVATURE = "curvature"
+#: Source of the proposals the grading raises above the interpolated size
+#: where curvature does not bind (``grading=``; the boundary layers' name).
+TRANSITION = "transition"
 #: Root grid points of the quadtree along u and along v (the paper: "a
 #: maximum value for N or M defined as 10"; two points make one cell).
 MIN_GRID, MAX_GRID = 2, 10
@@ -415,9 +440,28 @@ def plan_curvature(surface, bounds, phi, inside=None, min_size=0.0, max_depth=6,
                          phi=float(phi), ratio=np.concatenate(rat))
 
 
+def graded_size(background, surface, uv, lip, cap=np.inf):
+    """(m,) world sizes at uv points (m, 2): min over the background mesh's
+    vertices v (corners excluded) of d_v + lip |X - X_v| (world chord), and
+    ``cap``: the largest size that grows from every sizing vertex by at
+    most ``lip`` per unit length (the edges' grading rule, ``cad/edges.py``)."""
+    uv = np.asarray(uv, dtype=float).reshape(-1, 2)
+    keep = np.asarray(background.sources) != "corner"
+    out = np.full(len(uv), float(cap))
+    if not len(uv) or not keep.any():
+        return out
+    src = np.asarray(surface.xyz(np.asarray(background.points)[keep]), dtype=float)
+    d_src = np.asarray(background.sizes, dtype=float)[keep]
+    x = np.asarray(surface.xyz(uv), dtype=float)
+    for k in range(0, len(x), 512):
+        dist = np.linalg.norm(x[k:k + 512, None, :] - src[None], axis=2)
+        out[k:k + 512] = np.minimum(out[k:k + 512], (d_src[None] + lip * dist).min(axis=1))
+    return out
+
+
 def add_curvature_vertices(background, surface, phi, bounds=None, inside=None,
                            min_size=0.0, max_depth=6, grid=None, epsilon=0.05,
-                           floor=None):
+                           floor=None, grading=None, max_size=np.inf):
     """Insert curvature sizing vertices (source ``"curvature"``) into ``background``.
 
     ``bounds`` defaults to the background mesh's uv bounds.  Each leaf inside
@@ -429,6 +473,14 @@ def add_curvature_vertices(background, surface, phi, bounds=None, inside=None,
     vanishes (a cone's apex) that is the size asked for. ``floor``: optional
     ``floor(uv (m, 2)) -> (m,)`` world sizes, a further lower bound per
     point (the caller's, e.g. near poles).
+    ``grading``: None (the paper: the size before is the interpolated
+    one) or a growth ratio g > 1: the size before is then at least
+    :func:`graded_size` with lip 2 (g - 1) / (g + 1), capped at
+    ``max_size`` (world; the global size), so that a small boundary size
+    spreads into the face no further than it grows at the rate g, as the
+    edges' sizes do (a fillet's small boundary sizes otherwise shrink a flat
+    neighbor's whole interior: trj7's Face27, interpolated 0.74 at the
+    median against its curvature target 1.13).
     Returns a :class:`CurvatureReport`.
     """
     epsilon = check_epsilon(background, epsilon)
@@ -437,6 +489,14 @@ def add_curvature_vertices(background, surface, phi, bounds=None, inside=None,
     idx = np.nonzero(plan.inside)[0]
     uv = plan.centroid[idx]
     before = background.sizes_at(uv) if len(idx) else np.zeros(0)
+    current = before
+    if grading is not None and len(idx):
+        g = float(grading)
+        if not (g > 1.0 and math.isfinite(g)):
+            raise ValueError("grading must be a growth ratio > 1, got %r" % (grading,))
+        graded = graded_size(background, as_surface(surface), uv, 2.0 * (g - 1.0) / (g + 1.0),
+                             cap=max_size)
+        before = np.maximum(before, graded)
     target = anisotropic_fraction(plan.ratio[idx]) * plan.d_phi[idx]
     # r_c -> 0 at a cone's apex: the spanning angle alone would ask for
     # sizes down to round-off (and interpolated sizes of either sign)
@@ -447,8 +507,8 @@ def add_curvature_vertices(background, surface, phi, bounds=None, inside=None,
             raise ValueError("floor(uv) must return one size per point")
         size = np.maximum(size, np.nan_to_num(low, nan=0.0))
     good = np.isfinite(size) & (size > 0)
-    idx, uv, size, before, target = (idx[good], uv[good], size[good], before[good],
-                                     target[good])
+    idx, uv, size, before, target, current = (idx[good], uv[good], size[good], before[good],
+                                              target[good], current[good])
     # every leaf is judged, also where curvature does not bind (its proposal
     # is then the size before): a smaller curvature size inserted nearby
     # has spread over it, and the filter puts the size before back where
@@ -457,8 +517,14 @@ def add_curvature_vertices(background, surface, phi, bounds=None, inside=None,
     rank = np.argsort(size, kind="stable")
     mask = np.zeros(len(plan.centroid), dtype=bool)
     # insert_if_changes on each in turn, with batched interpolation
+    # with grading, a proposal that curvature does not bind is the
+    # grading's (a transition, the boundary layers' name)
+    source = np.full(len(size), CURVATURE, dtype=object)
+    if grading is not None:
+        source[target > before] = TRANSITION
     mask[idx[rank]] = background.insert_many_if_changes(uv[rank], size[rank], epsilon,
-                                                        CURVATURE, current=before[rank])
+                                                        source[rank].tolist(),
+                                                        current=current[rank])
     full = np.full(len(plan.centroid), np.nan)
     full[idx] = size
     return CurvatureReport(plan=plan, epsilon=epsilon, proposed=len(idx),

@@ -340,3 +340,61 @@ def test_no_size_below_min_size_at_a_cone_apex():
     assert rep.size[ok].min() >= min_size
     h = bg.sizes_at(interior_probes(bounds, margin=0.0))
     assert np.all(h >= min_size * (1 - 1e-9)), h.min()
+
+
+def _strip_with_a_fine_side(bounds, fine, coarse):
+    """Boundary of the uv rectangle: the bottom side (v = v0) every ``fine``
+    with size ``fine``, the other sides every ``coarse`` with ``coarse``."""
+    u0, u1, v0, v1 = bounds
+    bg = BackgroundMesh(bounds)
+    for u in np.arange(u0, u1 + 1e-9, fine):
+        bg.add_vertex(u, v0, fine)
+    for v in np.arange(v0 + coarse, v1 + 1e-9, coarse):
+        bg.add_vertex(u0, v, coarse)
+        bg.add_vertex(u1, v, coarse)
+    for u in np.arange(u0 + coarse, u1 - 1e-9, coarse):
+        bg.add_vertex(u, v1, coarse)
+    return bg
+
+
+def _graded_strip(grading):
+    bounds = (0.0, 40.0, 0.0, 20.0)
+    bg = _strip_with_a_fine_side(bounds, 0.2, 2.0)
+    add_curvature_vertices(bg, ss.plane(), 20.0, grading=grading, max_size=2.0)
+    rng = np.random.default_rng(1)
+    far = np.column_stack([rng.uniform(4, 36, 400), rng.uniform(12, 18, 400)])
+    near = np.column_stack([rng.uniform(4, 36, 400), rng.uniform(0.5, 5, 400)])
+    return bg.sizes_at(far), bg.sizes_at(near), near
+
+
+def test_grading_bounds_how_far_a_small_boundary_size_spreads():
+    """A 40 x 20 plane whose bottom side is sized 0.2 and the rest 2: with
+    grading g the interior takes back the size 2 where the cone 0.2 + lip y
+    (lip = 2 (g - 1) / (g + 1), the edges' rule) reaches it, and near the
+    fine side stays close to that cone; the paper's rule (grading None)
+    lets the small size spread over the whole face."""
+    g = 1.25
+    lip = 2.0 * (g - 1.0) / (g + 1.0)
+    s_far, s_near, near = _graded_strip(g)
+    print("far min %.3f max %.3f; near over the cone max %.3f" % (
+        s_far.min(), s_far.max(), (s_near / (0.2 + lip * near[:, 1])).max()))
+    assert s_far.min() >= 0.9 * 2.0 and s_far.max() <= 2.0 * 1.01
+    # the leaves sit at their cells' centroids (2.2 apart here): between
+    # them and the fine row the interpolation runs up to ~20 % over the cone
+    assert np.all(s_near <= 1.25 * (0.2 + lip * near[:, 1]))
+    s_far, _, _ = _graded_strip(None)
+    print("no grading: far min %.3f median %.3f" % (s_far.min(), np.median(s_far)))
+    assert s_far.min() < 0.9 * 2.0
+
+
+def test_graded_size_is_the_cone_over_the_sizing_vertices():
+    from sizingwb.core.sources.curvature import graded_size
+    bg = BackgroundMesh((0.0, 10.0, 0.0, 10.0))
+    bg.add_vertex(2.0, 3.0, 0.5)
+    bg.add_vertex(8.0, 8.0, 1.0)
+    q = np.array([[2.0, 3.0], [5.0, 7.0], [8.0, 8.0], [9.5, 0.5]])
+    want = np.minimum(0.5 + 0.3 * np.hypot(q[:, 0] - 2.0, q[:, 1] - 3.0),
+                      1.0 + 0.3 * np.hypot(q[:, 0] - 8.0, q[:, 1] - 8.0))
+    np.testing.assert_allclose(graded_size(bg, ss.plane(), q, 0.3), want, rtol=1e-12)
+    np.testing.assert_allclose(graded_size(bg, ss.plane(), q, 0.3, cap=0.9),
+                               np.minimum(want, 0.9), rtol=1e-12)
