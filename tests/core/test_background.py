@@ -273,3 +273,19 @@ def test_size_at_through_the_gradient_terms_equals_the_general_path():
     bm.add_vertex(2.0, 2.0, 0.01)                   # a change: terms dropped
     assert bm._gradient is None
     assert bm.size_at(2.0, 2.0) == 0.01
+
+
+@pytest.mark.parametrize("make", [ring_mesh, ring_only])
+def test_insert_many_if_changes_takes_one_source_per_point(make):
+    """Per-point sources land on the vertices they proposed, as one at a
+    time with each point's own source; a wrong count is refused."""
+    uv, size = _proposals(0)
+    names = np.where(np.arange(len(size)) % 3 == 0, "transition", "curvature").tolist()
+    one, many = make(), make()
+    for (u, v), s, src in zip(uv.tolist(), size.tolist(), names):
+        one.insert_if_changes(u, v, s, 0.05, src)
+    many.insert_many_if_changes(uv, size, 0.05, names)
+    assert set(many.sources) >= {"transition", "curvature"}
+    np.testing.assert_array_equal(many.sources, one.sources)
+    with pytest.raises(ValueError):
+        make().insert_many_if_changes(uv, size, 0.05, names[:-1])
