@@ -68,7 +68,8 @@ the fraction itself (linear), the edge directions off k1 (0.85-0.91 at the
 median on the torus and the models), and on the models the sizes that
 spread from smaller ones nearby (size over target 0.75-0.91 at the median,
 lowest within one target of a boundary: the edges' grading, see
-``cad/edges.py``).  The epsilon filter is not among them: epsilon 0, 0.05
+``cad/edges.py``; since the grading below, the models' medians rose from
+0.58 to 0.72 phi on trj7 and hammer).  The epsilon filter is not among them: epsilon 0, 0.05
 and 0.2 changed the median by under 1 % (trj7, torus); its sizes err
 small by up to epsilon where the target varies.  The leaves' eq. 9 radii
 agree with OCC's at their centroids within 1 % (median).
