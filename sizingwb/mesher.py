@@ -30,12 +30,26 @@ _SQRT3_4 = math.sqrt(3.0) / 4.0
 
 def estimate_triangles(field, samples=400, seed=0, per_face=False):
     """Expected triangle count: the integral of 1 / (equilateral area of d)
-    over every face, by sampling each face's sizing function (world).
-    With ``per_face=True`` returns (total, [(face name, count)]) too."""
+    over every face (world), sampled at ``samples`` uv points per face.  d is
+    the linear interpolant of the background mesh's sizes: its integral is
+    within a few percent of the natural-neighbor one's (2 % on the shared
+    sample part, 3 % on CrankArm) at a third of the cost, and this is an
+    estimate (for the refusal of absurd sizes, the choice of workers and
+    their order), not a size.  With ``per_face=True`` returns (total,
+    [(face name, count)]) too."""
+    counts = _face_estimates(field, samples, seed)
+    total = float(sum(counts.values()))
+    if not per_face:
+        return total
+    return total, [(field.faces[fi].name, n) for fi, n in counts.items()]
+
+
+def _face_estimates(field, samples=400, seed=0):
+    """{face index: expected triangle count} over the built faces (see
+    estimate_triangles), in face order."""
     rng = np.random.default_rng(seed)
-    total = 0.0
-    faces = []
-    for fs in field.faces:
+    out = {}
+    for fi, fs in enumerate(field.faces):
         if not fs.ok:
             continue
         try:
@@ -44,11 +58,9 @@ def estimate_triangles(field, samples=400, seed=0, per_face=False):
             uv = fs.boundary.uv
         if not len(uv):
             continue
-        d = fs.sizes_at(uv)
-        n = fs.face.Area * float(np.mean(1.0 / (_SQRT3_4 * d * d)))
-        total += n
-        faces.append((fs.name, n))
-    return (total, faces) if per_face else total
+        d = fs.sizes_at(uv, method="linear")
+        out[fi] = fs.face.Area * float(np.mean(1.0 / (_SQRT3_4 * d * d)))
+    return out
 
 
 def _worst_faces(faces, total, k=5):
@@ -83,11 +95,14 @@ class MeshResult:
 
     # ------------------------------------------------------------ export
     def to_mesh(self):
-        """A FreeCAD ``Mesh.Mesh`` with the same nodes and triangles."""
+        """A FreeCAD ``Mesh.Mesh`` with the same nodes (in order) and
+        triangles.  Given by index, not as loose facets: FreeCAD merges loose
+        facets' corners by coordinate, and on the M6 screw that split one
+        node of a closed mesh in two (11 998 points for 11 997)."""
+        import FreeCAD
         import Mesh
-        m = Mesh.Mesh()
-        m.addFacets([tuple(map(tuple, self.points[t])) for t in self.triangles])
-        return m
+        pts = [FreeCAD.Vector(*map(float, p)) for p in self.points]
+        return Mesh.Mesh((pts, [tuple(map(int, t)) for t in self.triangles]))
 
     def to_femmesh(self, order=2, shape=None):
         """A FreeCAD ``Fem.FemMesh`` of 3-node (order 1) or 6-node (order 2)
@@ -216,11 +231,13 @@ def mesh(field, progress=None, cancel=None, max_triangles=MAX_TRIANGLES, workers
         field.build(max_triangles=max_triangles, workers=workers, executor=executor)
     if all(not fs.ok for fs in field.faces):
         raise SizingError("no face can be meshed: %s" % field.failures_message())
-    est, est_faces = estimate_triangles(field, per_face=True)
+    est_faces = _face_estimates(field)
+    est = float(sum(est_faces.values()))
     if max_triangles is not None and est > max_triangles:
+        worst = [(field.faces[fi].name, n) for fi, n in est_faces.items()]
         raise SizingError("the sizing function asks for about %.3g triangles (limit %d): "
                           "refusing; raise the sizes or max_triangles; most asked by %s"
-                          % (est, max_triangles, _worst_faces(est_faces, est)))
+                          % (est, max_triangles, _worst_faces(worst, est)))
     budget_s = getattr(field, "face_budget", None)
     opts = {**MESH_OPTIONS, **options}
     total = len(field.faces)
@@ -248,8 +265,9 @@ def mesh(field, progress=None, cancel=None, max_triangles=MAX_TRIANGLES, workers
         jobs = [(_mesh_job, fi, (None if fork else field.faces[fi], opts, budget_s))
                 for fi in todo]
         try:
+            costs = [est_faces.get(fi, 0.0) for fi in todo]
             for j, out in parallel.run_jobs(field, jobs, n, executor=executor,
-                                            cancel=cancel):
+                                            cancel=cancel, costs=costs):
                 fi = todo[j]
                 if out.get("fs") is not None:
                     out["fs"].attach(field.input_faces[fi])

@@ -17,13 +17,9 @@ the curve:
   faces' boundary, sized by the faces' interior rule; where OCC cannot
   evaluate a face's curvature, at a cone's apex or a pole, the sample takes
   its evaluated neighbors' curvature);
-* narrow faces: at most NARROW_FACTOR (2) times the face's local width,
-  the distance from the edge to the face's facing boundary edges (those
-  sharing no vertex with it; see ``EdgeMesh._narrow_caps``).  Not in the
-  paper, whose sizes come from the boundary's own segments: a strip
-  narrower than the size has no room for interior nodes, so its triangles
-  are a long segment over a short height (CrankArm's conical bands, width
-  0.77 at size 3.2: every triangle had an angle under 20 degrees);
+* proximity: at most PROXIMITY_FACTOR times the width of each face the edge
+  bounds, where the face is narrower than the size (a chamfer ring, a
+  fillet strip; ``core/sources/proximity.py``);
 * on boundary-layer edges the first-layer size alpha;
 * clipped below by min_size;
 * graded: the size may grow at most by about `growth_ratio` (within EPS_LENGTH) from one segment to the
@@ -60,15 +56,11 @@ import math
 import numpy as np
 
 from ..core.sources.curvature import curvature_ratio, curvature_target
+from ..core.sources.proximity import (PROXIMITY_FACTOR, SLIVER_FRACTION, face_widths,
+                                      proximity_target)
 
 #: Segments may exceed the local size by this fraction (see module docstring).
 EPS_LENGTH = 0.05
-
-#: Edge sizes stay within this many times the local width of every face the
-#: edge bounds (``EdgeMesh._narrow_caps``): a strip narrower than the size
-#: otherwise gets triangles with only boundary nodes, a long base over a
-#: short height (CrankArm's conical and cylindrical bands).
-NARROW_FACTOR = 2.0
 
 #: Pole segments per full turn of the face's parameter range (see face_boundary).
 POLE_FAN = 6
@@ -129,23 +121,6 @@ class _Registry:
         return k
 
 
-def _polyline_distance(q, p):
-    """(n,) world distance from each point of ``q`` (n, 3) to the polyline
-    through ``p`` (m, 3)."""
-    a, b = p[:-1], p[1:]
-    ab = b - a
-    den = np.einsum("ij,ij->i", ab, ab)
-    out = np.full(len(q), np.inf)
-    for k0 in range(0, len(q), 256):
-        qq = q[k0:k0 + 256, None, :]
-        with np.errstate(invalid="ignore", divide="ignore"):
-            t = np.einsum("kij,ij->ki", qq - a[None], ab) / np.where(den > 0, den, 1.0)
-        t = np.clip(np.nan_to_num(t), 0.0, 1.0)
-        d = np.linalg.norm(qq - (a[None] + t[..., None] * ab[None]), axis=2)
-        out[k0:k0 + 256] = d.min(axis=1)
-    return out
-
-
 def _vec(p):
     return np.array([p.x, p.y, p.z], dtype=float)
 
@@ -166,6 +141,7 @@ class EdgeMesh:
                                  keys are Part.Edge, an edge id (int), or
                                  "EdgeN" (N-th edge of a shape given as input)
     growth_ratio : float > 1     largest ratio between neighboring segments
+    proximity : bool             cap sizes by the width of narrow faces
 
     Attributes (per edge id i, 0 <= i < len(edges))
     ----------
@@ -181,7 +157,8 @@ class EdgeMesh:
     """
 
     def __init__(self, shape_or_faces, global_size, min_size=None,
-                 max_spanning_angle=None, layer_edges=None, growth_ratio=1.25):
+                 max_spanning_angle=None, layer_edges=None, growth_ratio=1.25,
+                 proximity=True):
         self.global_size = _positive(global_size, "global_size")
         self.min_size = None if min_size is None else _positive(min_size, "min_size")
         if self.min_size is not None and self.min_size > self.global_size:
@@ -195,6 +172,7 @@ class EdgeMesh:
             self.max_spanning_angle = phi
         else:
             self.max_spanning_angle = None
+        self.proximity = bool(proximity)
         self.growth_ratio = float(growth_ratio)
         if not (self.growth_ratio > 1.0 and math.isfinite(self.growth_ratio)):
             raise ValueError("growth_ratio must be > 1, got %r" % growth_ratio)
@@ -267,7 +245,8 @@ class EdgeMesh:
     # -- sizing --------------------------------------------------------------
 
     def _samples(self, e):
-        """Parameters, arc lengths and curve-driven sizes along one edge."""
+        """Parameters, arc lengths, curve-driven sizes and world points along
+        one edge."""
         t0, t1 = e.ParameterRange
         try:
             curve_type = type(e.Curve).__name__
@@ -305,6 +284,43 @@ class EdgeMesh:
                 radius, ratio = self._surface_radius(f, e, t)
                 h = np.minimum(h, curvature_target(radius, phi, ratio))
         return t, s, h, curve_type, p
+
+    def _proximity(self, samples, points):
+        """Cap the sample sizes of every edge by the width of each face it
+        bounds there (``core/sources/proximity.py``), in place; not below
+        min_size (nor SLIVER_FRACTION of the global size): narrower faces
+        are slivers it leaves alone.  The widths
+        are measured from the sizing samples to polylines of the other edges
+        within 3 % of the largest width that matters in deviation (the
+        sizing samples alone are too coarse on a helix: 64 points on nine
+        turns sag 0.3 mm, more than the thread's 0.125 mm strip)."""
+        limit = self.global_size / PROXIMITY_FACTOR
+        floor = max(self.min_size or 0.0, SLIVER_FRACTION * self.global_size)
+        dense = {}
+
+        def polyline(k):
+            if k not in dense:
+                try:
+                    q = np.array([_vec(p) for p in
+                                  self.edges[k].discretize(Deflection=0.03 * limit)])
+                except Exception:
+                    q = points[k]
+                dense[k] = q if len(q) >= 2 else points[k]
+            return dense[k]
+
+        for f in self.faces:
+            ids = []
+            for e in f.Edges:
+                k = self._edges.find(e)
+                if k is not None and samples[k] is not None and k not in ids:
+                    ids.append(k)
+            if len(ids) < 2:
+                continue
+            widths = face_widths([points[k] for k in ids], [polyline(k) for k in ids],
+                                 [self._ends[k] for k in ids], limit)
+            for k, w in zip(ids, widths):
+                if np.isfinite(w).any():
+                    samples[k][2] = np.minimum(samples[k][2], proximity_target(w, floor))
 
     @staticmethod
     def _surface_radius(face, edge, t, samples=33):
@@ -367,70 +383,29 @@ class EdgeMesh:
             radius = np.where(k_t > 0, 1.0 / np.where(k_t > 0, k_t, 1.0), np.inf)
         return radius, np.interp(t, ts, qhi)
 
-    def _narrow_caps(self, points):
-        """{edge id: (k,) world size caps at its samples}: NARROW_FACTOR times
-        the distance from each sample to the nearest other boundary edge of
-        a face the edge bounds (the face's local width), counted only for
-        edges sharing no vertex with it and only where that distance is
-        below the sample's distance to its own edge's ends (so a corner,
-        or a tiny edge between two others, is no narrow face); the samples
-        near the ends then take the nearest counted sample's cap; inf on
-        edges with none.  ``points``: {edge id: (k, 3) world samples}."""
-        caps = {i: np.full(len(p), np.inf) for i, p in points.items()}
-        reach = self.global_size / NARROW_FACTOR
-        box = {i: (p.min(axis=0), p.max(axis=0)) for i, p in points.items()}
-        ends = {i: np.linalg.norm(p - p[0], axis=1) for i, p in points.items()}
-        ends = {i: np.minimum(d, np.linalg.norm(points[i] - points[i][-1], axis=1))
-                for i, d in ends.items()}
-        for f in self.faces:
-            ids = sorted({self._edges.find(e) for e in f.Edges} & set(points))
-            for a in ids:
-                for b in ids:
-                    if a == b or set(self._ends[a]) & set(self._ends[b]):
-                        continue
-                    gap = np.maximum(0.0, np.maximum(box[a][0] - box[b][1],
-                                                     box[b][0] - box[a][1]))
-                    if float(np.linalg.norm(gap)) >= reach:
-                        continue
-                    d = _polyline_distance(points[a], points[b])
-                    across = d < ends[a]
-                    caps[a] = np.where(across, np.minimum(caps[a], NARROW_FACTOR * d), caps[a])
-        for i, c in caps.items():
-            ok = np.isfinite(c)
-            if ok.any() and not ok.all():
-                # the samples near the edge's ends (too close to them to
-                # tell) take the cap of the nearest sample that could
-                j = np.arange(len(c))
-                left = np.maximum.accumulate(np.where(ok, j, -1))
-                right = np.minimum.accumulate(np.where(ok, j, len(c))[::-1])[::-1]
-                near = np.where((left < 0) | ((right < len(c)) & (right - j < j - left)),
-                                right, left)
-                caps[i] = c[near]
-        return caps
-
     def _mesh(self):
         n_edges = len(self.edges)
         lip = 2.0 * (self.growth_ratio - 1.0) / (self.growth_ratio + 1.0)
         samples = [None] * n_edges
+        points = [None] * n_edges
         offsets = [0] * n_edges
         total = 0
-        raw = {}
-        for i, e in enumerate(self.edges):
-            if not self.degenerated[i]:
-                raw[i] = self._samples(e)
-        caps = self._narrow_caps({i: r[4] for i, r in raw.items()})
         for i, e in enumerate(self.edges):
             if self.degenerated[i]:
                 continue
-            t, s, h, ctype, _ = raw[i]
-            h = np.minimum(h, caps[i])
-            if i in self.layer_sizes:
-                h[:] = self.layer_sizes[i]
-            if self.min_size is not None:
-                h = np.maximum(h, self.min_size)
+            t, s, h, ctype, points[i] = self._samples(e)
             samples[i] = [t, s, h, ctype]
             offsets[i] = total
             total += len(t)
+        if self.proximity:
+            self._proximity(samples, points)
+        for i, smp in enumerate(samples):
+            if smp is None:
+                continue
+            if i in self.layer_sizes:
+                smp[2][:] = self.layer_sizes[i]
+            if self.min_size is not None:
+                smp[2] = np.maximum(smp[2], self.min_size)
         n_vert = len(self._vertices.items)
         # Grading: h(x) <= h(y) + lip * dist(x, y) along the edge graph, where
         # lip = 2 (g - 1) / (g + 1) makes adjacent segments differ by <= g.

@@ -184,13 +184,12 @@ def test_curved_bspline_interior_is_one_lattice():
 
 #: STEP models of ../shared/models whose solids fail the quality bars, with
 #: the reason (strict xfail: passing makes the test fail).  The M6 screw's
-#: helical thread and chamfer strips, narrower than h, get triangles with
-#: boundary nodes only (issue 10 leaves this open; see test_real_models.py).
+#: thread strip (2.4 % of triangles below 20 degrees) passes since the
+#: proximity sizes; bug24595's bad triangles are not on narrow faces.
 SOLID_KNOWN = {
-    "M6-1x12-countersunk-screw.step": "2.4 % of angles below 20 degrees at h = diag/25 "
-                                      "(strips narrower than h along the thread)",
-    "bug24595_281390.stp": "0.67 % of angles below 20 degrees at h = diag/25 (its four "
-                           "faces with loop gaps build since issue 10; narrow strips)",
+    "bug24595_281390.stp": "0.69 % of triangles with an angle below 20 degrees at "
+                           "h = diag/25 (bar 0.5 %): on its large cylinder and its "
+                           "BSpline faces, not narrow strips; proximity does not change it",
 }
 SOLID_MODELS = ["M6-1x12-countersunk-screw.step", "as1-oc-214.stp", "bug24283_spheres.stp",
                 "bug24595_281390.stp", "face_recognition_sample_part.stp"]
@@ -230,8 +229,8 @@ def test_the_solid_list_covers_the_shared_step_models(shared_models_dir):
 
 #: Shells of models without solids that miss a quality bar, with the reason.
 SHELL_KNOWN = {
-    "trj7_k1-al-214.stp#2": "87 % of edges within [0.7, 1.4] x target at h = diag/25 "
-                            "(90 % bar; a sloppy export, issue 10 open)",
+    "trj7_k1-al-214.stp#2": "mean gamma 0.864 at h = diag/25 (bar 0.90; 328 triangles "
+                            "on a sloppy export's small shell, issue 10 open)",
 }
 
 
@@ -289,6 +288,25 @@ def test_narrow_curved_band_stays_on_its_surface(height=0.125):
     assert cos.min() > math.cos(math.radians(45))
 
 
+def test_narrow_faces_get_no_sliver_triangles():
+    """A plate 0.4 thick at size 5 (its side faces 12 times narrower than
+    the size, like CrankArm's chamfer rings): no angle below 20 degrees
+    anywhere (oracle: the angles recomputed here from the world points).
+    Without proximity sizes the side faces get right triangles of
+    atan(0.4 / 5) = 4.6 degrees."""
+    plate = Part.makeBox(60, 30, 0.4)
+    res = sizingwb.mesh(sizingwb.SizingField(plate, global_size=5.0).build())
+    p = res.points[res.triangles]
+    worst = 180.0
+    for k in range(3):
+        a, b = p[:, (k + 1) % 3] - p[:, k], p[:, (k + 2) % 3] - p[:, k]
+        cos = np.einsum("ij,ij->i", a, b) / np.linalg.norm(a, axis=1) / np.linalg.norm(b, axis=1)
+        worst = min(worst, float(np.degrees(np.arccos(np.clip(cos, -1, 1))).min()))
+    print("plate 0.4 thick: %d triangles, smallest angle %.1f" % (len(p), worst))
+    assert q.is_watertight(res.triangles)
+    assert worst > 20.0
+
+
 def test_roundtrip_to_freecad_mesh_and_stl(tmp_path):
     shape = shapes.filleted_box()
     result = sizingwb.mesh(sizingwb.SizingField(shape, global_size=1.5, max_spanning_angle=25))
@@ -336,6 +354,68 @@ def test_boundary_layer_on_the_paper_1_200_model():
     print("1:200 model: %d triangles, %d edges within beta, median %.5f vs alpha %.5f"
           % (len(result.triangles), near.sum(), med, alpha))
     assert abs(med / alpha - 1.0) <= 0.25
+
+
+def _rotated_loops(fs, k):
+    """A copy of FaceSizing ``fs`` whose boundary loops start k nodes later
+    (the same nodes and segments; the triangulator's vertex order changes)."""
+    import copy
+    import types
+    out = copy.copy(fs)
+    out.boundary = types.SimpleNamespace(loops=[types.SimpleNamespace(
+        uv=np.roll(lp.uv, -k, axis=0), pole=np.roll(lp.pole, -k), seam=np.roll(lp.seam, -k))
+        for lp in fs.boundary.loops])
+    return out
+
+
+def test_a_sphere_meshes_without_flipped_triangles_on_the_main_route():
+    """Next to a pole the optimiser's edge swaps judged triangles in uv and
+    by their world shape: a triangle at a pole node could turn its normal
+    into the solid while both looked fine, and the mesher then ran its
+    fallback routes (three triangulations of the face instead of one).  At
+    the settings of the shared two-sphere model, started from every third
+    node of its loop (15 of the 58 starts left one such triangle), the main
+    route has none: the world normals are checked here against the
+    surface's."""
+    from sizingwb import mesher
+    h = 0.13369787868978375  # bug24283_spheres.stp at h = diagonal / 40
+    shape = Part.makeSphere(1.0, FreeCAD.Vector(0, 0, 0), FreeCAD.Vector(0, 0, -1))
+    field = sizingwb.SizingField(shape, global_size=h, min_size=h / 100,
+                                 max_spanning_angle=20).build(workers=1)
+    fs = field.faces[0]
+    n = len(fs.boundary.loops[0].uv)
+    flipped = {}
+    for k in range(0, n, 3):
+        rot = _rotated_loops(fs, k)
+        res = mesher._mesh_face(rot, **mesher.MESH_OPTIONS)
+        tri = res.triangles
+        p = fs.domain.xyz(res.uv)[tri]
+        normal = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+        centroid = p.mean(axis=1)  # the sphere's centre is the origin
+        sides = np.sort(np.linalg.norm(p - np.roll(p, 1, axis=1), axis=2), axis=1)
+        pole = sides[:, 0] < 1e-9  # the pole segments' own (zero-area) triangles
+        bad = int(np.count_nonzero((np.einsum("ij,ij->i", normal, centroid) <= 0) & ~pole))
+        assert bad == mesher._flipped(rot, res), k
+        if bad:
+            flipped[k] = bad
+    assert not flipped, "loop start -> flipped triangles: %s" % flipped
+
+
+def test_the_shared_spheres_mesh_on_the_main_route(shared_models_dir):
+    """The two spheres of bug24283_spheres.stp at the bench settings: no
+    face needs a fallback route of the mesher."""
+    from sizingwb import cli
+    path = os.path.join(shared_models_dir, "bug24283_spheres.stp")
+    if not os.path.exists(path):
+        pytest.skip("bug24283_spheres.stp is not in %s" % shared_models_dir)
+    shape = cli.load_shape(path)
+    h = shape.BoundBox.DiagonalLength / 40
+    field = sizingwb.SizingField(shape, global_size=h, min_size=h / 100,
+                                 max_spanning_angle=20).build(workers=1)
+    res = sizingwb.mesh(field, workers=1)
+    assert len(res.stats["faces"]) == 2
+    assert res.stats["fallbacks"] == []
+    check_faces_valid(res)
 
 
 @pytest.mark.parametrize("r, phi", [(10.0, 15.0), (10.0, 30.0), (10.0, 10.0), (3.0, 15.0)])
@@ -511,6 +591,81 @@ def test_bundled_sample_has_the_mix_and_meets_the_bars():
     check_faces_valid(result)
     check_quality(result, "sample part")
     check_closed(result, shape, "sample part")
+
+
+def test_triangle_estimate():
+    """estimate_triangles integrates 1 / (equilateral area of d) over the
+    faces with the background mesh's linear interpolant: on a box at one
+    size it is the area over the equilateral triangle's (exact oracle); on
+    a graded field (curvature sizes on the sample part) it is within 5 % of
+    the same integral of the natural-neighbor sizing function."""
+    from sizingwb import mesher
+    from sizingwb.cad.sample import sample_part
+    box = Part.makeBox(40, 30, 20)
+    field = sizingwb.SizingField(box, global_size=2.0).build(workers=1)
+    exact = box.Area / (math.sqrt(3.0) / 4.0 * 4.0)
+    assert mesher.estimate_triangles(field) == pytest.approx(exact, rel=1e-6)
+    field = sizingwb.SizingField(sample_part(), global_size=5.0,
+                                 max_spanning_angle=20.0).build(workers=1)
+    rng = np.random.default_rng(0)
+    natural = 0.0
+    for fs in field.faces:
+        d = fs.sizes_at(fs.domain.sample_interior(400, rng))
+        natural += fs.face.Area * float(np.mean(1.0 / (math.sqrt(3.0) / 4.0 * d * d)))
+    est, per = mesher.estimate_triangles(field, per_face=True)
+    assert est == pytest.approx(natural, rel=0.05)
+    assert est == pytest.approx(sum(n for _, n in per))
+    assert [name for name, _ in per] == [fs.name for fs in field.faces]
+
+
+@pytest.mark.parametrize("model, max_exact", [("OCC8842_cone_CATIA.igs", 0.25),
+                                              ("CrankArm.brep", 0.7)])
+def test_size_cache_on_shared_models(shared_models_dir, monkeypatch, model, max_exact):
+    """The triangulator's size cache while every face of a shared model is
+    meshed (bench settings): every answer it gives from a leaf is within
+    2.5 x its tolerance of the exact sizing function (CrankArm's had errors
+    up to 10 % when sites a side away went unchecked inside the leaves),
+    and it sends at most ``max_exact`` of the queries, counting its own
+    corner and centre evaluations, to the exact function (the cone's
+    surfaces of revolution sent 80 % when every site within half a side
+    had to fit a corner's Taylor model)."""
+    from sizingwb import cli, mesher
+    import sizingwb.core.triangulate as tri
+    from sizingwb.core.triangulate.sizecache import SizeCache
+    path = os.path.join(shared_models_dir, model)
+    if not os.path.exists(path):
+        pytest.skip("%s is not in %s" % (model, shared_models_dir))
+    answers, caches = [], []
+
+    class Recording(SizeCache):
+        def __init__(self, *a, **k):
+            super().__init__(*a, **k)
+            caches.append(self)
+
+        def __call__(self, u, v):
+            before = self.n_fallback
+            h = super().__call__(u, v)
+            if self.n_fallback == before:
+                answers.append((self, u, v, h))
+            return h
+
+    monkeypatch.setattr(tri, "SizeCache", Recording)
+    shape = cli.load_shape(path)
+    h = shape.BoundBox.DiagonalLength / 40
+    field = sizingwb.SizingField(shape, global_size=h, min_size=h / 100,
+                                 max_spanning_angle=20).build(workers=1)
+    queries = 0
+    for fs in field.faces:
+        res = mesher._mesh_face(fs, **mesher.MESH_OPTIONS)
+        queries += res.stats["size_calls"]
+    assert caches and answers
+    err = np.array([abs(math.log(hc / c.size(u, v))) for c, u, v, hc in answers])
+    tol = math.log1p(caches[0].tol)
+    exact = sum(c.n_grad + c.n_fallback + getattr(c, "n_center", 0) for c in caches)
+    print("%s: %d queries, %d exact evaluations, cached error max %.3g, p99 %.3g"
+          % (model, queries, exact, err.max(), np.percentile(err, 99)))
+    assert err.max() <= 2.5 * tol
+    assert exact <= max_exact * queries
 
 
 def _cone_target(h, min_size, phi, radius=3.0, height=5.0):
