@@ -298,15 +298,15 @@ class EdgeMesh:
         floor = max(self.min_size or 0.0, SLIVER_FRACTION * self.global_size)
         dense = {}
 
-        def polyline(k):
-            if k not in dense:
+        def polyline(k, deflection):
+            if (k, deflection) not in dense:
                 try:
                     q = np.array([_vec(p) for p in
-                                  self.edges[k].discretize(Deflection=0.03 * limit)])
+                                  self.edges[k].discretize(Deflection=deflection)])
                 except Exception:
                     q = points[k]
-                dense[k] = q if len(q) >= 2 else points[k]
-            return dense[k]
+                dense[k, deflection] = q if len(q) >= 2 else points[k]
+            return dense[k, deflection]
 
         for f in self.faces:
             ids = []
@@ -316,11 +316,45 @@ class EdgeMesh:
                     ids.append(k)
             if len(ids) < 2:
                 continue
-            widths = face_widths([points[k] for k in ids], [polyline(k) for k in ids],
-                                 [self._ends[k] for k in ids], limit)
+            deflection = 0.03 * limit
+            while True:
+                widths = face_widths([points[k] for k in ids],
+                                     [polyline(k, deflection) for k in ids],
+                                     [self._ends[k] for k in ids], limit)
+                narrowest = min(float(w.min()) for w in widths)
+                # a gap within a few deflections is not measured: measure
+                # again with polylines a twentieth of it
+                if narrowest >= 3.0 * deflection or deflection <= 1e-6 * self.global_size:
+                    break
+                deflection = max(narrowest / 20.0, 1e-6 * self.global_size)
             for k, w in zip(ids, widths):
                 if np.isfinite(w).any():
-                    samples[k][2] = np.minimum(samples[k][2], proximity_target(w, floor))
+                    cap = proximity_target(w, floor)
+                    cap = np.minimum(cap, self._sag_caps(k, samples[k][0], w))
+                    samples[k][2] = np.minimum(samples[k][2], cap)
+
+    def _sag_caps(self, k, t, width):
+        """Largest chord (world) at the edge parameters ``t`` whose sag stays
+        within half the face's ``width`` there: sqrt(4 r w) for a radius of
+        curvature r (sag = L^2 / 8 r).  Even a sliver gap below min_size
+        needs it: two concentric arcs 0.001 apart in one loop (piattello's
+        Face13) otherwise get chords that cross in uv, and no triangulation
+        of that loop exists.  inf on lines and where the width is inf."""
+        out = np.full(len(t), np.inf)
+        e = self.edges[k]
+        try:
+            if type(e.Curve).__name__ in ("Line", "LineSegment"):
+                return out
+        except Exception:
+            pass
+        for j in np.nonzero(np.isfinite(width))[0]:
+            try:
+                kappa = abs(float(e.curvatureAt(float(t[j]))))
+            except Exception:
+                continue
+            if kappa > 0:
+                out[j] = math.sqrt(4.0 * width[j] / kappa)
+        return out
 
     @staticmethod
     def _surface_radius(face, edge, t, samples=33):

@@ -200,7 +200,7 @@ SOLID_MODELS = ["M6-1x12-countersunk-screw.step", "as1-oc-214.stp", "bug24283_sp
     if m in SOLID_KNOWN else m for m in SOLID_MODELS])
 def test_every_solid_of_the_shared_models(shared_models_dir, model):
     """Each solid of the STEP models with solids (the piattello's 313 faces
-    are meshed by test_real_models.py with SIZINGWB_SLOW_MODELS=1): valid
+    are meshed by test_real_models.py): valid
     faces, the quality bars, closed."""
     path = os.path.join(shared_models_dir, model)
     if not os.path.exists(path):
@@ -305,6 +305,37 @@ def test_narrow_faces_get_no_sliver_triangles():
     print("plate 0.4 thick: %d triangles, smallest angle %.1f" % (len(p), worst))
     assert q.is_watertight(res.triangles)
     assert worst > 20.0
+
+
+def test_a_sliver_slit_below_min_size_still_meshes():
+    """A plate with a curved slit 0.001 wide (two concentric arcs, radius
+    3.75, one of them split at 60 degrees so the two sides get different
+    nodes), size 3, min size 0.1, as piattello's Face13: the proximity rule
+    leaves the sliver alone, but the arcs' chords must not sag across the
+    gap, or they cross in uv and no triangulation exists (the face was
+    skipped on every route).  Checked: meshed, every chord of the slit's
+    arcs sags less than the gap (oracle: r (1 - cos(theta / 2)) of the
+    node angles)."""
+    V = FreeCAD.Vector
+    r, w = 3.75, 0.001
+    arcs = [Part.makeCircle(r, V(), V(0, 0, 1), 0, 180),
+            Part.makeCircle(r + w, V(), V(0, 0, 1), 0, 60),
+            Part.makeCircle(r + w, V(), V(0, 0, 1), 60, 180)]
+    slit = Part.Wire(Part.__sortEdges__(arcs + [Part.makeLine(V(r, 0, 0), V(r + w, 0, 0)),
+                                                Part.makeLine(V(-r, 0, 0), V(-r - w, 0, 0))]))
+    outer = Part.makePolygon([V(-8, -8, 0), V(8, -8, 0), V(8, 8, 0), V(-8, 8, 0), V(-8, -8, 0)])
+    face = Part.Face([outer, slit])
+    field = sizingwb.SizingField(face, global_size=3.0, min_size=0.1).build()
+    res = sizingwb.mesh(field)
+    assert field.failed == [] and res.stats["skipped"] == []
+    em = field.edge_mesh
+    circles = [e for e in face.Edges if type(e.Curve).__name__ == "Circle"]
+    assert len(circles) == 3
+    for arc in circles:
+        p = em.points[em.edge_id(arc)]
+        theta = np.diff(np.unwrap(np.arctan2(p[:, 1], p[:, 0])))
+        sag = arc.Curve.Radius * (1 - np.cos(np.abs(theta) / 2))
+        assert sag.max() < w, (arc.Curve.Radius, sag.max())
 
 
 def test_roundtrip_to_freecad_mesh_and_stl(tmp_path):

@@ -8,10 +8,10 @@ any other model (open shells, IGES surface sets) gives a mesh whose only open
 edges are the segments of the BRep edges that bound one face (an independent
 count from the shape's topology: shared edges conform); fewer than 0.5 % of
 the angles below 20 degrees.  Run with -s for the per-model report (faces,
-triangles, time, worst angle).  Slow: about 8 minutes for the 13 models;
-piattello (1.2 million triangles at these settings) has its field built and
-checked, and is meshed only with SIZINGWB_SLOW_MODELS=1 (a skip with that
-reason otherwise).
+triangles, time, worst angle).  Slow: a few minutes for the 13 models,
+piattello's 0.72 million triangles included (about 60 s on two idle cores;
+SLOW lists models whose mesh runs only with SIZINGWB_SLOW_MODELS=1, none
+now).
 
 Known failures are marked xfail(strict=True) with the reason, so they show in
 the summary and turn into errors the day they pass.
@@ -47,7 +47,7 @@ KNOWN = {
 
 #: models whose mesh takes too long for the default test run (the field is
 #: still built and checked; the mesh runs with SIZINGWB_SLOW_MODELS=1)
-SLOW = {"bug27453_165-174_piattello.stp": "about 15 minutes"}
+SLOW = {}
 
 
 def _expected_open_edges(field):
