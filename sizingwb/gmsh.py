@@ -152,11 +152,25 @@ def write_background(field, path, tol=VIEW_TOL, max_triangles=400000):
             counts.append(int(len(tri)))
             if not len(tri):
                 continue
-            # no zero-area triangle (Gmsh's octree refuses them)
+            # one node per world point, and every world triangle once: near a
+            # side of the uv rectangle that collapses to a point (the sample
+            # part's BSpline Face12) the refinement puts many uv nodes on one
+            # world point, and Gmsh's octree, given the same triangle twice,
+            # subdivides without end (view.probe grew past 24 GB)
+            xyz = np.array([[float("%.10g" % c) for c in row] for row in xyz])
+            _, first, inv = np.unique(xyz, axis=0, return_index=True, return_inverse=True)
+            inv = np.asarray(inv).ravel()
+            tri = first[inv[tri]]
+            tri = tri[(tri[:, 0] != tri[:, 1]) & (tri[:, 1] != tri[:, 2])
+                      & (tri[:, 2] != tri[:, 0])]
+            _, once = np.unique(np.sort(tri, axis=1), axis=0, return_index=True)
+            tri = tri[np.sort(once)]
+            # no sliver, judged on the coordinates as written (10 digits):
+            # Gmsh's octree refuses zero-area triangles
             pt = xyz[tri]
             cr = np.linalg.norm(np.cross(pt[:, 1] - pt[:, 0], pt[:, 2] - pt[:, 0]), axis=1)
             ln = np.max(np.linalg.norm(pt - np.roll(pt, 1, axis=1), axis=2), axis=1)
-            tri = tri[cr > 1e-8 * ln * ln]
+            tri = tri[cr > 1e-6 * ln * ln]
             rows = np.hstack([xyz[tri].reshape(-1, 9), h[tri]])
             np.savetxt(f, rows, fmt=fmt)
             lo = np.minimum(lo, xyz.min(axis=0))

@@ -75,6 +75,16 @@ def test_background_view_matches_the_field(name, tmp_path, shared_models_dir):
     with open(path, "rb") as f:
         data = f.read()
     assert data.endswith(b"\n") and data.startswith(b"View")
+    # every world triangle once, none degenerate, as written (Gmsh's octree
+    # subdivided without end on the sample part's repeated triangles)
+    import re
+    corners = np.array([[float(x) for x in m.split(b",")]
+                        for m in re.findall(rb"ST\(([^)]*)\)", data)]).reshape(-1, 3, 3)
+    keys = {tuple(sorted(map(tuple, t))) for t in corners.tolist()}
+    assert len(keys) == len(corners), "%d repeated triangles" % (len(corners) - len(keys))
+    cross = np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0],
+                                    corners[:, 2] - corners[:, 0]), axis=1)
+    assert (cross > 0).all()
     xyz, h = _random_face_points(field, 1000)
     got, log = G.sample_view(path, xyz)
     text = "\n".join(log).lower()
