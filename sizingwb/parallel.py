@@ -158,6 +158,18 @@ def _payload(field):
     return hashlib.sha1(blob).hexdigest(), blob
 
 
+def _job_value(fut):
+    """The value of a finished job's future; ParallelUnavailable when the
+    worker died, its result could not travel, or it could not run the job."""
+    try:
+        status, value = fut.result()
+    except Exception as exc:  # the worker died, or unpicklable
+        raise ParallelUnavailable("a worker failed: %s: %s" % (type(exc).__name__, exc))
+    if status == "unavailable":
+        raise ParallelUnavailable(value)
+    return value
+
+
 def _digest(nodes):
     import numpy as np
     return hashlib.sha1(np.ascontiguousarray(nodes, dtype=float).tobytes()).hexdigest()
@@ -271,14 +283,7 @@ def run_jobs(field, jobs, workers, executor=None, cancel=None, poll=0.1, costs=N
             j, fut, why = item
             if why is not None:
                 raise ParallelUnavailable(why)
-            try:
-                status, value = fut.result()
-            except Exception as exc:  # the worker died, or unpicklable
-                raise ParallelUnavailable("a worker failed: %s: %s"
-                                          % (type(exc).__name__, exc))
-            if status == "unavailable":
-                raise ParallelUnavailable(value)
-            return j, value
+            return j, _job_value(fut)
 
         while remaining:
             if cancel is not None and cancel():
@@ -339,14 +344,7 @@ def _run_on_executor(field, jobs, executor, cancel, poll):
                                      % (len(pending), len(futures)))
             done, pending = cf.wait(pending, timeout=poll, return_when=cf.FIRST_COMPLETED)
             for fut in sorted(done, key=lambda f: futures[f]):
-                try:
-                    status, value = fut.result()
-                except Exception as exc:  # the worker died, or unpicklable
-                    raise ParallelUnavailable("a worker failed: %s: %s"
-                                              % (type(exc).__name__, exc))
-                if status == "unavailable":
-                    raise ParallelUnavailable(value)
-                yield futures[fut], value
+                yield futures[fut], _job_value(fut)
     finally:
         for fut in futures:
             fut.cancel()
