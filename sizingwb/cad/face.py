@@ -633,6 +633,18 @@ def _orientation_forward(shape):
     return shape.Orientation == "Forward"
 
 
+def _wire_occurrences(wire):
+    """Every edge occurrence of `wire` (TopoDS_Iterator order, orientations
+    composed with the wire's): a seam edge appears twice, once per
+    orientation.  Falls back to ``wire.Edges`` (each edge once) when the
+    iterator is unavailable."""
+    try:
+        subs = [s for s in wire.SubShapes if s.ShapeType == "Edge"]
+    except Exception:
+        subs = []
+    return subs if subs else list(wire.Edges)
+
+
 class FaceDomain:
     """The uv domain and surface evaluation of one `Part.Face`.
 
@@ -761,10 +773,15 @@ class FaceDomain:
             edges = wire.OrderedEdges
         except Exception:
             edges = []
-        # the wire explorer gives up on some wires (edges meeting at a
-        # vertex more than twice): take the plain edges, _chain orders them
-        if len(edges) < len(wire.Edges):
-            edges = wire.Edges
+        # The wire explorer (OrderedEdges) drops occurrences where the wire
+        # passes a vertex more than twice, e.g. a torus loop through the
+        # corner where its u and v seams meet loses a seam occurrence, and
+        # wire.Edges lists each seam once.  The wire's own iterator lists
+        # every occurrence, each seam twice with its orientation: take it
+        # then, _chain orders the occurrences by their uv ends.
+        every = _wire_occurrences(wire)
+        if len(edges) < len(every):
+            edges = every
         # INTERNAL / EXTERNAL edges lie on the face but bound nothing
         edges = [e for e in edges if e.Orientation in ("Forward", "Reversed")]
         if not edges:

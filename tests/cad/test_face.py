@@ -335,3 +335,41 @@ def test_surface_distance_matches_occ_projection_on_a_bspline():
         q = s.value(*s.parameter(Vector(*x)))
         want.append(math.dist(x, (q.x, q.y, q.z)))
     assert np.allclose(got, want, atol=1e-6)
+
+
+def _torus_bitten_across_its_u_seam(op="cut"):
+    """A torus (R 5, r 2, axis z) with a sphere bite across its u seam (the
+    meridian at u = 0): the v-seam circle stays whole and meets the cut
+    u-seam only at the seams' corner vertex, which the outer loop then
+    passes four times (fuzz seeds 97, 318, ...: torus booleans)."""
+    torus = Part.makeTorus(5, 2)
+    res = getattr(torus, op)(Part.makeSphere(1, FreeCAD.Vector(5, 0, 2)))
+    assert res.isValid() and len(res.Solids) == 1
+    return res.Solids[0]
+
+
+@pytest.mark.parametrize("op", ["cut", "fuse"])
+def test_torus_loop_through_the_seams_corner_keeps_every_occurrence(op):
+    shape = _torus_bitten_across_its_u_seam(op)
+    f = [f for f in shape.Faces if type(f.Surface).__name__ == "Toroid"][0]
+    wire = f.OuterWire
+    # the wire's own iterator lists every edge occurrence (oracle); OCC's
+    # wire explorer (OrderedEdges) drops one here, the case to cover
+    every = [e for e in wire.SubShapes if e.ShapeType == "Edge"]
+    assert len(wire.OrderedEdges) < len(every)
+    d = FaceDomain(f, "torus.Face1")
+    lp = d.loops[0]
+    assert len(lp.edges) == len(every)
+    # each seam edge twice, one period apart, same world points
+    seams = [le for le in lp.edges if le.seam]
+    assert len(seams) == 2 * len({le.edge.hashCode() for le in seams})
+    for le in seams:
+        twin = [o for o in seams if o is not le and o.edge.isSame(le.edge)]
+        assert len(twin) == 1
+        t = np.linspace(le.t_start, le.t_end, 5)
+        assert np.allclose(d.xyz(le.uv(t)), d.xyz(twin[0].uv(t)), atol=1e-9)
+    # the loop closes exactly, and its area is the face's
+    ends = np.array([le.uv_end() for le in lp.edges])
+    starts = np.array([le.uv_start() for le in lp.edges])
+    assert np.array_equal(ends, np.roll(starts, -1, axis=0))
+    assert d.metric_area() == pytest.approx(f.Area, rel=0.03)
