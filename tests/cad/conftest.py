@@ -76,3 +76,32 @@ def sample_shapes(fc):
         out[name + "_mirrored"] = out[name].mirror(FreeCAD.Vector(1, 1, 0),
                                                    FreeCAD.Vector(1, 0.3, 0.2))
     return out
+
+
+@pytest.fixture(scope="session")
+def seam_pole_shapes(fc):
+    """Booleans from the fuzz suite (bench/fuzz.py) that hit seams and poles:
+
+    * "torus_cut" / "torus_fused": a torus (R 5, r 2, axis z) cut by or fused
+      with a sphere (r 1) across its u seam (the meridian at u = 0): the
+      v-seam circle stays whole and meets the cut u seam only at the seams'
+      corner vertex, which the torus face's outer loop passes four times
+      (fuzz seeds 97, 318, 340, 495, 559, 656, 865, 898);
+    * "sphere_cone": fuzz seed 426, a sphere fused with a cone whose
+      intersection curve crosses the sphere's seam 0.0011 from its pole.
+    """
+    FreeCAD, Part = fc
+    V = FreeCAD.Vector
+    out = {}
+    for name, op in (("torus_cut", "cut"), ("torus_fused", "fuse")):
+        res = getattr(Part.makeTorus(5, 2), op)(Part.makeSphere(1, V(5, 0, 2)))
+        out[name] = res.Solids[0]
+    sphere = Part.makeSphere(4.163864427027411, V(-3.399347772580561, -3.9589509478495764,
+                                                  -1.4268007740533917))
+    cone = Part.makeCone(3.0993708745742268, 1.180336236273126, 7.8029925484835205,
+                         V(-1.8251108579078181, -3.308226631150691, 2.5643560650320127),
+                         V(0.3928301591662812, -0.8727632948671611, 0.28977352740029766))
+    out["sphere_cone"] = sphere.fuse(cone).Solids[0]
+    for name, s in out.items():
+        assert s.isValid() and len(s.Solids) == 1, name
+    return out

@@ -337,20 +337,11 @@ def test_surface_distance_matches_occ_projection_on_a_bspline():
     assert np.allclose(got, want, atol=1e-6)
 
 
-def _torus_bitten_across_its_u_seam(op="cut"):
-    """A torus (R 5, r 2, axis z) with a sphere bite across its u seam (the
-    meridian at u = 0): the v-seam circle stays whole and meets the cut
-    u-seam only at the seams' corner vertex, which the outer loop then
-    passes four times (fuzz seeds 97, 318, ...: torus booleans)."""
-    torus = Part.makeTorus(5, 2)
-    res = getattr(torus, op)(Part.makeSphere(1, FreeCAD.Vector(5, 0, 2)))
-    assert res.isValid() and len(res.Solids) == 1
-    return res.Solids[0]
-
-
-@pytest.mark.parametrize("op", ["cut", "fuse"])
-def test_torus_loop_through_the_seams_corner_keeps_every_occurrence(op):
-    shape = _torus_bitten_across_its_u_seam(op)
+@pytest.mark.parametrize("name", ["torus_cut", "torus_fused"])
+def test_torus_loop_through_the_seams_corner_keeps_every_occurrence(seam_pole_shapes, name):
+    # fuzz seeds 97, 318, ...: the outer loop passes the seams' corner vertex
+    # four times (see the seam_pole_shapes fixture)
+    shape = seam_pole_shapes[name]
     f = [f for f in shape.Faces if type(f.Surface).__name__ == "Toroid"][0]
     wire = f.OuterWire
     # the wire's own iterator lists every edge occurrence (oracle); OCC's
