@@ -536,10 +536,15 @@ def _mesh_face(fs, budget=None, **options):
     loops = [lp.uv for lp in fs.boundary.loops]
     poles = [lp.pole for lp in fs.boundary.loops]
     seams = [lp.seam for lp in fs.boundary.loops]
+    def normal(uv):
+        # FaceDomain.normal is outward; the triangulator wants Su x Sv
+        n = fs.domain.normal(uv)
+        return -n if fs.domain.reversed else n
+
     domain = Domain(loops, size=size, metric=fs.domain.metric, sizes=sizes,
                     xyz=fs.domain.xyz, pole_segments=poles, seam_segments=seams,
                     size_grad=size_grad if natural else None,
-                    size_sites=sites, d1=fs.domain.d1_at)
+                    size_sites=sites, d1=fs.domain.d1_at, normal=normal)
     return triangulate(domain, **options)
 
 

@@ -209,7 +209,7 @@ def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
 
     def optimiser():
         return Optimizer(mesh, inside, nb + 4, grid, xyz=domain.xyz, poles=poles,
-                         sizes=front.H, size=size, d1=domain.d1)
+                         sizes=front.H, size=size, d1=domain.d1, normal=domain.normal)
 
     # Smoothing moves vertices for shape, not size: the final pass catches
     # what grew too large. It runs before the last round, so that round

@@ -62,6 +62,13 @@ class Domain:
         optional scalar ``d1(u, v) -> (xyz, xu, xv)``: the world point and
         the two tangents as 3-tuples. When given (and the metric is not
         constant) each front point is corrected onto its world position.
+    normal
+        optional batched ``normal(uv (m, 2)) -> (m, 3)``: the unit surface
+        normal along Su x Sv (the side counter-clockwise uv triangles face),
+        any finite limit or 0 where it is undefined (a pole). With ``xyz``,
+        the optimisation refuses a world triangle that faces against the
+        normals at its vertices: near a pole a triangle counter-clockwise in
+        uv can be inverted in world.
     pole_segments
         optional, one sequence of booleans per loop; ``pole_segments[i][j]``
         marks the segment from node j to node j + 1 of loop i as a pole (all
@@ -85,6 +92,7 @@ class Domain:
     size_grad: Optional[Callable] = None
     size_sites: Optional[object] = None
     d1: Optional[Callable] = None
+    normal: Optional[Callable] = None
     _checked: bool = field(default=False, init=False, repr=False)
 
     def check(self):
@@ -96,7 +104,7 @@ class Domain:
         """
         if not callable(self.size):
             raise TypeError("Domain.size must be a callable size(u, v) -> float")
-        for name in ("metric", "sizes", "xyz", "size_grad", "d1"):
+        for name in ("metric", "sizes", "xyz", "size_grad", "d1", "normal"):
             f = getattr(self, name)
             if f is not None and not callable(f):
                 raise TypeError(f"Domain.{name} must be callable or None")

@@ -95,12 +95,17 @@ class Optimizer:
     number of leading vertices that never move (boundary nodes and box
     corners); ``grid``: MetricGrid; ``xyz``: optional batched world map;
     ``sizes``: optional list of target sizes per vertex (see module text);
-    ``size``: optional sizing function size(u, v), for splitting long edges.
+    ``size``: optional sizing function size(u, v), for splitting long edges;
+    ``normal``: optional batched ``normal(uv (m, 2)) -> (m, 3)``, the unit
+    surface normal along Su x Sv (with ``xyz``: a world triangle facing
+    against the mean normal of its vertices is invalid, see :meth:`q3`).
     """
 
     def __init__(self, mesh, inside, fixed, grid, xyz=None, poles=(), sizes=None,
-                 size=None, d1=None):
+                 size=None, d1=None, normal=None):
         self.m = mesh
+        self.normal = normal if xyz is not None else None
+        self.NX = self.NY = self.NZ = None
         self.d1 = d1            # scalar (u, v) -> (xyz, xu, xv), for one point
         self.H = sizes
         self.size = size
@@ -125,6 +130,22 @@ class Optimizer:
         if p.shape != (len(m.U), 3):
             raise ValueError(f"xyz(uv) must return (m, 3), got {p.shape}")
         self.X, self.Y, self.Z = p[:, 0].tolist(), p[:, 1].tolist(), p[:, 2].tolist()
+        if self.normal is not None:
+            n = self._normals(uv)
+            self.NX, self.NY, self.NZ = n[:, 0].tolist(), n[:, 1].tolist(), n[:, 2].tolist()
+
+    def _normals(self, uv):
+        """(m, 3) unit normals (along Su x Sv) at uv (m, 2); rows that are
+        not finite become 0 (no orientation verdict from that vertex)."""
+        import numpy as np
+        n = np.asarray(self.normal(np.asarray(uv, dtype=float).reshape(-1, 2)), dtype=float)
+        if n.shape != (len(n), 3):
+            raise ValueError(f"normal(uv) must return (m, 3), got {n.shape}")
+        return np.where(np.isfinite(n), n, 0.0)
+
+    def _normal_one(self, u, v):
+        n = self._normals([[u, v]])[0]
+        return float(n[0]), float(n[1]), float(n[2])
 
     # ------------------------------------------------------------ quality
     def q3(self, a, b, c):
@@ -152,6 +173,12 @@ class Optimizer:
                  wx * wx + wy * wy + wz * wz)
             a2 = math.sqrt(cx * cx + cy * cy + cz * cz)
             if s > 0.0 and a2 > 1e-9 * s:
+                NX = self.NX
+                if NX is not None:
+                    NY, NZ = self.NY, self.NZ
+                    if (cx * (NX[a] + NX[b] + NX[c]) + cy * (NY[a] + NY[b] + NY[c]) +
+                            cz * (NZ[a] + NZ[b] + NZ[c])) <= 0.0:
+                        return -1.0
                 return 0.5 * _Q * a2 / s
         ME, MF, MG = m.ME, m.MF, m.MG
         e = ME[a] + ME[b] + ME[c]
@@ -268,6 +295,13 @@ class Optimizer:
                 a2 = np.sqrt(cx * cx + cy * cy + cz * cz)
                 world = todo & (sw > 0.0) & (a2 > 1e-9 * sw)
                 out[world] = (0.5 * _Q * a2[world]) / sw[world]
+                if self.NX is not None:
+                    NX = np.asarray(self.NX, dtype=float)
+                    NY = np.asarray(self.NY, dtype=float)
+                    NZ = np.asarray(self.NZ, dtype=float)
+                    dot = (cx * (NX[a] + NX[b] + NX[c]) + cy * (NY[a] + NY[b] + NY[c]) +
+                           cz * (NZ[a] + NZ[b] + NZ[c]))
+                    out[world & (dot <= 0.0)] = -1.0
                 todo = todo & ~world
             ME = np.asarray(m.ME, dtype=float)
             MF = np.asarray(m.MF, dtype=float)
@@ -444,9 +478,11 @@ class Optimizer:
             uv = np.array([cand[v] for v in verts], dtype=float)
             p = np.asarray(self.xyz(uv), dtype=float)
             xyz_new = p.tolist()
+            nrm_new = self._normals(uv).tolist() if self.NX is not None else None
         grid = self.grid
         moved = 0
         X, Y, Z = self.X, self.Y, self.Z
+        NX, NY, NZ = self.NX, self.NY, self.NZ
         Q = self.Q
         for idx, v in enumerate(verts):
             tris = rings[v]
@@ -461,6 +497,9 @@ class Optimizer:
             if X is not None:
                 ox, oy, oz = X[v], Y[v], Z[v]
                 X[v], Y[v], Z[v] = xyz_new[idx]
+                if NX is not None:
+                    onrm = (NX[v], NY[v], NZ[v])
+                    NX[v], NY[v], NZ[v] = nrm_new[idx]
             ok = True
             new = 2.0
             qs = []
@@ -495,6 +534,8 @@ class Optimizer:
                 ME[v], MF[v], MG[v] = oe, of, og
                 if X is not None:
                     X[v], Y[v], Z[v] = ox, oy, oz
+                    if NX is not None:
+                        NX[v], NY[v], NZ[v] = onrm
         return moved
 
     # -------------------------------------------------------------- splits
@@ -533,6 +574,11 @@ class Optimizer:
                 self.X.append(x[0])
                 self.Y.append(x[1])
                 self.Z.append(x[2])
+                if self.NX is not None:
+                    n = self._normal_one(mu, mv)
+                    self.NX.append(n[0])
+                    self.NY.append(n[1])
+                    self.NZ.append(n[2])
             ok = all(self._length(p, w) >= SPLIT_MIN_EDGE * 0.5 * (hm + H[w])
                      for w in (a, b, c, d))
             qs = [self.q3(a, p, c), self.q3(p, b, c), self.q3(b, p, d), self.q3(p, a, d)]
@@ -544,6 +590,10 @@ class Optimizer:
                     self.X.pop()
                     self.Y.pop()
                     self.Z.pop()
+                    if self.NX is not None:
+                        self.NX.pop()
+                        self.NY.pop()
+                        self.NZ.pop()
                 continue
             tris = m.split_edge(t, i, p)
             self._touched.update((a, b, c, d, p))
@@ -687,6 +737,7 @@ class Optimizer:
             return 0
         rings = self._rings()
         X, Y, Z = self.X, self.Y, self.Z
+        NX, NY, NZ = self.NX, self.NY, self.NZ
         grid = self.grid
         moved = 0
         for v in dict.fromkeys(verts):
@@ -712,6 +763,9 @@ class Optimizer:
                     if X is not None:
                         oxyz = (X[v], Y[v], Z[v])
                         X[v], Y[v], Z[v] = self._xyz_one(U[v], V[v])
+                        if NX is not None:
+                            onrm = (NX[v], NY[v], NZ[v])
+                            NX[v], NY[v], NZ[v] = self._normal_one(U[v], V[v])
                     qs = self._ring_q(tris)
                     if qs is not None and min([qs[j] for j in counted]) > best + 1e-9:
                         best = min([qs[j] for j in counted])
@@ -723,6 +777,8 @@ class Optimizer:
                     ME[v], MF[v], MG[v] = old
                     if X is not None:
                         X[v], Y[v], Z[v] = oxyz
+                        if NX is not None:
+                            NX[v], NY[v], NZ[v] = onrm
                 if not found:
                     step *= 0.5
             moved += gained

@@ -48,6 +48,16 @@ def optimizer(seed, world=False, sizes=True, metric=True):
         opt.Z = [0.3 * math.sin(5 * u) * math.cos(3 * v) for u, v in zip(m.U, m.V)]
         for k in range(0, len(m.U), 17):
             opt.X[k], opt.Y[k], opt.Z[k] = opt.X[0], opt.Y[0], opt.Z[0]
+        # its unit normals along Su x Sv, tilted at random so that some
+        # world triangles face against them (an orientation verdict)
+        opt.NX, opt.NY, opt.NZ = [], [], []
+        for u, v in zip(m.U, m.V):
+            fu = 1.5 * math.cos(5 * u) * math.cos(3 * v) + rng.uniform(-3, 3)
+            fv = -0.9 * math.sin(5 * u) * math.sin(3 * v) + rng.uniform(-3, 3)
+            ln = math.sqrt(fu * fu + fv * fv + 1.0)
+            opt.NX.append(-fu / ln)
+            opt.NY.append(-fv / ln)
+            opt.NZ.append(1.0 / ln)
     return opt, rng
 
 
@@ -65,6 +75,45 @@ def test_q_all_is_q3_of_every_triangle(seed, world):
     got = opt.q_all().tolist()
     assert got == want  # the same floats, not just close
     assert min(want) == -1.0
+
+
+def _polar_cap_optimizer(normal=True):
+    """An Optimizer on three vertices near the pole (v = 1) of the polar
+    map S(u, v) = ((1 - v) cos u, (1 - v) sin u, 0), whose Su x Sv is +z:
+    fuzz seed 426's sphere triangle (u 5.28, 4.81, 6.28 at 0.0175, 0.026,
+    0.001 from the pole), counter-clockwise in uv, clockwise in world."""
+    def xyz(uv):
+        uv = np.asarray(uv, dtype=float)
+        r = 1.0 - uv[:, 1]
+        return np.column_stack([r * np.cos(uv[:, 0]), r * np.sin(uv[:, 0]), 0.0 * r])
+
+    def up(uv):
+        return np.tile([0.0, 0.0, 1.0], (len(uv), 1))
+
+    pts = [(5.28, 1 - 0.0175), (4.81, 1 - 0.026), (6.28, 1 - 0.001),
+           (4.0, 0.9), (4.4, 0.9), (4.2, 0.95)]
+    m = TriMesh()
+    m.build_cdt([(u, v, 1.0, 0.0, 1.0) for u, v in pts], [])
+    opt = O.Optimizer(m, [1] * m.ntri, 0, grid=None, xyz=xyz,
+                      normal=up if normal else None)
+    ids = {(round(u, 4), round(v, 4)): k for k, (u, v) in enumerate(zip(m.U, m.V))}
+    return opt, [ids[(round(u, 4), round(v, 4))] for u, v in pts], xyz
+
+
+def test_a_triangle_inverted_in_world_is_invalid_with_the_normals():
+    opt, (a, b, c, d, e, f), xyz = _polar_cap_optimizer()
+    m = opt.m
+    uv = np.array([[m.U[k], m.V[k]] for k in (a, b, c)])
+    # oracle: counter-clockwise in uv, its world normal along -z
+    d1, d2 = uv[1] - uv[0], uv[2] - uv[0]
+    assert d1[0] * d2[1] - d1[1] * d2[0] > 0
+    p = xyz(uv)
+    assert np.cross(p[1] - p[0], p[2] - p[0])[2] < 0
+    assert opt.q3(a, b, c) == -1.0
+    assert opt.q3(d, e, f) > 0.0  # a triangle that faces +z in world keeps its shape
+    # without the normals only the uv orientation and the world shape count
+    plain, _, _ = _polar_cap_optimizer(normal=False)
+    assert plain.q3(a, b, c) > 0.0
 
 
 def test_qcache_marks_outside_triangles():
