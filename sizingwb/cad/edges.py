@@ -65,6 +65,25 @@ EPS_LENGTH = 0.05
 #: Pole segments per full turn of the face's parameter range (see face_boundary).
 POLE_FAN = 6
 
+#: A segment is halved (at its parameter midpoint) while, on a face the edge
+#: bounds, the surface point at the midpoint of its straight uv chord lies
+#: further than UV_CHORD_DEVIATION x the segment's world length from the
+#: surface point at the pcurve's parameter midpoint, in at most
+#: UV_CHORD_ROUNDS rounds and adding at most UV_CHORD_MAX_ADDED nodes per
+#: edge (or as many as it had).  Measured against the face's own pcurve, not
+#: the 3D curve, so a pcurve that is off by the model's tolerance does not
+#: count.
+#: A face meshes the straight uv chords between its boundary nodes; near a
+#: pole a chord that sweeps a wide range of u runs far from the edge in
+#: world (fuzz seed 426: a sphere-cone boundary passing 0.001 from the
+#: sphere's pole had one segment from u = 3.6 to u = 2 pi), its uv polygon
+#: then holds points outside the face and every triangulation of it has
+#: triangles inverted in world.  A faithful chord deviates by its sag, about
+#: 0.07 of its length at phi = 30 degrees.
+UV_CHORD_DEVIATION = 0.25
+UV_CHORD_ROUNDS = 16
+UV_CHORD_MAX_ADDED = 32
+
 
 def _is_shape(obj, kind=None):
     st = getattr(obj, "ShapeType", None)
@@ -496,6 +515,7 @@ class EdgeMesh:
                 continue
             t, s, h, ctype = samples[i]
             tn = self._place(e, t, s, h, seg_count[i], ctype)
+            tn = self._faithful_in_uv(i, tn)
             inner = [_vec(e.valueAt(float(x))) for x in tn[1:-1]]
             first = len(self.nodes_list)
             self.nodes_list.extend(inner)
@@ -573,6 +593,68 @@ class EdgeMesh:
             tk[fallback] = np.interp(sk[fallback], s, t)
             tk = np.sort(tk)
         return np.concatenate([[t0], tk, [t1]])
+
+    def _faithful_in_uv(self, i, tn):
+        """Edge parameters ``tn`` (increasing) of edge i with segments halved
+        until, on every non-planar face the edge bounds (where its pcurve is
+        not a line), each straight uv chord between consecutive nodes stays
+        near the pcurve: the surface points at the chord's midpoint and at
+        the pcurve's parameter midpoint within UV_CHORD_DEVIATION of the
+        segment's world length (see UV_CHORD_DEVIATION).  Adds at most
+        max(UV_CHORD_MAX_ADDED, len(tn)) nodes."""
+        e = self.edges[i]
+        maps = []
+        for f in self._edge_faces.get(i, ()):
+            try:
+                if type(f.Surface).__name__ == "Plane":
+                    continue
+                c2d, a, b = f.curveOnSurface(e)
+                if type(c2d).__name__ == "Line2d":
+                    continue  # every uv chord lies on the pcurve
+                maps.append((f.Surface, c2d, float(a), float(b)))
+            except Exception:
+                continue
+        if not maps:
+            return tn
+        t0, t1 = float(tn[0]), float(tn[-1])
+        tiny = 1e-9 * max(float(e.BoundBox.DiagonalLength), 1e-300)
+        budget = max(UV_CHORD_MAX_ADDED, len(tn))
+        tn = [float(x) for x in tn]
+        pts = {x: _vec(e.valueAt(x)) for x in tn}
+
+        def uv_at(c2d, a, b, x):
+            # edge parameters map linearly onto the pcurve's range
+            q = c2d.value(a + (x - t0) * (b - a) / (t1 - t0) if t1 != t0 else a)
+            return np.array([q.x, q.y])
+
+        for _ in range(UV_CHORD_ROUNDS):
+            split = []
+            for x0, x1 in zip(tn[:-1], tn[1:]):
+                if len(split) >= budget:
+                    break
+                length = float(np.linalg.norm(pts[x1] - pts[x0]))
+                if not length > tiny:
+                    continue
+                xm = 0.5 * (x0 + x1)
+                for surface, c2d, a, b in maps:
+                    try:
+                        chord = 0.5 * (uv_at(c2d, a, b, x0) + uv_at(c2d, a, b, x1))
+                        on = uv_at(c2d, a, b, xm)
+                        off = (_vec(surface.value(float(chord[0]), float(chord[1])))
+                               - _vec(surface.value(float(on[0]), float(on[1]))))
+                    except Exception:
+                        continue
+                    if np.linalg.norm(off) > UV_CHORD_DEVIATION * length:
+                        split.append(xm)
+                        pts[xm] = _vec(e.valueAt(xm))
+                        break
+            if not split:
+                break
+            budget -= len(split)
+            tn = sorted(tn + split)
+            if budget <= 0:
+                break
+        return np.array(tn)
 
     # -- face side -----------------------------------------------------------
 

@@ -12,7 +12,7 @@ import pytest
 FreeCAD = pytest.importorskip("FreeCAD", reason="FreeCAD is not importable")
 Part = pytest.importorskip("Part", reason="FreeCAD's Part module is not importable")
 
-from sizingwb.cad.edges import EPS_LENGTH, EdgeMesh, face_boundary  # noqa: E402
+from sizingwb.cad.edges import EPS_LENGTH, UV_CHORD_DEVIATION, EdgeMesh, face_boundary  # noqa: E402
 from sizingwb.cad.face import FaceDomain  # noqa: E402
 from sizingwb.core.sources.curvature import CYLINDER_FRACTION  # noqa: E402
 from sizingwb.core.sources.proximity import PROXIMITY_FACTOR  # noqa: E402
@@ -338,3 +338,32 @@ def test_cone_generatrix_sized_by_the_local_radius_not_the_apex(sample_shapes, n
         assert seg[0] < 0.25 * seg[-1]
     assert seams == 1
 
+
+
+def test_uv_chords_follow_their_edge_near_a_pole(seam_pole_shapes):
+    # fuzz seed 426: a sphere-cone boundary crosses the sphere's seam 0.0011
+    # from its pole.  The face is meshed between the straight uv chords of
+    # its boundary nodes, so the surface point at each chord's midpoint must
+    # lie near the edge (oracle: OCC's distance to the 3D edge), within
+    # UV_CHORD_DEVIATION of the segment's length.  Sized for the curve alone
+    # one segment ran from u = 3.6 to u = 2 pi, its chord's midpoint 0.20
+    # off a segment of 0.41 on the far side of the pole, and every
+    # triangulation of that uv loop had triangles inverted in world.
+    shape = seam_pole_shapes["sphere_cone"]
+    h = shape.BoundBox.DiagonalLength / 10
+    em = EdgeMesh(shape, h, min_size=h / 100, max_spanning_angle=30)
+    checked = 0
+    for d, b in boundaries(shape, em):
+        if d.evaluator_kind != "sphere":
+            continue
+        for lp in b.loops:
+            uv, xyz = lp.uv, lp.xyz
+            nxt = np.roll(np.arange(len(uv)), -1)
+            mid = d.xyz(0.5 * (uv + uv[nxt]))
+            for i in np.nonzero(~lp.pole)[0]:
+                edge = em.edges[lp.edge_ids[i]]
+                off = Part.Vertex(FreeCAD.Vector(*mid[i])).distToShape(edge)[0]
+                length = float(np.linalg.norm(xyz[nxt[i]] - xyz[i]))
+                assert off <= UV_CHORD_DEVIATION * length, (i, uv[i], uv[nxt[i]], off, length)
+                checked += 1
+    assert checked > 20

@@ -245,6 +245,28 @@ def test_mesher_fallback_route(monkeypatch):
     assert q.is_watertight(res.triangles)
 
 
+# ------------------------------------------------------------ seams and poles
+@pytest.mark.parametrize("name", ["torus_cut", "torus_fused", "sphere_cone"])
+def test_seam_and_pole_booleans_mesh_validly_on_the_main_route(seam_pole_shapes, name):
+    """Fuzz failures on valid shapes (see the seam_pole_shapes fixture): the
+    torus face whose loop passes the seams' corner four times was skipped
+    (its loop did not close); the sphere grazed near its pole by the cone
+    kept triangles inverted in world (9, on every route of the mesher).
+    Every face must mesh on the main route (no fallback) with no triangle
+    facing against its face's outward normal, and the solid's mesh must be
+    watertight and consistently oriented."""
+    from sizingwb.cad.fuzz import mesh_problems
+    shape = seam_pole_shapes[name]
+    h = shape.BoundBox.DiagonalLength / 10
+    field = sizingwb.SizingField(shape, h, min_size=h / 100, max_spanning_angle=30).build()
+    assert field.failed == []
+    assert not any(fs.domain.project for fs in field.faces)
+    res = sizingwb.mesh(field)
+    assert res.stats["skipped"] == [] and res.stats["fallbacks"] == []
+    assert mesh_problems(res) == []
+    assert q.is_watertight(res.triangles) and q.is_consistently_oriented(res.triangles)
+
+
 # ------------------------------------------------------------ budgets, refusal
 def test_face_budget_is_a_named_failure():
     """A budget far too small for any face: every face fails naming the
