@@ -506,6 +506,132 @@ class EdgeMesh:
             self.sizes.append(np.interp(tn, t, h))
         self.nodes = np.array(self.nodes_list)
         del self.nodes_list
+        self._merge_tangent_overlaps()
+
+    #: Two edges leaving a vertex count as running together (a tangent end)
+    #: when the first node of one is within this sine of the angle from the
+    #: other's curve, seen from the vertex (and within the edges' tolerance).
+    OVERLAP_SINE = math.sin(math.radians(5.0))
+
+    @staticmethod
+    def _param_on(edge, xyz):
+        """(distance, edge parameter) of the point of `edge` nearest the world
+        point `xyz` (OCC's extrema), or (inf, None) when OCC gives none."""
+        import FreeCAD
+        import Part
+        try:
+            d, _, info = edge.distToShape(Part.Vertex(FreeCAD.Vector(*map(float, xyz))))
+            t = info[0][2] if info[0][0] == "Edge" else info[0][5]
+            return float(d), (None if t is None else float(t))
+        except Exception:
+            return math.inf, None
+
+    def _merge_tangent_overlaps(self):
+        """Share nodes where two edges of one face leave a common vertex and
+        run together within their BRep tolerance (a ground spring's tangent
+        end: the plane's trim curve follows the tube's boundary for tens of
+        millimetres, a few micrometres off it).
+
+        Left alone, the face between them is a zero-width sliver whose uv
+        boundary segments cross.  Here the stretch of the `slave` edge (the
+        higher id) is given the `master` edge's nodes (ids and world points;
+        parameters are their projections onto the slave, so the slave's other
+        face sees them through its own pcurve): the faces on either side then
+        share those segments directly, and ``face_boundary`` drops the
+        resulting back-and-forth spike from the sliver face's loop.  Every
+        node moved is within min(Edge.Tolerance) of both curves.  Records
+        ``self.merged``: (slave id, master id, vertex id, nodes shared)."""
+        self.merged = []
+        touched = set()
+        ends = {}
+        for i in range(len(self.edges)):
+            if self.degenerated[i] or len(self.params[i]) < 3:
+                continue
+            va, vb = self._ends[i]
+            if va == vb:
+                continue
+            ends.setdefault(va, []).append((i, 0))
+            ends.setdefault(vb, []).append((i, 1))
+        for v, at in ends.items():
+            for x in range(len(at)):
+                for y in range(x + 1, len(at)):
+                    (m, me), (s, se) = sorted((at[x], at[y]))
+                    if m == s or (m, me) in touched or (s, se) in touched:
+                        continue
+                    if not any(f2.isSame(f1) for f1 in self._edge_faces[m]
+                               for f2 in self._edge_faces[s]):
+                        continue
+                    k = self._merge_end(m, me, s, se, v)
+                    if k:
+                        touched.update(((m, me), (s, se)))
+                        self.merged.append((s, m, v, k))
+
+    def _outward(self, i, end):
+        """(params, points, ids, sizes) of edge i ordered from its `end`
+        vertex (0: first parameter, 1: last) towards the other."""
+        arrs = (self.params[i], self.points[i], self.node_ids[i], self.sizes[i])
+        return tuple(a[::-1] for a in arrs) if end else arrs
+
+    def _merge_end(self, m, me, s, se, v):
+        """Give slave edge s, from its end `se` at vertex v, the nodes of
+        master edge m (from its end `me`) while they lie on s within
+        tolerance; returns the number of master nodes shared (0: none)."""
+        tm, pm, im, _ = self._outward(m, me)
+        ts, ps, ids, hs = self._outward(s, se)
+        o = pm[0]
+        # tangent at v: both first segments leave v in one direction
+        dm, ds = pm[1] - o, ps[1] - o
+        lm, ls = np.linalg.norm(dm), np.linalg.norm(ds)
+        if not (lm > 0 and ls > 0):
+            return 0
+        if np.linalg.norm(np.cross(dm, ds)) > self.OVERLAP_SINE * lm * ls or dm @ ds <= 0:
+            return 0
+        em, es = self.edges[m], self.edges[s]
+        tol = min(float(em.Tolerance), float(es.Tolerance))
+        t_lo, t_hi = sorted((float(ts[0]), float(ts[-1])))
+        sign = 1.0 if ts[-1] > ts[0] else -1.0
+        shared, last_t = [], float(ts[0])
+        for j in range(1, len(tm) - 1):
+            d, t = self._param_on(es, pm[j])
+            if (t is None or not d <= tol or not d <= self.OVERLAP_SINE * np.linalg.norm(pm[j] - o)
+                    or not t_lo < t < t_hi or sign * (t - last_t) <= 0):
+                break
+            shared.append((j, t))
+            last_t = t
+        while shared:
+            # the slave's own nodes up to the last shared one must lie on the
+            # master within tolerance too (no bump of the slave is cut off)
+            j, t = shared[-1]
+            skip = sign * (ts - t) <= 0
+            if all(self._param_on(em, p)[0] <= tol for p in ps[1:-1][skip[1:-1]]):
+                break
+            shared.pop()
+        if not shared:
+            return 0
+        # the slave's first own node after the stretch keeps at least half
+        # the last shared segment's length (its far vertex always stays)
+        while shared:
+            j, t = shared[-1]
+            gap = 0.5 * np.linalg.norm(pm[j] - pm[j - 1])
+            far = [sign * (tk - t) > 0 and np.linalg.norm(p - pm[j]) >= gap
+                   for tk, p in zip(ts[1:], ps[1:])]
+            if any(far):
+                first = 1 + far.index(True)
+                break
+            shared.pop()
+        if not shared:
+            return 0
+        js = [jj for jj, _ in shared]
+        new_t = np.concatenate([[ts[0]], [tt for _, tt in shared], ts[first:]])
+        new_p = np.vstack([ps[:1], pm[js], ps[first:]])
+        new_i = np.concatenate([ids[:1], im[js], ids[first:]]).astype(int)
+        order = np.argsort(ts)
+        new_h = np.interp(new_t, ts[order], hs[order])
+        if se:
+            new_t, new_p, new_i, new_h = new_t[::-1], new_p[::-1], new_i[::-1], new_h[::-1]
+        self.params[s], self.points[s], self.node_ids[s], self.sizes[s] = \
+            new_t, new_p, new_i, new_h
+        return len(js)
 
     @staticmethod
     def _integral(s, h):
@@ -690,10 +816,46 @@ def face_boundary(face_domain, edge_mesh):
             eid.append(np.full(m, i))
             pole.append(np.full(m, le.degenerated))
             seam.append(np.full(m, le.seam))
-        loops.append(BoundaryLoop(np.vstack(uv), np.vstack(xyz), np.concatenate(nid),
-                                  np.concatenate(eid), np.concatenate(pole),
-                                  np.concatenate(seam), lp.outer))
+        arrays = [np.vstack(uv), np.vstack(xyz), np.concatenate(nid), np.concatenate(eid),
+                  np.concatenate(pole), np.concatenate(seam)]
+        if getattr(edge_mesh, "merged", None):
+            tol = max([le.tolerance() for le in lp.edges] + [1e-7 * face_domain.scale])
+            arrays = _drop_spikes(arrays, face_domain, 2.0 * tol)
+        loops.append(BoundaryLoop(*arrays, lp.outer))
     return FaceBoundary(face_domain, loops)
+
+
+def _drop_spikes(arrays, domain, tol):
+    """Remove the back-and-forth spikes of one loop: node i whose neighbors
+    are one node (the same id) at one place (world gap of their uv within
+    `tol`, so a seam's two sides, a period apart, stay).  Such spikes are
+    left where EdgeMesh gave two edges of the face the same nodes along a
+    stretch where they run together (`EdgeMesh.merged`): the face there has
+    no width, and its neighbors share those segments directly.  `arrays`:
+    [uv, xyz, node ids, edge ids, pole, seam] of the loop (per node; the
+    segment attributes are of the segment leaving the node); returns them
+    with each spike's tip and its second visit of the base node removed
+    (the base node keeps the attributes of the segment leaving the spike)."""
+    uv, xyz, nid, eid, pole, seam = arrays
+    keep = list(range(len(nid)))
+    k, clean = 0, 0
+    while clean < len(keep) and len(keep) > 3:
+        n = len(keep)
+        k %= n
+        a, b, c = keep[k - 1], keep[k], keep[(k + 1) % n]
+        if (nid[a] != nid[c] or nid[b] == nid[a] or pole[a] or pole[b]
+                or domain._world_gap(uv[a], uv[c]) > tol):
+            k, clean = k + 1, clean + 1
+            continue
+        # node a stays, with the segment attributes of c (leaving the spike)
+        eid[a], pole[a], seam[a] = eid[c], pole[c], seam[c]
+        for x in sorted((k, (k + 1) % n), reverse=True):
+            del keep[x]
+        k, clean = max(k - 1, 0), 0
+    if len(keep) == len(nid):
+        return arrays
+    keep = np.array(sorted(keep)) if keep else np.zeros(0, dtype=int)
+    return [a[keep] for a in (uv, xyz, nid, eid, pole, seam)]
 
 
 def _positive(x, what):

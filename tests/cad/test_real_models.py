@@ -38,11 +38,7 @@ MODELS = [
 ]
 
 #: model -> reason it still fails (strict xfail: passing makes the test fail)
-KNOWN = {
-    "bug22869_Spring.igs": "invalid shape (isValid False after healing): at the "
-                           "spring's tangent end the boundary edges of Face1 and Face6 "
-                           "overlap within tolerance and their uv segments cross",
-}
+KNOWN = {}
 
 
 #: models whose mesh takes too long for the default test run (the field is

@@ -245,6 +245,78 @@ def test_mesher_fallback_route(monkeypatch):
     assert q.is_watertight(res.triangles)
 
 
+# ------------------------------------------------------------ tangent overlap
+def _tangent_end_shell(tol=0.01, wobble=2e-3):
+    """Three plane faces tiling the rectangle [0, 10] x [-5, 10] (z = 0),
+    edges and vertices of tolerance `tol`: ``low`` below the x axis (edge a,
+    (0,0)-(10,0)), ``high`` above a BSpline edge b from (0,0) to (10,5), and
+    ``mid`` between a and b.  b leaves (0,0) tangent to a and wobbles across
+    it by +-`wobble` (< tol) up to x = 5 before it rises: mid is a sliver of
+    no width there and its uv boundary segments cross (as at the tangent
+    end of bug22869_Spring.igs, where the ground plane's trim curve follows
+    the tube's boundary)."""
+    pts = ([V(0, 0, 0)] + [V(x, wobble * (-1) ** k, 0)
+                           for k, x in enumerate(np.arange(0.35, 5.01, 0.35), 1)]
+           + [V(6.5, 0.4, 0), V(8, 1.8, 0), V(10, 5, 0)])
+    curve = Part.BSplineCurve()
+    curve.interpolate(pts)
+    b = curve.toShape()
+    a = Part.makeLine(V(0, 0, 0), V(10, 0, 0))
+
+    def face(*corners, extra=()):
+        edges = [Part.makeLine(V(*p), V(*r)) for p, r in zip(corners[:-1], corners[1:])]
+        return Part.Face(Part.Wire(Part.__sortEdges__(edges + list(extra))))
+
+    low = face((10, 0, 0), (10, -5, 0), (0, -5, 0), (0, 0, 0), extra=[a])
+    mid = face((10, 0, 0), (10, 5, 0), extra=[a, b])
+    high = face((10, 5, 0), (10, 10, 0), (0, 10, 0), (0, 0, 0), extra=[b])
+    shell = Part.Shell([low, mid, high])
+    shell.sewShape()
+    shell.fixTolerance(tol)
+    assert len(shell.Faces) == 3 and len(shell.Edges) == 9
+    return shell
+
+
+def test_edges_running_together_within_tolerance_share_nodes():
+    """Edge b runs along edge a within tolerance from their common vertex:
+    the shared stretch gets one set of nodes (each on both curves within
+    the tolerance, measured by OCC), the sliver face drops it, and all three
+    faces mesh.  Oracles: the mesh covers the rectangle the faces tile (area
+    150, all boundary nodes on its sides) and its only open edges are the
+    segments of the edges that bound one face.  Without the shared nodes the
+    sliver face's uv segments cross and it is skipped."""
+    tol = 0.01
+    shell = _tangent_end_shell(tol)
+    field = sizingwb.SizingField(shell, global_size=1.0, max_spanning_angle=20.0)
+    field.build()
+    assert field.failed == []
+    res = sizingwb.mesh(field)
+    assert res.stats["skipped"] == []
+    em = field.edge_mesh
+    assert len(em.merged) == 1
+    slave, master, _, shared = em.merged[0]
+    common = np.isin(em.node_ids[slave], em.node_ids[master])
+    assert shared >= 3 and common.sum() == shared + 1  # and their vertex
+    for p, on_master in zip(em.points[slave], common):
+        assert Part.Vertex(V(*p)).distToShape(em.edges[slave])[0] <= tol
+        if on_master:
+            assert Part.Vertex(V(*p)).distToShape(em.edges[master])[0] <= tol
+    tri = res.triangles
+    e = np.sort(np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]]), axis=1)
+    _, cnt = np.unique(e, axis=0, return_counts=True)
+    assert not (cnt > 2).any()
+    uses = {}
+    for fs in field.faces:
+        for ed in fs.face.Edges:
+            uses[em.edge_id(ed)] = uses.get(em.edge_id(ed), 0) + 1
+    assert int((cnt == 1).sum()) == sum(len(em.node_ids[i]) - 1
+                                         for i, n in uses.items() if n == 1)
+    p = res.points[tri]
+    area = 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+    assert abs(area.sum() - 150.0) <= 1e-9 * 150.0
+    assert float(np.mean(q.triangle_angles(res.points, tri) < 20.0)) < 0.005
+
+
 # ------------------------------------------------------------ budgets, refusal
 def test_face_budget_is_a_named_failure():
     """A budget far too small for any face: every face fails naming the
