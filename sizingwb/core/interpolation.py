@@ -106,7 +106,7 @@ def sibson_value_static(tri, px, py, values):
     cache = _static_cache(tri)
     if cache is None:
         return None
-    t0 = tri.locate(px, py)
+    t0 = cache.starts.locate(px, py)
     if tri.is_ghost(t0) or _on_hull_edge(tri, t0, px, py):
         return None
     x, y, tv = tri._x, tri._y, tri._tv
@@ -144,6 +144,51 @@ def _static_cache(tri, now=False):
     return cache
 
 
+class _StartGrid:
+    """Start triangles for the scalar walks on a triangulation that no
+    longer changes: a uniform g x g grid over its vertices' box (uv) whose
+    every cell holds the triangle containing the cell's centre (located once,
+    in one batch).  A walk from there crosses only the triangles between the
+    centre and the query; from a vertex it may cross a whole face's fan of
+    long, skinny background triangles (about 100 steps, 100 us, on the M6
+    screw's faces).  The answer does not depend on the start (the triangle
+    whose closure holds the query)."""
+
+    def __init__(self, tri, a):
+        x, y = a["x"], a["y"]
+        has = a["vt"] >= 0
+        xs, ys = x[has], y[has]
+        nfin = int(np.count_nonzero(a["live"] & ~a["ghost"]))
+        g = int(max(1, min(START_GRID_MAX, math.sqrt(nfin))))
+        self.tri = tri
+        self.g = g
+        self.lo = (float(xs.min()), float(ys.min()))
+        sx, sy = float(xs.max()) - self.lo[0], float(ys.max()) - self.lo[1]
+        self.scale = (g / sx if sx > 0 else 1.0, g / sy if sy > 0 else 1.0)
+        c = (np.arange(g) + 0.5)
+        cu = self.lo[0] + c / self.scale[0]
+        cv = self.lo[1] + c / self.scale[1]
+        uu, vv = np.meshgrid(cu, cv, indexing="ij")       # cell i * g + j
+        t = locate_batch(tri, np.column_stack([uu.ravel(), vv.ravel()]))
+        gh = a["ghost"][t]
+        t[gh] = a["tn"][t[gh], 2]                         # across the hull edge
+        self.start = t.tolist()
+
+    def locate(self, px, py):
+        """:meth:`Delaunay.locate` of (px, py), started from its cell."""
+        g = self.g
+        i = int((px - self.lo[0]) * self.scale[0])
+        j = int((py - self.lo[1]) * self.scale[1])
+        i = 0 if i < 0 else (g - 1 if i >= g else i)
+        j = 0 if j < 0 else (g - 1 if j >= g else j)
+        return self.tri.locate(px, py, self.start[i * g + j])
+
+
+#: Cells per axis of a :class:`_StartGrid` at most (it has about one cell
+#: per triangle below that).
+START_GRID_MAX = 64
+
+
 class _StaticSibson:
     """Per-triangle circumcircles and Sibson terms of a triangulation that no
     longer changes (a background mesh while a face is being meshed).
@@ -176,6 +221,7 @@ class _StaticSibson:
         q1 = cx * (oy - by) - cy * (ox - bx)
         q2 = -bx * (oy - cy) + by * (ox - cx)
         self.tri = tri
+        self.starts = _StartGrid(tri, a)
         self.ox = np.where(fin, ax + ox, 0.0).tolist()
         self.oy = np.where(fin, ay + oy, 0.0).tolist()
         self.r2 = r2.tolist()
@@ -280,6 +326,7 @@ class SibsonGradient:
             rec.append(((tn[b], a1, a2), (tn[b + 1], a2, a0), (tn[b + 2], a0, a1)))
         self.tri = tri
         self.version = tri._version
+        self._starts = st.starts
         self.values = vals
         self._qs, self._qv, self._rec = qs, qv, rec
         self._circ = list(zip(st.ox, st.oy, st.r2))
@@ -293,7 +340,7 @@ class SibsonGradient:
         tri = self.tri
         if tri._version != self.version:
             raise RuntimeError("the triangulation changed after SibsonGradient was built")
-        t0 = tri.locate(px, py)
+        t0 = self._starts.locate(px, py)
         if tri.is_ghost(t0) or _on_hull_edge(tri, t0, px, py):
             return None
         x, y, tv = tri._x, tri._y, tri._tv
@@ -343,7 +390,7 @@ class SibsonGradient:
         if tri._version != self.version:
             raise RuntimeError("the triangulation changed after SibsonGradient was built")
         px, py = float(px), float(py)
-        t0 = tri.locate(px, py)
+        t0 = self._starts.locate(px, py)
         if tri.is_ghost(t0) or _on_hull_edge(tri, t0, px, py):
             return None
         x, y, tv = tri._x, tri._y, tri._tv
