@@ -291,37 +291,45 @@ class _TorusEvaluator:
 
 def _basis_d1(knots, p, n_poles, t):
     """Nonzero B-spline basis functions of degree p and their derivatives at
-    t (m,): returns (first index (m,), N (m, p+1), dN (m, p+1))."""
+    t (m,): returns (first index (m,), N (m, p+1), dN (m, p+1)).
+
+    The Cox-de Boor triangle (The NURBS Book, A2.2 and A2.3) with each of its
+    rows as one numpy operation over r: the same floating-point operations
+    as the scalar recursion, so the same values bit for bit, in p steps
+    instead of p^2 (degree 6 faces are common in IGES files)."""
     m = len(t)
     span = np.clip(np.searchsorted(knots, t, side="right") - 1, p, n_poles - 1)
-    left = np.empty((p + 1, m))
-    right = np.empty((p + 1, m))
-    N = np.zeros((p + 1, m))
-    N[0] = 1.0
-    lower = N[:1].copy()
+    steps = np.arange(1, p + 1)
+    # left[j - 1] = t - knots[span + 1 - j], right[j - 1] = knots[span + j] - t
+    left = t - knots[span[None, :] + 1 - steps[:, None]]
+    right = knots[span[None, :] + steps[:, None]] - t
+    N = np.ones((1, m))
+    lower = N
     for j in range(1, p + 1):
-        left[j] = t - knots[span + 1 - j]
-        right[j] = knots[span + j] - t
-        saved = np.zeros(m)
-        for r in range(j):
-            den = right[r + 1] + left[j - r]
-            temp = np.divide(N[r], den, out=np.zeros(m), where=den != 0)
-            N[r] = saved + right[r + 1] * temp
-            saved = left[j - r] * temp
-        N[j] = saved
-        if j == p - 1:
-            lower = N[:p].copy()
+        if j == p:
+            lower = N
+        R = right[:j]                     # right[r + 1], r = 0 .. j-1
+        L = left[j - 1::-1]               # left[j - r]
+        den = R + L
+        temp = np.divide(N, den, out=np.zeros((j, m)), where=den != 0)
+        nxt = np.empty((j + 1, m))
+        nxt[:j] = R * temp
+        lt = L * temp
+        nxt[0] = 0.0 + nxt[0]             # saved = 0 for r = 0
+        nxt[1:j] = lt[:j - 1] + nxt[1:j]  # saved + right * temp
+        nxt[j] = lt[j - 1]
+        N = nxt
     dN = np.zeros((p + 1, m))
     if p > 0:
         if p == 1:
             lower = np.ones((1, m))
-        for r in range(p + 1):
-            if r >= 1:
-                den = knots[span + r] - knots[span - p + r]
-                dN[r] += p * np.divide(lower[r - 1], den, out=np.zeros(m), where=den != 0)
-            if r <= p - 1:
-                den = knots[span + r + 1] - knots[span - p + r + 1]
-                dN[r] -= p * np.divide(lower[r], den, out=np.zeros(m), where=den != 0)
+        r = np.arange(p + 1)[:, None]
+        # r >= 1: + p lower[r-1] / (knots[span+r] - knots[span-p+r])
+        den = knots[span + r[1:]] - knots[span - p + r[1:]]
+        dN[1:] = p * np.divide(lower, den, out=np.zeros((p, m)), where=den != 0)
+        # r <= p-1: - p lower[r] / (knots[span+r+1] - knots[span-p+r+1])
+        den = knots[span + r[:-1] + 1] - knots[span - p + r[:-1] + 1]
+        dN[:-1] -= p * np.divide(lower, den, out=np.zeros((p, m)), where=den != 0)
     return span - p, N.T, dN.T
 
 
