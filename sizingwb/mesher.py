@@ -539,7 +539,8 @@ def _mesh_face(fs, budget=None, **options):
     domain = Domain(loops, size=size, metric=fs.domain.metric, sizes=sizes,
                     xyz=fs.domain.xyz, pole_segments=poles, seam_segments=seams,
                     size_grad=size_grad if natural else None,
-                    size_sites=sites, d1=fs.domain.d1_at)
+                    size_sites=sites, d1=fs.domain.d1_at,
+                    metric_grid=fs.domain.metric_grid)
     return triangulate(domain, **options)
 
 

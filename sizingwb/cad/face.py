@@ -356,6 +356,15 @@ class _BSplineEvaluator:
         self.pw = np.concatenate([poles * w[..., None], w[..., None]], axis=2)
 
     def d1(self, u, v):
+        """(P, Su, Sv) at the (m,) uv arrays: OCC per point for a few
+        points (the closed form costs a few hundred microseconds a call
+        whatever m, OCC a few per point), else :meth:`closed_form`."""
+        if len(u) <= OCC_BELOW:
+            return self._occ.d1(u, v)
+        return self.closed_form(u, v)
+
+    def closed_form(self, u, v):
+        """(P, Su, Sv) at the (m,) uv arrays, in numpy."""
         out = [np.empty((len(u), 3)) for _ in range(3)]
         step = 8192
         for s in range(0, len(u), step):
@@ -380,6 +389,35 @@ class _BSplineEvaluator:
     def d1_at(self, u, v):
         return self._occ.d1_at(u, v)
 
+    def grid_d1(self, us, vs):
+        """(P, Su, Sv), each (len(vs), len(us), 3), on the tensor grid of the
+        u values ``us`` and v values ``vs``: the basis functions once per
+        line, then dense products (a 65 x 65 metric grid in about a
+        millisecond instead of ten)."""
+        def dense(knots, p, n, t):
+            first, N, dN = _basis_d1(knots, p, n, t)
+            B = np.zeros((len(t), n))
+            D = np.zeros((len(t), n))
+            cols = first[:, None] + np.arange(p + 1)
+            rows = np.arange(len(t))[:, None]
+            B[rows, cols] = N
+            D[rows, cols] = dN
+            return B, D
+        Bu, Du = dense(self.ku, self.p, self.nu, np.asarray(us, dtype=float))
+        Bv, Dv = dense(self.kv, self.q, self.nv, np.asarray(vs, dtype=float))
+        T = np.tensordot(Bu, self.pw, axes=(1, 0))       # (nu_pts, poles v, 4)
+        Tu = np.tensordot(Du, self.pw, axes=(1, 0))
+        A = np.einsum("jb,ibk->jik", Bv, T)              # (v, u, 4)
+        Au = np.einsum("jb,ibk->jik", Bv, Tu)
+        Av = np.einsum("jb,ibk->jik", Dv, T)
+        w = A[..., 3:4]
+        P = A[..., :3] / w
+        return P, (Au[..., :3] - P * Au[..., 3:4]) / w, (Av[..., :3] - P * Av[..., 3:4]) / w
+
+
+#: A BSpline face evaluates this many points or fewer per point through OCC.
+OCC_BELOW = 32
+
 
 _ANALYTIC = {
     "Plane": _PlaneEvaluator,
@@ -401,7 +439,7 @@ def _agrees(ev, face, scale):
     """True when `ev` reproduces face.valueAt / derivative1At at a few points."""
     u, v = _probe_points(face)
     try:
-        p, su, sv = ev.d1(u, v)
+        p, su, sv = getattr(ev, "closed_form", ev.d1)(u, v)
     except Exception:
         return False
     ref = _FaceEvaluator(face)
@@ -1016,6 +1054,21 @@ class FaceDomain:
     def xyz(self, uv):
         """World points (m, 3) of uv (m, 2)."""
         return self.d1(uv)[0]
+
+    def metric_grid(self, us, vs):
+        """:meth:`metric` on the tensor grid of the u values ``us`` and the v
+        values ``vs``: (len(vs) * len(us), 3), row j * len(us) + i at
+        (us[i], vs[j]) (``numpy.meshgrid(us, vs)`` order)."""
+        grid = getattr(self._ev, "grid_d1", None)
+        if grid is None:
+            uu, vv = np.meshgrid(np.asarray(us, dtype=float), np.asarray(vs, dtype=float))
+            return self.metric(np.column_stack([uu.ravel(), vv.ravel()]))
+        _, su, sv = grid(us, vs)
+        su = su.reshape(-1, 3)
+        sv = sv.reshape(-1, 3)
+        return np.stack([np.einsum("ij,ij->i", su, su),
+                         np.einsum("ij,ij->i", su, sv),
+                         np.einsum("ij,ij->i", sv, sv)], axis=1)
 
     def metric(self, uv):
         """First fundamental form (E, F, G) as (m, 3) at uv (m, 2):

@@ -287,6 +287,53 @@ def test_bspline_closed_form_agrees_with_occ(fc):
         assert np.allclose(b, qb, atol=1e-9 * d.scale), name
 
 
+def test_bspline_closed_form_at_high_degree_agrees_with_occ(fc):
+    """Degree 6 x 5 with inner knots (common in IGES files): the basis
+    recursion, one numpy row per step, against OCC's evaluation."""
+    from sizingwb.cad import shapes
+    s = shapes.bspline_patch().Surface.copy()
+    s.increaseDegree(6, 5)
+    s.insertUKnot(0.37 * sum(s.bounds()[:2]), 1, 1e-9)
+    f = s.toShape()
+    d = FaceDomain(f, "high")
+    assert d.evaluator_kind == "bspline"
+    ev = d._ev
+    assert (ev.p, ev.q) == (6, 5)
+    rng = np.random.default_rng(11)
+    u0, u1, v0, v1 = f.ParameterRange
+    uv = np.column_stack([u0 + (u1 - u0) * rng.random(60), v0 + (v1 - v0) * rng.random(60)])
+    uv[:4] = [[u0, v0], [u1, v1], [u0, v1], [u1, v0]]
+    p, a, b = ev.closed_form(uv[:, 0], uv[:, 1])
+    q, qa, qb = occ_d1(f, uv)
+    assert np.allclose(p, q, atol=1e-10 * d.scale)
+    assert np.allclose(a, qa, atol=1e-9 * d.scale)
+    assert np.allclose(b, qb, atol=1e-9 * d.scale)
+    # a few points go through OCC itself, the same values
+    p, a, b = d.d1(uv[:5])
+    assert np.allclose(p, q[:5], atol=1e-10 * d.scale)
+    assert np.allclose(a, qa[:5], atol=1e-9 * d.scale)
+
+
+def test_metric_grid_is_the_metric_on_the_tensor_grid(sample_shapes):
+    """metric_grid(us, vs) against metric() at the meshgrid points (itself
+    checked against OCC above), on BSpline faces (their own tensor
+    evaluation) and analytic ones (the generic route)."""
+    from sizingwb.cad import shapes
+    s = shapes.bspline_patch().Surface.copy()
+    s.increaseDegree(6, 3)
+    faces = [("patch", shapes.bspline_patch()), ("high", s.toShape())]
+    faces += [(name, f) for name, _, f in all_faces(sample_shapes, ("cylinder", "sphere"))]
+    for name, f in faces:
+        d = FaceDomain(f, name)
+        u0, u1, v0, v1 = d.bounds
+        us, vs = np.linspace(u0, u1, 9), np.linspace(v0, v1, 7)
+        uu, vv = np.meshgrid(us, vs)
+        ref = d.metric(np.column_stack([uu.ravel(), vv.ravel()]))
+        got = d.metric_grid(us, vs)
+        assert got.shape == (63, 3), name
+        assert np.allclose(got, ref, rtol=1e-10, atol=1e-12 * np.abs(ref).max()), name
+
+
 def test_periodic_bspline_falls_back_to_occ(fc):
     f = Part.makeTorus(5, 1).toNurbs().Faces[0]
     d = FaceDomain(f)

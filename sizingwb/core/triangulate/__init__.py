@@ -121,7 +121,8 @@ def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
     u1, v1 = nodes_uv.max(axis=0)
     pad = 1e-9 * max(u1 - u0, v1 - v0)
     grid = MetricGrid(domain.metric, (u0 - pad, u1 + pad, v0 - pad, v1 + pad),
-                      n=metric_grid)
+                      n=metric_grid,
+                      grid=domain.metric_grid if domain.metric is not None else None)
     nodes = []
     for u, v in nodes_uv.tolist():
         nodes.append((u, v) + tuple(grid.at(u, v)))

@@ -62,6 +62,11 @@ class Domain:
         optional scalar ``d1(u, v) -> (xyz, xu, xv)``: the world point and
         the two tangents as 3-tuples. When given (and the metric is not
         constant) each front point is corrected onto its world position.
+    metric_grid
+        optional ``metric_grid(us, vs) -> (len(vs) * len(us), 3)``: ``metric``
+        on the tensor grid of the 1-D arrays ``us`` and ``vs``, in
+        ``numpy.meshgrid(us, vs)`` order (faster on some surfaces; the
+        metric grid of the triangulator uses it).
     pole_segments
         optional, one sequence of booleans per loop; ``pole_segments[i][j]``
         marks the segment from node j to node j + 1 of loop i as a pole (all
@@ -85,6 +90,7 @@ class Domain:
     size_grad: Optional[Callable] = None
     size_sites: Optional[object] = None
     d1: Optional[Callable] = None
+    metric_grid: Optional[Callable] = None
     _checked: bool = field(default=False, init=False, repr=False)
 
     def check(self):

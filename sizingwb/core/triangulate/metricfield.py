@@ -19,7 +19,9 @@ class MetricGrid:
     """Bilinear interpolant of the first fundamental form (E, F, G) over uv.
 
     ``metric`` is the batched ``metric(uv (m, 2)) -> (m, 3)`` or None
-    (identity). ``bounds = (umin, umax, vmin, vmax)``. Queries outside the
+    (identity); ``grid``, optional, the same on a tensor grid:
+    ``grid(us, vs) -> (len(vs) * len(us), 3)`` in ``numpy.meshgrid(us, vs)``
+    order (a surface that evaluates lines of the grid at once). ``bounds = (umin, umax, vmin, vmax)``. Queries outside the
     bounds are clamped to the border cells (the triangulator never asks far
     outside). ``regularise`` is the fraction of the largest eigenvalue added
     to both diagonal terms where the form is (nearly) singular, so that the
@@ -27,7 +29,7 @@ class MetricGrid:
     sampled form is constant (planes, cylinders).
     """
 
-    def __init__(self, metric, bounds, n=65, regularise=1e-4):
+    def __init__(self, metric, bounds, n=65, regularise=1e-4, grid=None):
         umin, umax, vmin, vmax = (float(b) for b in bounds)
         if not (umax > umin and vmax > vmin):
             raise ValueError(f"degenerate uv bounds {bounds!r}")
@@ -44,9 +46,12 @@ class MetricGrid:
         else:
             us = np.linspace(umin, umax, n)
             vs = np.linspace(vmin, vmax, n)
-            uu, vv = np.meshgrid(us, vs)  # row j = v index, column i = u index
-            uv = np.column_stack([uu.ravel(), vv.ravel()])
-            efg = np.asarray(metric(uv), dtype=float)
+            if grid is not None:
+                efg = np.asarray(grid(us, vs), dtype=float)
+            else:
+                uu, vv = np.meshgrid(us, vs)  # row j = v index, column i = u index
+                uv = np.column_stack([uu.ravel(), vv.ravel()])
+                efg = np.asarray(metric(uv), dtype=float)
             if efg.shape != (n * n, 3):
                 raise ValueError("metric(uv) must return an (m, 3) array "
                                  f"(E, F, G); got shape {efg.shape}")
