@@ -269,16 +269,18 @@ class EdgeMesh:
         h = np.full(len(t), self.global_size)
         phi = self.max_spanning_angle
         if phi is not None and curve_type not in ("Line", "LineSegment"):
-            for j, x in enumerate(t):
+            kappa = np.zeros(len(t))
+            for j, x in enumerate(t.tolist()):
                 try:
-                    kappa = abs(float(e.curvatureAt(float(x))))
+                    kappa[j] = abs(float(e.curvatureAt(x)))
                 except Exception:
-                    kappa = 0.0
-                if kappa > 0:
-                    # a curve bends along itself only: the fraction of a
-                    # cylinder's k1 direction (ratio 0); its segments run
-                    # at most EPS_LENGTH long, well within d_phi
-                    h[j] = min(h[j], float(curvature_target(1.0 / kappa, phi, 0.0)))
+                    pass
+            bent = kappa > 0
+            if bent.any():
+                # a curve bends along itself only: the fraction of a
+                # cylinder's k1 direction (ratio 0); its segments run
+                # at most EPS_LENGTH long, well within d_phi
+                h[bent] = np.minimum(h[bent], curvature_target(1.0 / kappa[bent], phi, 0.0))
         if phi is not None:
             for f in self._edge_faces.get(self._edges.find(e), ()):
                 radius, ratio = self._surface_radius(f, e, t)
@@ -377,8 +379,9 @@ class EdgeMesh:
         t0, t1 = float(t[0]), float(t[-1])
         ts = np.linspace(t0, t1, min(samples, len(t)))
         kmax = np.full(len(ts), np.nan)  # largest |principal curvature|, 1/world
-        ratio = np.full(len(ts), np.nan)
-        for j, x in enumerate(ts):
+        k1s = np.zeros(len(ts))
+        k2s = np.zeros(len(ts))
+        for j, x in enumerate(ts.tolist()):
             xp = a + (x - t0) * (b - a) / (t1 - t0) if t1 != t0 else a
             try:
                 uv = c2d.value(float(xp))
@@ -388,7 +391,9 @@ class EdgeMesh:
                 continue
             if math.isfinite(k):
                 kmax[j] = k
-                ratio[j] = float(curvature_ratio(k1, k2)) if k > 0 else 1.0
+                k1s[j], k2s[j] = k1, k2
+        # curvature_ratio is 1 where both vanish (k = 0), as a flat spot needs
+        ratio = np.where(np.isfinite(kmax), curvature_ratio(k1s, k2s), np.nan)
         ok = np.isfinite(kmax)
         if not ok.any():
             return np.full(len(t), np.inf), np.ones(len(t))
