@@ -291,37 +291,45 @@ class _TorusEvaluator:
 
 def _basis_d1(knots, p, n_poles, t):
     """Nonzero B-spline basis functions of degree p and their derivatives at
-    t (m,): returns (first index (m,), N (m, p+1), dN (m, p+1))."""
+    t (m,): returns (first index (m,), N (m, p+1), dN (m, p+1)).
+
+    The Cox-de Boor triangle (The NURBS Book, A2.2 and A2.3) with each of its
+    rows as one numpy operation over r: the same floating-point operations
+    as the scalar recursion, so the same values bit for bit, in p steps
+    instead of p^2 (degree 6 faces are common in IGES files)."""
     m = len(t)
     span = np.clip(np.searchsorted(knots, t, side="right") - 1, p, n_poles - 1)
-    left = np.empty((p + 1, m))
-    right = np.empty((p + 1, m))
-    N = np.zeros((p + 1, m))
-    N[0] = 1.0
-    lower = N[:1].copy()
+    steps = np.arange(1, p + 1)
+    # left[j - 1] = t - knots[span + 1 - j], right[j - 1] = knots[span + j] - t
+    left = t - knots[span[None, :] + 1 - steps[:, None]]
+    right = knots[span[None, :] + steps[:, None]] - t
+    N = np.ones((1, m))
+    lower = N
     for j in range(1, p + 1):
-        left[j] = t - knots[span + 1 - j]
-        right[j] = knots[span + j] - t
-        saved = np.zeros(m)
-        for r in range(j):
-            den = right[r + 1] + left[j - r]
-            temp = np.divide(N[r], den, out=np.zeros(m), where=den != 0)
-            N[r] = saved + right[r + 1] * temp
-            saved = left[j - r] * temp
-        N[j] = saved
-        if j == p - 1:
-            lower = N[:p].copy()
+        if j == p:
+            lower = N
+        R = right[:j]                     # right[r + 1], r = 0 .. j-1
+        L = left[j - 1::-1]               # left[j - r]
+        den = R + L
+        temp = np.divide(N, den, out=np.zeros((j, m)), where=den != 0)
+        nxt = np.empty((j + 1, m))
+        nxt[:j] = R * temp
+        lt = L * temp
+        nxt[0] = 0.0 + nxt[0]             # saved = 0 for r = 0
+        nxt[1:j] = lt[:j - 1] + nxt[1:j]  # saved + right * temp
+        nxt[j] = lt[j - 1]
+        N = nxt
     dN = np.zeros((p + 1, m))
     if p > 0:
         if p == 1:
             lower = np.ones((1, m))
-        for r in range(p + 1):
-            if r >= 1:
-                den = knots[span + r] - knots[span - p + r]
-                dN[r] += p * np.divide(lower[r - 1], den, out=np.zeros(m), where=den != 0)
-            if r <= p - 1:
-                den = knots[span + r + 1] - knots[span - p + r + 1]
-                dN[r] -= p * np.divide(lower[r], den, out=np.zeros(m), where=den != 0)
+        r = np.arange(p + 1)[:, None]
+        # r >= 1: + p lower[r-1] / (knots[span+r] - knots[span-p+r])
+        den = knots[span + r[1:]] - knots[span - p + r[1:]]
+        dN[1:] = p * np.divide(lower, den, out=np.zeros((p, m)), where=den != 0)
+        # r <= p-1: - p lower[r] / (knots[span+r+1] - knots[span-p+r+1])
+        den = knots[span + r[:-1] + 1] - knots[span - p + r[:-1] + 1]
+        dN[:-1] -= p * np.divide(lower, den, out=np.zeros((p, m)), where=den != 0)
     return span - p, N.T, dN.T
 
 
@@ -348,6 +356,15 @@ class _BSplineEvaluator:
         self.pw = np.concatenate([poles * w[..., None], w[..., None]], axis=2)
 
     def d1(self, u, v):
+        """(P, Su, Sv) at the (m,) uv arrays: OCC per point for a few
+        points (the closed form costs a few hundred microseconds a call
+        whatever m, OCC a few per point), else :meth:`closed_form`."""
+        if len(u) <= OCC_BELOW:
+            return self._occ.d1(u, v)
+        return self.closed_form(u, v)
+
+    def closed_form(self, u, v):
+        """(P, Su, Sv) at the (m,) uv arrays, in numpy."""
         out = [np.empty((len(u), 3)) for _ in range(3)]
         step = 8192
         for s in range(0, len(u), step):
@@ -372,6 +389,35 @@ class _BSplineEvaluator:
     def d1_at(self, u, v):
         return self._occ.d1_at(u, v)
 
+    def grid_d1(self, us, vs):
+        """(P, Su, Sv), each (len(vs), len(us), 3), on the tensor grid of the
+        u values ``us`` and v values ``vs``: the basis functions once per
+        line, then dense products (a 65 x 65 metric grid in about a
+        millisecond instead of ten)."""
+        def dense(knots, p, n, t):
+            first, N, dN = _basis_d1(knots, p, n, t)
+            B = np.zeros((len(t), n))
+            D = np.zeros((len(t), n))
+            cols = first[:, None] + np.arange(p + 1)
+            rows = np.arange(len(t))[:, None]
+            B[rows, cols] = N
+            D[rows, cols] = dN
+            return B, D
+        Bu, Du = dense(self.ku, self.p, self.nu, np.asarray(us, dtype=float))
+        Bv, Dv = dense(self.kv, self.q, self.nv, np.asarray(vs, dtype=float))
+        T = np.tensordot(Bu, self.pw, axes=(1, 0))       # (nu_pts, poles v, 4)
+        Tu = np.tensordot(Du, self.pw, axes=(1, 0))
+        A = np.einsum("jb,ibk->jik", Bv, T)              # (v, u, 4)
+        Au = np.einsum("jb,ibk->jik", Bv, Tu)
+        Av = np.einsum("jb,ibk->jik", Dv, T)
+        w = A[..., 3:4]
+        P = A[..., :3] / w
+        return P, (Au[..., :3] - P * Au[..., 3:4]) / w, (Av[..., :3] - P * Av[..., 3:4]) / w
+
+
+#: A BSpline face evaluates this many points or fewer per point through OCC.
+OCC_BELOW = 32
+
 
 _ANALYTIC = {
     "Plane": _PlaneEvaluator,
@@ -393,7 +439,7 @@ def _agrees(ev, face, scale):
     """True when `ev` reproduces face.valueAt / derivative1At at a few points."""
     u, v = _probe_points(face)
     try:
-        p, su, sv = ev.d1(u, v)
+        p, su, sv = getattr(ev, "closed_form", ev.d1)(u, v)
     except Exception:
         return False
     ref = _FaceEvaluator(face)
@@ -1025,6 +1071,21 @@ class FaceDomain:
     def xyz(self, uv):
         """World points (m, 3) of uv (m, 2)."""
         return self.d1(uv)[0]
+
+    def metric_grid(self, us, vs):
+        """:meth:`metric` on the tensor grid of the u values ``us`` and the v
+        values ``vs``: (len(vs) * len(us), 3), row j * len(us) + i at
+        (us[i], vs[j]) (``numpy.meshgrid(us, vs)`` order)."""
+        grid = getattr(self._ev, "grid_d1", None)
+        if grid is None:
+            uu, vv = np.meshgrid(np.asarray(us, dtype=float), np.asarray(vs, dtype=float))
+            return self.metric(np.column_stack([uu.ravel(), vv.ravel()]))
+        _, su, sv = grid(us, vs)
+        su = su.reshape(-1, 3)
+        sv = sv.reshape(-1, 3)
+        return np.stack([np.einsum("ij,ij->i", su, su),
+                         np.einsum("ij,ij->i", su, sv),
+                         np.einsum("ij,ij->i", sv, sv)], axis=1)
 
     def metric(self, uv):
         """First fundamental form (E, F, G) as (m, 3) at uv (m, 2):

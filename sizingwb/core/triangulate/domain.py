@@ -69,6 +69,11 @@ class Domain:
         the optimisation refuses a world triangle that faces against the
         normals at its vertices: near a pole a triangle counter-clockwise in
         uv can be inverted in world.
+    metric_grid
+        optional ``metric_grid(us, vs) -> (len(vs) * len(us), 3)``: ``metric``
+        on the tensor grid of the 1-D arrays ``us`` and ``vs``, in
+        ``numpy.meshgrid(us, vs)`` order (faster on some surfaces; the
+        metric grid of the triangulator uses it).
     pole_segments
         optional, one sequence of booleans per loop; ``pole_segments[i][j]``
         marks the segment from node j to node j + 1 of loop i as a pole (all
@@ -93,6 +98,7 @@ class Domain:
     size_sites: Optional[object] = None
     d1: Optional[Callable] = None
     normal: Optional[Callable] = None
+    metric_grid: Optional[Callable] = None
     _checked: bool = field(default=False, init=False, repr=False)
 
     def check(self):
@@ -104,7 +110,7 @@ class Domain:
         """
         if not callable(self.size):
             raise TypeError("Domain.size must be a callable size(u, v) -> float")
-        for name in ("metric", "sizes", "xyz", "size_grad", "d1", "normal"):
+        for name in ("metric", "sizes", "xyz", "size_grad", "d1", "normal", "metric_grid"):
             f = getattr(self, name)
             if f is not None and not callable(f):
                 raise TypeError(f"Domain.{name} must be callable or None")
