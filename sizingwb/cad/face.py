@@ -679,6 +679,23 @@ def _orientation_forward(shape):
     return shape.Orientation == "Forward"
 
 
+def _normal_range(surface):
+    """(u0, u1, v0, v1): the surface's own parameter range
+    (``Surface.bounds()``) in each direction that is not periodic, infinite
+    in a periodic one or where OCC gives none."""
+    out = [-math.inf, math.inf, -math.inf, math.inf]
+    try:
+        b = [float(x) for x in surface.bounds()]
+        periodic = (surface.isUPeriodic(), surface.isVPeriodic())
+    except Exception:
+        return tuple(out)
+    for k in (0, 1):
+        lo, hi = b[2 * k], b[2 * k + 1]
+        if not periodic[k] and math.isfinite(lo) and math.isfinite(hi) and lo < hi:
+            out[2 * k], out[2 * k + 1] = lo, hi
+    return tuple(out)
+
+
 def _wire_occurrences(wire):
     """Every edge occurrence of `wire` (TopoDS_Iterator order, orientations
     composed with the wire's): a seam edge appears twice, once per
@@ -731,6 +748,7 @@ class FaceDomain:
         self._surface = surface
         self._ev = _make_evaluator(face, self.scale)
         self.evaluator_kind = self._ev.kind
+        self.normal_range = _normal_range(surface)
         self.loops = self._build_loops()
         self.poles = [(le, _vec(le.edge.Vertexes[0].Point))
                       for lp in self.loops for le in lp.edges if le.degenerated]
@@ -1140,8 +1158,12 @@ class FaceDomain:
         """Unit outward normals (m, 3) at uv (m, 2) (face orientation applied).
 
         Where xu x xv vanishes (poles, apexes) the normal is the limit taken
-        from a point nudged towards the middle of the parameter range."""
-        uv = np.array(uv, dtype=float)
+        from a point nudged towards the middle of the parameter range.  A uv
+        point past the surface's own range in a direction that is not
+        periodic (the bounds' margin past a sphere's pole) takes the normal
+        at the range's end: past a pole xu turns round and xu x xv would
+        point into the solid."""
+        uv = self._clamp_to_surface(uv)
         _, su, sv = self.d1(uv)
         n = np.cross(su, sv)
         ln = np.linalg.norm(n, axis=1)
@@ -1175,8 +1197,24 @@ class FaceDomain:
                 a[0] * b[0] + a[1] * b[1] + a[2] * b[2],
                 b[0] * b[0] + b[1] * b[1] + b[2] * b[2])
 
+    def _clamp_to_surface(self, uv):
+        """A float copy of uv (m, 2) with each coordinate clamped to
+        ``normal_range`` (the surface's own range where it is not
+        periodic)."""
+        uv = np.array(uv, dtype=float)
+        u0, u1, v0, v1 = getattr(self, "normal_range", None) or (-np.inf, np.inf, -np.inf, np.inf)
+        if uv.ndim == 2 and uv.shape[1] == 2:
+            np.clip(uv[:, 0], u0, u1, out=uv[:, 0])
+            np.clip(uv[:, 1], v0, v1, out=uv[:, 1])
+        return uv
+
     def normal_at(self, u, v):
-        """Unit outward normal at one uv point, as a tuple."""
+        """Unit outward normal at one uv point, as a tuple (see :meth:`normal`
+        for points past the surface's range)."""
+        r = getattr(self, "normal_range", None)
+        if r is not None:
+            u = min(max(float(u), r[0]), r[1])
+            v = min(max(float(v), r[2]), r[3])
         _, a, b = self._ev.d1_at(float(u), float(v))
         n = (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
         ln = math.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])

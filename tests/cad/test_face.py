@@ -411,3 +411,54 @@ def test_torus_loop_through_the_seams_corner_keeps_every_occurrence(seam_pole_sh
     starts = np.array([le.uv_start() for le in lp.edges])
     assert np.array_equal(ends, np.roll(starts, -1, axis=0))
     assert d.metric_area() == pytest.approx(f.Area, rel=0.03)
+
+
+@pytest.mark.parametrize("reverse", [False, True])
+def test_normals_past_a_sphere_pole_still_point_out(reverse):
+    # FaceDomain.bounds carry a margin past the face's parameter range, so
+    # the curvature quadtree evaluates normals past a sphere's poles, where
+    # xu turns round and xu x xv points into the sphere (that made every
+    # cell at a pole span ~180 degrees: 3 924 quadtree leaves per face of
+    # bug24283_spheres.stp instead of 576).  Oracle: the outward radial
+    # direction from the centre, and the face's shape classification.
+    c = FreeCAD.Vector(1, 2, 3)
+    sphere = Part.makeSphere(2.0, c)
+    f = sphere.Faces[0]
+    if reverse:
+        f = f.reversed()
+    d = FaceDomain(f, "sphere.Face1")
+    u0, u1, v0, v1 = d.bounds
+    assert v1 > math.pi / 2 and v0 < -math.pi / 2  # the margin this is about
+    u = np.linspace(0.1, 6.0, 7)
+    uv = np.vstack([np.column_stack([u, np.full(7, v1)]),
+                    np.column_stack([u, np.full(7, v0)]),
+                    np.column_stack([u, np.full(7, math.pi / 2 + 1e-4)])])
+    n = d.normal(uv)
+    sign = -1.0 if reverse else 1.0
+    for (uu, vv), ni in zip(uv, n):
+        # the point nearest (u, v) on the sphere is the pole itself
+        pole = np.array([c.x, c.y, c.z + 2.0 * math.copysign(1.0, vv)])
+        radial = (pole - np.array([c.x, c.y, c.z])) / 2.0
+        assert float(np.dot(ni, radial)) * sign > 0.999
+        assert d.normal_at(uu, vv) == pytest.approx(tuple(ni), abs=1e-9)
+    # inside the range nothing changes: OCC's own normal
+    inner = np.column_stack([u, np.linspace(-1.5, 1.5, 7)])
+    ref = np.array([tuple(f.normalAt(a, b)) for a, b in inner])
+    assert np.allclose(d.normal(inner), ref, atol=1e-9)
+
+
+def test_sphere_curvature_quadtree_stops_at_phi_near_the_poles():
+    # eq. 9's quadtree splits a cell while its corner normals span more than
+    # phi; on a sphere every cell of the uv grid spans at most the angle
+    # subtended by its chords, so no cell may reach the depth limit
+    # (normals inverted past the pole made the pole rows split to it).
+    from sizingwb.core.sources.curvature import plan_curvature
+    f = Part.makeSphere(5.0).Faces[0]
+    d = FaceDomain(f, "sphere.Face1")
+    phi = 20.0
+    plan = plan_curvature(d, d.bounds, phi, max_depth=6)
+    assert plan.depth.max() < 6
+    assert np.degrees(plan.angle).max() <= phi + 1e-9
+    # and the radii it measured are the sphere's
+    finite = np.isfinite(plan.r_c) & (plan.r_c > 0)
+    assert np.median(plan.r_c[finite]) == pytest.approx(5.0, rel=0.05)
