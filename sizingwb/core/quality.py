@@ -275,11 +275,17 @@ def euler_characteristic(triangles, n_vertices=None):
 def _segments_cross(p0, p1, a, b, c, eps=1e-9):
     """(k,) True where segment p0-p1 crosses the interior of triangle a-b-c
     (Moller-Trumbore; parameters strictly inside by ``eps``, so touching at
-    a shared vertex or edge does not count)."""
+    a shared vertex or edge does not count).  A segment in the triangle's
+    plane (the sine of its angle to the plane below ``eps``) does not cross
+    it: its u, v, t would be ratios of round-off (two coplanar triangles of
+    one planar face sharing a vertex came out crossing, 9 % of random
+    placements)."""
     e1, e2, d = b - a, c - a, p1 - p0
     h = np.cross(d, e2)
     det = np.einsum("ij,ij->i", e1, h)
-    ok = np.abs(det) > 1e-300
+    # |det| = |d| |e1 x e2| sin(angle of d to the plane)
+    scale = np.linalg.norm(d, axis=1) * np.linalg.norm(np.cross(e1, e2), axis=1)
+    ok = (np.abs(det) > eps * scale) & (np.abs(det) > 1e-300)
     inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
     s = p0 - a
     u = inv * np.einsum("ij,ij->i", s, h)

@@ -376,8 +376,16 @@ def test_volume_from_our_surface_on_the_shared_models(shared_models_dir):
     # export) stays refused: its small BSpline faces 9 and 17 overlap the
     # sphere Face3 within the model's own edge tolerances (0.03 mm; our
     # crossing vertices lie within 0.02 mm of the other face): a known limit.
+    # bug22869_Spring.igs (invalid, unhealed here) is watertight since its
+    # edges that run together within tolerance share nodes; at this size
+    # (diagonal / 12) the chords of its two tube faces pass through each
+    # other where the end coils touch (Face1 with Face6, normals ~170
+    # degrees apart) and through the ground planes the tube leaves
+    # tangentially (Face1 with Face3, Face5 with Face6): Gmsh refuses it
+    # with those faces named, as it should.
     assert "M6-1x12-countersunk-screw.step#0" in dict(done)
-    assert [n for n, _ in refused if not n.startswith("bug24595_281390")] == [], refused
+    assert [n for n, _ in refused
+            if not n.startswith(("bug24595_281390", "bug22869_Spring"))] == [], refused
 
 
 def test_tetra_femmesh_orders_nodes_like_fem():

@@ -177,3 +177,26 @@ def test_self_intersections_finds_crossings_and_only_them():
     big_p = np.vstack([oct_p, p + 10.0])
     big_t = np.vstack([oct_t, np.array([[0, 1, 2], [3, 4, 5]]) + 6])
     assert Q.self_intersections(big_p, big_t).tolist() == [[8, 9]]
+
+
+def test_self_intersections_ignore_coplanar_neighbors_at_a_vertex():
+    """Two triangles of one plane sharing a vertex, side by side (their
+    wedges at the vertex apart: no overlap, by construction in 2D), placed
+    by random rotations, scales and shifts: never a crossing.  A segment in
+    a triangle's plane gave u, v, t from round-off (the spring's planar
+    Face5 was named as crossing itself).  The same pair with one triangle
+    tilted through the other stays a crossing."""
+    rng = np.random.default_rng(0)
+    flat = np.array([[0.0, 0.0], [1.3959, 0.0], [0.8545, 1.3992],
+                     [-0.0003, 2.1616], [-0.2458, 1.0706]])
+    t = np.array([[0, 1, 2], [3, 4, 2]])
+    for _ in range(200):
+        rot, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+        s, shift = rng.uniform(0.1, 100.0), rng.normal(size=3) * 50.0
+        p = np.column_stack([flat, np.zeros(5)]) @ rot.T * s + shift
+        assert len(Q.self_intersections(p, t)) == 0
+        # a vertical triangle through the first one's interior, sharing
+        # nothing: still found at every placement
+        pierce = np.array([[0.8, 0.3, -1.0], [0.9, 0.4, 1.0], [0.7, 0.5, 1.0]]) @ rot.T * s + shift
+        both = np.vstack([p, pierce])
+        assert Q.self_intersections(both, np.array([[0, 1, 2], [5, 6, 7]])).tolist() == [[0, 1]]
