@@ -1160,10 +1160,24 @@ class FaceDomain:
         Where xu x xv vanishes (poles, apexes) the normal is the limit taken
         from a point nudged towards the middle of the parameter range.  A uv
         point past the surface's own range in a direction that is not
-        periodic (the bounds' margin past a sphere's pole) takes the normal
-        at the range's end: past a pole xu turns round and xu x xv would
-        point into the solid."""
-        uv = self._clamp_to_surface(uv)
+        periodic (the bounds' margin past a sphere's pole) whose normal
+        faces against the normal at the range's end takes the end's: past
+        a pole xu turns round and xu x xv points into the solid.  Elsewhere
+        past the range (a BSpline's extrapolation by the margin) the value
+        is kept."""
+        uv = np.array(uv, dtype=float)
+        n = self._normal_raw(uv)
+        if uv.ndim == 2 and len(uv):
+            inside = self._clamp_to_surface(uv)
+            moved = np.nonzero((inside != uv).any(axis=1))[0]
+            if len(moved):
+                end = self._normal_raw(inside[moved])
+                turned = np.einsum("ij,ij->i", n[moved], end) < 0.0
+                n[moved[turned]] = end[turned]
+        return n
+
+    def _normal_raw(self, uv):
+        """:meth:`normal` without the check past the surface's range."""
         _, su, sv = self.d1(uv)
         n = np.cross(su, sv)
         ln = np.linalg.norm(n, axis=1)
@@ -1212,9 +1226,8 @@ class FaceDomain:
         """Unit outward normal at one uv point, as a tuple (see :meth:`normal`
         for points past the surface's range)."""
         r = getattr(self, "normal_range", None)
-        if r is not None:
-            u = min(max(float(u), r[0]), r[1])
-            v = min(max(float(v), r[2]), r[3])
+        if r is not None and not (r[0] <= u <= r[1] and r[2] <= v <= r[3]):
+            return tuple(float(c) for c in self.normal(np.array([[u, v]], float))[0])
         _, a, b = self._ev.d1_at(float(u), float(v))
         n = (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
         ln = math.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])
