@@ -108,6 +108,9 @@ EXTRA_DEPTH = 3
 #: A node with a corner outside the domain answers exactly once its longer
 #: world side is at most this times the smallest size of the sites near it.
 OUTSIDE_LEAF = 1.0
+#: A would-be leaf whose uv sides differ by more than this ratio is split
+#: across the longer one (see SizeCache._build).
+STRETCHED = 8.0
 _C427 = 4.0 / 27.0
 _NO_LEAF = (1.0, 0.0, 1.0, 0.0)  # an empty box: the fast path never matches
 
@@ -448,6 +451,18 @@ class SizeCache:
         if esite > err:
             err = esite
         cap = self.max_leaf * hmin
+        # a leaf long in uv across a side that is short in world (a strip
+        # face, v across it) spans much of the uv plane where the
+        # natural-neighbor interpolant lives: between corners that agree it
+        # may rise and fall where neither corner's gradient looks
+        # (CrankArm's BSpline Face40, a leaf 1/64 x 1 in uv: up to 0.156
+        # inside, corners 0.139), so it is split across its long uv side
+        # until its uv sides are within STRETCHED of each other (a leaf
+        # long in uv and in world, a cone's, is left alone: the uv plane
+        # and the world agree on what is far there)
+        if err <= ltol and ((du > STRETCHED * dv and wu < wv) or (dv > STRETCHED * du and wv < wu)):
+            self._refine(node, du, dv, near)
+            return
         if far and err <= ltol and wu <= cap and wv <= cap:
             # a site's cone near the leaf bends the function inside it where
             # the edge estimates do not look: the centre, where the patch is
