@@ -650,8 +650,9 @@ def test_triangle_estimate():
 
 
 # max_exact: the cone's bug sent 80 %; with the graded spread's per-vertex
-# sources (and the front reusing sizes, fewer queries) the cone sends 33 %
-# and CrankArm 81 % (many sizing vertices inside leaves: exact there)
+# sources (and the front reusing sizes, fewer queries) the cone sent 33 %
+# and CrankArm 81 % (many sizing vertices inside leaves: exact there); since
+# leaves long in uv across a side short in world are split, 40 % and 82 %
 @pytest.mark.parametrize("model, max_exact", [("OCC8842_cone_CATIA.igs", 0.45),
                                               ("CrankArm.brep", 0.9)])
 def test_size_cache_on_shared_models(shared_models_dir, monkeypatch, model, max_exact):
