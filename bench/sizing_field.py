@@ -5,6 +5,7 @@ Run with Debian's interpreter (it has FreeCAD)::
     /usr/bin/python3 bench/sizing_field.py              # full run, a few minutes
     /usr/bin/python3 bench/sizing_field.py --quick      # smoke run
     /usr/bin/python3 bench/sizing_field.py --profile    # + cProfile of the largest build
+    /usr/bin/python3 bench/sizing_field.py --real-models  # issue 10's real-models table, fields only
 
 What is measured, in one process:
 
@@ -71,6 +72,12 @@ def parse(argv):
                     help="cProfile the largest model's build; top functions by own time")
     ap.add_argument("--md", default=None,
                     help="markdown output (default bench/results/sizing_field.md on full runs)")
+    ap.add_argument("--real-models", action="store_true",
+                    help="the real-models table instead (issue 10): every shared model read "
+                         "and healed as the command line does, h = diagonal / 40, min h / 100, "
+                         "phi = 20; faces, failed faces with reasons, field build per face and "
+                         "per background vertex (bench/models_robustness.py --no-mesh; "
+                         "--models and --md pass through)")
     a = ap.parse_args(argv)
     if a.quick:
         a.repeats, a.mesh_repeats, a.batch, a.scalar = 1, 0, 20_000, 2_000
@@ -276,8 +283,26 @@ def profile_largest(args):
             "functions by own time:" % (name, st.total_tt), "", C.md_table(head, rows), ""]
 
 
+def real_models(args, mesh):
+    """Run bench/models_robustness.py (the real-models table of issue 10) with
+    this script's --models and --md; ``mesh`` False builds the fields only."""
+    import models_robustness
+    argv = [] if mesh else ["--no-mesh"]
+    if args.models:
+        argv += ["--models"] + list(args.models)
+    md = args.md
+    if md is None and not mesh and not args.models:
+        # a field-only run must not overwrite the end-to-end table
+        md = os.path.join(C.RESULTS_DIR, "models_robustness_fields.md")
+    if md:
+        argv += ["--md", md]
+    return models_robustness.main(argv)
+
+
 def main(argv=None):
     args = parse(sys.argv[1:] if argv is None else argv)
+    if args.real_models:
+        return real_models(args, mesh=False)
     C.setup_paths()
     import FreeCAD
     print("sizing field benchmark; %s; FreeCAD %s; clock: %s time, medians of %d runs"

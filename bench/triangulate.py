@@ -6,6 +6,7 @@ Run with Debian's interpreter (it has FreeCAD and ``python3-gmsh``)::
     /usr/bin/python3 bench/triangulate.py --quick    # smaller cases, 1 repeat
     /usr/bin/python3 bench/triangulate.py --profile  # + cProfile of ours on each case
     /usr/bin/python3 bench/triangulate.py --cases plate cylinder
+    /usr/bin/python3 bench/triangulate.py --real-models  # issue 10's real-models table, end to end
 
 Gmsh is the anchor and a benchmark-only tool: the script installs Debian's
 ``python3-gmsh`` with apt when it is missing and it runs as root (otherwise
@@ -78,7 +79,16 @@ def parse(argv):
                     help="cProfile one run of ours per case; top functions by own time")
     ap.add_argument("--md", default=None,
                     help="markdown output (default bench/results/triangulate.md on full runs)")
+    ap.add_argument("--real-models", action="store_true",
+                    help="the real-models table instead (issue 10): every shared model meshed "
+                         "end to end at h = diagonal / 40, min h / 100, phi = 20; faces, failed "
+                         "faces, field build per face, mesh time, triangles, worst angle, "
+                         "watertightness (bench/models_robustness.py; --md passes through)")
+    ap.add_argument("--models", nargs="*", default=None,
+                    help="with --real-models: a subset of model file names")
     a = ap.parse_args(argv)
+    if a.real_models:
+        return a
     if a.quick:
         a.repeats, a.scale = 1, 2.5 * a.scale
     if a.md is None and not a.quick and a.scale == 1.0:
@@ -488,6 +498,9 @@ def targets(result):
 def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
     args = parse(argv)
+    if args.real_models:
+        import sizing_field
+        return sizing_field.real_models(args, mesh=True)
     C.setup_paths()
     gmsh = import_gmsh()
     import FreeCAD
