@@ -697,15 +697,81 @@ def _normal_range(surface):
 
 
 def _wire_occurrences(wire):
-    """Every edge occurrence of `wire` (TopoDS_Iterator order, orientations
-    composed with the wire's): a seam edge appears twice, once per
-    orientation.  Falls back to ``wire.Edges`` (each edge once) when the
-    iterator is unavailable."""
+    """Every edge occurrence of `wire` through the wire's own iterator
+    (``SubShapes``), orientations composed with the wire's.  FreeCAD 0.20
+    lists a seam edge twice there, once per orientation; FreeCAD 1.0 lists
+    each edge once.  Falls back to ``wire.Edges`` when the iterator is
+    unavailable."""
     try:
         subs = [s for s in wire.SubShapes if s.ShapeType == "Edge"]
     except Exception:
         subs = []
     return subs if subs else list(wire.Edges)
+
+
+def _same_edge_groups(edges):
+    """Groups of indices into `edges` that are the same edge (``isSame``:
+    same TShape and location, any orientation), in first-seen order."""
+    buckets, groups = {}, []
+    for k, e in enumerate(edges):
+        bucket = buckets.setdefault(e.hashCode(), [])
+        for g in bucket:
+            if edges[g[0]].isSame(e):
+                g.append(k)
+                break
+        else:
+            bucket.append([k])
+            groups.append(bucket[-1])
+    return groups
+
+
+def complete_occurrences(face, wire, edges):
+    """`edges` (a listing of `wire`'s edge occurrences) with the occurrences
+    OCC's listings drop put back.
+
+    OCC's wire explorer (``OrderedEdges``) drops an occurrence where the
+    wire passes a vertex more than twice: a torus loop through the corner
+    where its u and v seams meet passes it four times and loses one seam
+    occurrence.  FreeCAD 1.0's ``SubShapes`` lists each edge once.  So:
+
+    * an edge of ``wire.Edges`` missing from `edges` is appended;
+    * a seam edge of `face` listed once, whose other use is in no other
+      wire of the face, gets its reversed occurrence appended (a seam is
+      used twice by its face, once per pcurve; OCC picks the pcurve by the
+      edge's orientation).
+
+    The order of what is appended does not matter: `FaceDomain._chain`
+    orders occurrences by their uv ends."""
+    edges = list(edges)
+    try:
+        listed = list(wire.Edges)
+    except Exception:
+        listed = []
+    by_hash = {}
+    for o in edges:
+        by_hash.setdefault(o.hashCode(), []).append(o)
+    for e in listed:
+        if not any(o.isSame(e) for o in by_hash.get(e.hashCode(), ())):
+            edges.append(e)
+    others = None
+    for g in _same_edge_groups(edges):
+        if len(g) != 1:
+            continue
+        e = edges[g[0]]
+        if e.Degenerated or e.Orientation not in ("Forward", "Reversed"):
+            continue
+        try:
+            seam = bool(e.isSeam(face))
+        except Exception:
+            seam = False
+        if not seam:
+            continue
+        if others is None:
+            others = [o for w in face.Wires if not w.isSame(wire) for o in w.Edges]
+        if any(o.isSame(e) for o in others):
+            continue
+        edges.append(e.reversed())
+    return edges
 
 
 class FaceDomain:
@@ -837,15 +903,10 @@ class FaceDomain:
             edges = wire.OrderedEdges
         except Exception:
             edges = []
-        # The wire explorer (OrderedEdges) drops occurrences where the wire
-        # passes a vertex more than twice, e.g. a torus loop through the
-        # corner where its u and v seams meet loses a seam occurrence, and
-        # wire.Edges lists each seam once.  The wire's own iterator lists
-        # every occurrence, each seam twice with its orientation: take it
-        # then, _chain orders the occurrences by their uv ends.
         every = _wire_occurrences(wire)
         if len(edges) < len(every):
             edges = every
+        edges = complete_occurrences(face, wire, edges)
         # INTERNAL / EXTERNAL edges lie on the face but bound nothing
         edges = [e for e in edges if e.Orientation in ("Forward", "Reversed")]
         if not edges:

@@ -14,13 +14,6 @@ Part = pytest.importorskip("Part", reason="FreeCAD's Part module is not importab
 from sizingwb.cad.face import FaceDomain, FaceDomainError, signed_area  # noqa: E402
 
 
-#: FreeCAD 1.0 (OCCT 7.8) lists a torus loop through its seams' corner
-#: differently (OrderedEdges 7 occurrences, SubShapes 5) and that loop
-#: still does not close in uv there (issue 10, open on 1.0)
-TORUS_SEAM_FC1 = pytest.mark.xfail(
-    tuple(int(x) for x in FreeCAD.Version()[:2]) >= (1, 0), strict=True,
-    reason="FreeCAD 1.0: the torus loop through the seams' corner does not close in uv")
-
 ANALYTIC = {"Plane": "plane", "Cylinder": "cylinder", "Cone": "cone",
             "Sphere": "sphere", "Toroid": "torus"}
 
@@ -392,23 +385,49 @@ def test_surface_distance_matches_occ_projection_on_a_bspline():
     assert np.allclose(got, want, atol=1e-6)
 
 
-@pytest.mark.parametrize("name", [pytest.param("torus_cut", marks=TORUS_SEAM_FC1),
-                                  pytest.param("torus_fused", marks=TORUS_SEAM_FC1)])
+@pytest.mark.parametrize("name", ["torus_cut", "torus_fused"])
+def test_completed_occurrences_put_back_what_the_wire_explorer_drops(seam_pole_shapes, name):
+    # OrderedEdges drops a seam occurrence at the seams' corner on both
+    # FreeCAD 0.20 and 1.0; the completed listing has every edge of the
+    # wire, each seam edge once per orientation, each with its own pcurve
+    from sizingwb.cad.face import complete_occurrences
+    shape = seam_pole_shapes[name]
+    f = [f for f in shape.Faces if type(f.Surface).__name__ == "Toroid"][0]
+    wire = f.OuterWire
+    got = complete_occurrences(f, wire, wire.OrderedEdges)
+    for e in wire.Edges:
+        uses = [o for o in got if o.isSame(e)]
+        if e.isSeam(f):
+            assert sorted(o.Orientation for o in uses) == ["Forward", "Reversed"]
+            ends = []
+            for o in uses:
+                c, a, b = f.curveOnSurface(o)
+                ends.append((c.value(a).x, c.value(a).y))
+            # the two pcurves of a seam lie one period apart
+            assert not np.allclose(ends[0], ends[1])
+        else:
+            assert len(uses) == 1
+    # nothing is added to a listing that is already complete
+    assert len(complete_occurrences(f, wire, got)) == len(got)
+
+
+@pytest.mark.parametrize("name", ["torus_cut", "torus_fused"])
 def test_torus_loop_through_the_seams_corner_keeps_every_occurrence(seam_pole_shapes, name):
     # fuzz seeds 97, 318, ...: the outer loop passes the seams' corner vertex
     # four times (see the seam_pole_shapes fixture)
     shape = seam_pole_shapes[name]
     f = [f for f in shape.Faces if type(f.Surface).__name__ == "Toroid"][0]
     wire = f.OuterWire
-    # every edge occurrence: on FreeCAD 0.20 (OCCT 7.6) the wire's own
-    # iterator lists them all and OCC's wire explorer (OrderedEdges) drops
-    # one, the case to cover; on FreeCAD 1.0 the explorer keeps them all
-    # and SubShapes lists fewer.  The loop must hold the longer of the two.
-    subs = [e for e in wire.SubShapes if e.ShapeType == "Edge"]
-    every = subs if len(subs) > len(wire.OrderedEdges) else list(wire.OrderedEdges)
+    # every edge occurrence: each edge of the wire once, each seam edge
+    # twice.  OCC's listings drop some: the wire explorer (OrderedEdges)
+    # loses a seam occurrence at that corner on FreeCAD 0.20 and 1.0, and
+    # FreeCAD 1.0's SubShapes lists each edge once.
+    edges = list(wire.Edges)
+    seam_edges = [e for e in edges if e.isSeam(f)]
+    assert seam_edges and len(wire.OrderedEdges) < len(edges) + len(seam_edges)
     d = FaceDomain(f, "torus.Face1")
     lp = d.loops[0]
-    assert len(lp.edges) == len(every)
+    assert len(lp.edges) == len(edges) + len(seam_edges)
     # each seam edge twice, one period apart, same world points
     seams = [le for le in lp.edges if le.seam]
     assert len(seams) == 2 * len({le.edge.hashCode() for le in seams})

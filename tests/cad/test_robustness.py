@@ -246,17 +246,7 @@ def test_mesher_fallback_route(monkeypatch):
 
 
 # ------------------------------------------------------------ seams and poles
-#: FreeCAD 1.0 (OCCT 7.8) lists a torus loop through its seams' corner
-#: differently (OrderedEdges 7 occurrences, SubShapes 5) and that loop
-#: still does not close in uv there (issue 10, open on 1.0)
-TORUS_SEAM_FC1 = pytest.mark.xfail(
-    tuple(int(x) for x in FreeCAD.Version()[:2]) >= (1, 0), strict=True,
-    reason="FreeCAD 1.0: the torus loop through the seams' corner does not close in uv")
-
-
-@pytest.mark.parametrize("name", [pytest.param("torus_cut", marks=TORUS_SEAM_FC1),
-                                  pytest.param("torus_fused", marks=TORUS_SEAM_FC1),
-                                  "sphere_cone"])
+@pytest.mark.parametrize("name", ["torus_cut", "torus_fused", "sphere_cone"])
 def test_seam_and_pole_booleans_mesh_validly_on_the_main_route(seam_pole_shapes, name):
     """Fuzz failures on valid shapes (see the seam_pole_shapes fixture): the
     torus face whose loop passes the seams' corner four times was skipped
