@@ -1227,8 +1227,8 @@ class FaceDomain:
         past the range (a BSpline's extrapolation by the margin) the value
         is kept."""
         uv = np.array(uv, dtype=float)
-        n = self._normal_raw(uv)
-        if uv.ndim == 2 and len(uv):
+        n = self._normal_raw(uv)        # checks uv's shape
+        if len(uv):
             inside = self._clamp_to_surface(uv)
             moved = np.nonzero((inside != uv).any(axis=1))[0]
             if len(moved):
@@ -1277,17 +1277,16 @@ class FaceDomain:
         ``normal_range`` (the surface's own range where it is not
         periodic)."""
         uv = np.array(uv, dtype=float)
-        u0, u1, v0, v1 = getattr(self, "normal_range", None) or (-np.inf, np.inf, -np.inf, np.inf)
-        if uv.ndim == 2 and uv.shape[1] == 2:
-            np.clip(uv[:, 0], u0, u1, out=uv[:, 0])
-            np.clip(uv[:, 1], v0, v1, out=uv[:, 1])
+        u0, u1, v0, v1 = self.normal_range
+        np.clip(uv[:, 0], u0, u1, out=uv[:, 0])
+        np.clip(uv[:, 1], v0, v1, out=uv[:, 1])
         return uv
 
     def normal_at(self, u, v):
         """Unit outward normal at one uv point, as a tuple (see :meth:`normal`
         for points past the surface's range)."""
-        r = getattr(self, "normal_range", None)
-        if r is not None and not (r[0] <= u <= r[1] and r[2] <= v <= r[3]):
+        r = self.normal_range
+        if not (r[0] <= u <= r[1] and r[2] <= v <= r[3]):
             return tuple(float(c) for c in self.normal(np.array([[u, v]], float))[0])
         _, a, b = self._ev.d1_at(float(u), float(v))
         n = (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])

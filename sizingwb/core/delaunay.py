@@ -116,19 +116,44 @@ def spatial_order(xy, seed=0):
     return np.concatenate(out)
 
 
-class OwnerGrid:
+class GridIndex:
+    """A uniform g x g cell index over the uv box from ``lo`` spanning
+    (sx, sy): cell i * g + j holds u in [lo_u + i sx / g, ...) and v in
+    [lo_v + j sy / g, ...); points outside the box fall in the nearest
+    border cell."""
+
+    def __init__(self, lo, sx, sy, g):
+        self.lo = (float(lo[0]), float(lo[1]))
+        self.g = int(g)
+        self.scale = (g / sx if sx > 0 else 1.0, g / sy if sy > 0 else 1.0)
+
+    def cell(self, px, py):
+        """Cell index of one point (floats)."""
+        g = self.g
+        i = int((px - self.lo[0]) * self.scale[0])
+        j = int((py - self.lo[1]) * self.scale[1])
+        i = 0 if i < 0 else (g - 1 if i >= g else i)
+        j = 0 if j < 0 else (g - 1 if j >= g else j)
+        return i * g + j
+
+    def cells(self, qx, qy):
+        """Cell index of each query point (numpy arrays)."""
+        g = self.g
+        i = np.clip(((qx - self.lo[0]) * self.scale[0]).astype(np.int64), 0, g - 1)
+        j = np.clip(((qy - self.lo[1]) * self.scale[1]).astype(np.int64), 0, g - 1)
+        return i * g + j
+
+
+class OwnerGrid(GridIndex):
     """A uniform g x g grid over points (px, py) whose every cell names one
     of their ``ids`` (a point in that cell, else the one of the nearest
     filled cell): a start for walks near any query.  g grows as the square
     root of the point count (at most 1024)."""
 
     def __init__(self, px, py, ids):
-        self.lo = (float(px.min()), float(py.min()))
-        sx = float(px.max()) - self.lo[0]
-        sy = float(py.max()) - self.lo[1]
+        lo = (float(px.min()), float(py.min()))
         g = int(max(1, min(1024, math.sqrt(len(ids) / 2.0))))
-        self.g = g
-        self.scale = (g / sx if sx > 0 else 1.0, g / sy if sy > 0 else 1.0)
+        super().__init__(lo, float(px.max()) - lo[0], float(py.max()) - lo[1], g)
         owner = np.full(g * g, -1, dtype=np.int64)
         owner[self.cells(px, py)] = ids
         owner = owner.reshape(g, g)
@@ -140,13 +165,6 @@ class OwnerGrid:
                 filled[take] = src[take]
             owner = filled
         self.owner = owner.ravel()
-
-    def cells(self, qx, qy):
-        """Cell index of each query point (numpy arrays)."""
-        g = self.g
-        i = np.clip(((qx - self.lo[0]) * self.scale[0]).astype(np.int64), 0, g - 1)
-        j = np.clip(((qy - self.lo[1]) * self.scale[1]).astype(np.int64), 0, g - 1)
-        return i * g + j
 
 
 class VertexGrid(OwnerGrid):
@@ -166,15 +184,6 @@ class VertexGrid(OwnerGrid):
         self.n_at_build = int(len(ids))
         super().__init__(x[ids], y[ids], ids)
         self.owner_list = self.owner.tolist()
-
-    def cell(self, px, py):
-        """Cell index of one point (floats)."""
-        g = self.g
-        i = int((px - self.lo[0]) * self.scale[0])
-        j = int((py - self.lo[1]) * self.scale[1])
-        i = 0 if i < 0 else (g - 1 if i >= g else i)
-        j = 0 if j < 0 else (g - 1 if j >= g else j)
-        return i * g + j
 
 
 class Delaunay:

@@ -36,7 +36,7 @@ import math
 
 import numpy as np
 
-from .delaunay import GHOST, Delaunay, OwnerGrid, validate_points
+from .delaunay import GHOST, Delaunay, GridIndex, OwnerGrid, validate_points
 from .predicates import incircle_batch, orient2d_batch
 
 __all__ = ["LinearInterpolator", "NaturalNeighborInterpolator", "interpolate_batch",
@@ -144,7 +144,7 @@ def _static_cache(tri, now=False):
     return cache
 
 
-class _StartGrid:
+class _StartGrid(GridIndex):
     """Start triangles for the scalar walks on a triangulation that no
     longer changes: a uniform g x g grid over its vertices' box (uv) whose
     every cell holds the triangle containing the cell's centre (located once,
@@ -160,11 +160,9 @@ class _StartGrid:
         xs, ys = x[has], y[has]
         nfin = int(np.count_nonzero(a["live"] & ~a["ghost"]))
         g = int(max(1, min(START_GRID_MAX, math.sqrt(nfin))))
+        lo = (float(xs.min()), float(ys.min()))
+        super().__init__(lo, float(xs.max()) - lo[0], float(ys.max()) - lo[1], g)
         self.tri = tri
-        self.g = g
-        self.lo = (float(xs.min()), float(ys.min()))
-        sx, sy = float(xs.max()) - self.lo[0], float(ys.max()) - self.lo[1]
-        self.scale = (g / sx if sx > 0 else 1.0, g / sy if sy > 0 else 1.0)
         c = (np.arange(g) + 0.5)
         cu = self.lo[0] + c / self.scale[0]
         cv = self.lo[1] + c / self.scale[1]
@@ -176,12 +174,7 @@ class _StartGrid:
 
     def locate(self, px, py):
         """:meth:`Delaunay.locate` of (px, py), started from its cell."""
-        g = self.g
-        i = int((px - self.lo[0]) * self.scale[0])
-        j = int((py - self.lo[1]) * self.scale[1])
-        i = 0 if i < 0 else (g - 1 if i >= g else i)
-        j = 0 if j < 0 else (g - 1 if j >= g else j)
-        return self.tri.locate(px, py, self.start[i * g + j])
+        return self.tri.locate(px, py, self.start[self.cell(px, py)])
 
 
 #: Cells per axis of a :class:`_StartGrid` at most (it has about one cell
