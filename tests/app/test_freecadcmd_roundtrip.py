@@ -53,15 +53,24 @@ COUNTS = """
 def of_type(doc, typ):
     return [o for o in doc.Objects if getattr(getattr(o, "Proxy", None), "Type", None) == typ]
 
+def field_figures(fld):
+    # boundary vertices and the largest size (world) over the background
+    # meshes of a built SizingField
+    built = [fs for fs in fld.faces if fs.ok] if fld is not None else []
+    return (sum(1 for fs in built for s in fs.sources if s == "boundary"),
+            max((float(max(fs.background_sizes)) for fs in built), default=None))
+
 def counts(doc):
     f, = of_type(doc, "Sizing::Field")
     m, = of_type(doc, "Sizing::Mesh")
+    boundary, largest = field_figures(f.Proxy.field)
     return {"field": f.Name, "mesh": m.Name, "faces": f.FaceCount,
             "background_vertices": f.BackgroundVertices, "failed": list(f.FailedFaces),
             "layers": [lay.Name for lay in f.Layers], "triangles": m.Triangles,
             "nodes": m.Nodes, "facets": m.Mesh.CountFacets, "points": m.Mesh.CountPoints,
             "area": m.Mesh.Area, "min_angle": m.MinAngle, "watertight": m.Watertight,
-            "global_size": f.GlobalSize.Value}
+            "global_size": f.GlobalSize.Value, "boundary_vertices": boundary,
+            "largest_size": largest}
 """
 
 SAVE = COUNTS + """
@@ -147,7 +156,13 @@ def _check(created, reopened):
     finer = reopened["finer"]
     assert reopened["invalid_after_edit"] == []
     assert finer["global_size"] == created["global_size"] / 2
-    assert finer["background_vertices"] > created["background_vertices"]
+    # the field is rebuilt at the new size: no size above it (the coarse
+    # field had some), and finer edges give more boundary vertices.  The
+    # total may fall: the paper's transition vertices grade small sizes up
+    # to the global size, and fewer are needed when it is smaller.
+    assert created["largest_size"] > finer["global_size"]
+    assert finer["largest_size"] <= finer["global_size"] * (1 + 1e-9)
+    assert finer["boundary_vertices"] > created["boundary_vertices"]
     assert finer["triangles"] > created["triangles"]
     assert finer["facets"] == finer["triangles"]
 
