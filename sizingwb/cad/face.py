@@ -740,8 +740,11 @@ def complete_occurrences(face, wire, edges):
       used twice by its face, once per pcurve; OCC picks the pcurve by the
       edge's orientation).
 
-    The order of what is appended does not matter: `FaceDomain._chain`
-    orders occurrences by their uv ends."""
+    The second rule is a guess: an edge on a surface's seam may also be
+    used once by each of two faces sharing that surface (a sphere cut in two
+    across its seam), so FaceDomain takes the completed listing only when
+    OCC's does not close.  The order of what is appended does not matter:
+    `FaceDomain._chain` orders occurrences by their uv ends."""
     edges = list(edges)
     try:
         listed = list(wire.Edges)
@@ -897,16 +900,21 @@ class FaceDomain:
                                          + (x[2] - c.z) ** 2))
         return worst
 
-    def _occurrences(self, wire):
-        face = self.face
+    @staticmethod
+    def _listed_edges(wire):
+        """The wire's edge occurrences as OCC lists them: the longer of the
+        wire explorer's (``OrderedEdges``) and the wire iterator's."""
         try:
             edges = wire.OrderedEdges
         except Exception:
             edges = []
         every = _wire_occurrences(wire)
-        if len(edges) < len(every):
-            edges = every
-        edges = complete_occurrences(face, wire, edges)
+        return list(every if len(edges) < len(every) else edges)
+
+    def _occurrences(self, edges):
+        """LoopEdges (pcurve, traversal and seam flag each) of the edge
+        occurrences `edges`, unordered."""
+        face = self.face
         # INTERNAL / EXTERNAL edges lie on the face but bound nothing
         edges = [e for e in edges if e.Orientation in ("Forward", "Reversed")]
         if not edges:
@@ -1086,6 +1094,26 @@ class FaceDomain:
             k = 2
         return np.asarray(cands[k], dtype=float)
 
+    def _closed_loop(self, wire):
+        """`_chain` of the wire's occurrences; when they do not close, of
+        the completed occurrences (a seam use OCC's listing dropped).  Only
+        then: an edge on a seam may be used once by each of two faces that
+        share the surface (a sphere cut in two across its seam), and isSeam
+        cannot tell that from a dropped use."""
+        n_warnings = len(self.warnings)
+        listed = self._listed_edges(wire)
+        try:
+            return self._chain(self._occurrences(listed))
+        except FaceDomainError as first:
+            completed = complete_occurrences(self.face, wire, listed)
+            if len(completed) == len(listed):
+                raise
+            del self.warnings[n_warnings:]
+            try:
+                return self._chain(self._occurrences(completed))
+            except FaceDomainError:
+                raise first from None
+
     def _build_loops(self):
         face = self.face
         try:
@@ -1101,7 +1129,7 @@ class FaceDomain:
                 self.warnings.append("a wire of internal edges ignored (the mesh does not "
                                      "follow it)")
                 continue
-            occ, gap = self._chain(self._occurrences(w))
+            occ, gap = self._closed_loop(w)
             uv, seg = [], []
             for k, le in enumerate(occ):
                 pts = le.uv(le.sample_params()[:-1])
