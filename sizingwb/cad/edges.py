@@ -428,8 +428,8 @@ class EdgeMesh:
                 kmax[j] = k
                 k1s[j], k2s[j] = k1, k2
         # curvature_ratio is 1 where both vanish (k = 0), as a flat spot needs
-        ratio = np.where(np.isfinite(kmax), curvature_ratio(k1s, k2s), np.nan)
         ok = np.isfinite(kmax)
+        ratio = np.where(ok, curvature_ratio(k1s, k2s), np.nan)
         if not ok.any():
             return np.full(len(t), np.inf), np.ones(len(t))
         if not ok.all():
@@ -562,7 +562,8 @@ class EdgeMesh:
         import Part
         try:
             d, _, info = edge.distToShape(Part.Vertex(FreeCAD.Vector(*map(float, xyz))))
-            t = info[0][2] if info[0][0] == "Edge" else info[0][5]
+            # nearest at an end vertex: OCC gives no edge parameter there
+            t = info[0][2] if info[0][0] == "Edge" else None
             return float(d), (None if t is None else float(t))
         except Exception:
             return math.inf, None
@@ -581,9 +582,12 @@ class EdgeMesh:
         share those segments directly, and ``face_boundary`` drops the
         resulting back-and-forth spike from the sliver face's loop.  Every
         node moved is within min(Edge.Tolerance) of both curves.  Records
-        ``self.merged``: (slave id, master id, vertex id, nodes shared)."""
+        ``self.merged``: (slave id, master id, vertex id, nodes shared), and
+        ``self.merged_nodes``: the ids of the shared nodes and of their
+        vertices (the only nodes a spike may be cut at)."""
         self.merged = []
-        touched = set()
+        self.merged_nodes = set()
+        touched, masters = set(), set()
         ends = {}
         for i in range(len(self.edges)):
             if self.degenerated[i] or len(self.params[i]) < 3:
@@ -597,7 +601,8 @@ class EdgeMesh:
             for x in range(len(at)):
                 for y in range(x + 1, len(at)):
                     (m, me), (s, se) = sorted((at[x], at[y]))
-                    if m == s or (m, me) in touched or (s, se) in touched:
+                    # an edge whose nodes another edge copied keeps them
+                    if (m, me) in touched or (s, se) in touched or s in masters:
                         continue
                     if not any(f2.isSame(f1) for f1 in self._edge_faces[m]
                                for f2 in self._edge_faces[s]):
@@ -605,6 +610,7 @@ class EdgeMesh:
                     k = self._merge_end(m, me, s, se, v)
                     if k:
                         touched.update(((m, me), (s, se)))
+                        masters.add(m)
                         self.merged.append((s, m, v, k))
 
     def _outward(self, i, end):
@@ -672,6 +678,8 @@ class EdgeMesh:
             new_t, new_p, new_i, new_h = new_t[::-1], new_p[::-1], new_i[::-1], new_h[::-1]
         self.params[s], self.points[s], self.node_ids[s], self.sizes[s] = \
             new_t, new_p, new_i, new_h
+        self.merged_nodes.update(int(x) for x in im[js])
+        self.merged_nodes.add(int(ids[0]))
         return len(js)
 
     @staticmethod
@@ -921,17 +929,19 @@ def face_boundary(face_domain, edge_mesh):
             seam.append(np.full(m, le.seam))
         arrays = [np.vstack(uv), np.vstack(xyz), np.concatenate(nid), np.concatenate(eid),
                   np.concatenate(pole), np.concatenate(seam)]
-        if getattr(edge_mesh, "merged", None):
+        slaves = {sl for sl, _, _, _ in getattr(edge_mesh, "merged", ())}
+        if slaves.intersection(int(i) for i, _, _, _, _ in parts):
             tol = max([le.tolerance() for le in lp.edges] + [1e-7 * face_domain.scale])
-            arrays = _drop_spikes(arrays, face_domain, 2.0 * tol)
+            arrays = _drop_spikes(arrays, face_domain, 2.0 * tol, edge_mesh.merged_nodes)
         loops.append(BoundaryLoop(*arrays, lp.outer))
     return FaceBoundary(face_domain, loops)
 
 
-def _drop_spikes(arrays, domain, tol):
-    """Remove the back-and-forth spikes of one loop: node i whose neighbors
-    are one node (the same id) at one place (world gap of their uv within
-    `tol`, so a seam's two sides, a period apart, stay).  Such spikes are
+def _drop_spikes(arrays, domain, tol, tips):
+    """Remove the back-and-forth spikes of one loop: node i, one of the ids
+    `tips`, whose neighbors are one node (the same id) at one place (world
+    gap of their uv within `tol`, so a seam's two sides, a period apart,
+    stay).  Such spikes are
     left where EdgeMesh gave two edges of the face the same nodes along a
     stretch where they run together (`EdgeMesh.merged`): the face there has
     no width, and its neighbors share those segments directly.  `arrays`:
@@ -946,7 +956,7 @@ def _drop_spikes(arrays, domain, tol):
         n = len(keep)
         k %= n
         a, b, c = keep[k - 1], keep[k], keep[(k + 1) % n]
-        if (nid[a] != nid[c] or nid[b] == nid[a] or pole[a] or pole[b]
+        if (nid[a] != nid[c] or nid[b] == nid[a] or pole[a] or pole[b] or int(nid[b]) not in tips
                 or domain._world_gap(uv[a], uv[c]) > tol):
             k, clean = k + 1, clean + 1
             continue

@@ -367,3 +367,25 @@ def test_uv_chords_follow_their_edge_near_a_pole(seam_pole_shapes):
                 assert off <= UV_CHORD_DEVIATION * length, (i, uv[i], uv[nxt[i]], off, length)
                 checked += 1
     assert checked > 20
+
+
+def test_spikes_are_cut_only_at_nodes_a_tangent_merge_shared():
+    # a loop 0-1-2-1-3 on a square: node 2 is the tip of a back-and-forth
+    # spike.  It is cut when EdgeMesh merged it (a zero-width sliver), and
+    # kept otherwise: an unrelated loop may legitimately go out and back.
+    from sizingwb.cad.edges import _drop_spikes
+    d = FaceDomain(Part.makePlane(10, 10).Faces[0], "plane")
+    uv = np.array([[0, 0], [5, 0], [5, 3], [5, 0], [10, 0], [10, 10], [0, 10]], float)
+    nid = np.array([0, 1, 2, 1, 3, 4, 5])
+
+    def arrays():
+        n = len(nid)
+        return [uv.copy(), np.column_stack([uv, np.zeros(n)]), nid.copy(), np.arange(n),
+                np.zeros(n, bool), np.zeros(n, bool)]
+
+    kept = _drop_spikes(arrays(), d, 1e-6, tips=set())
+    assert list(kept[2]) == list(nid)
+    cut = _drop_spikes(arrays(), d, 1e-6, tips={2})
+    assert list(cut[2]) == [0, 1, 3, 4, 5]
+    # the base node keeps the attributes of the segment leaving the spike
+    assert cut[3][1] == 3
