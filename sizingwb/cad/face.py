@@ -679,19 +679,31 @@ def _orientation_forward(shape):
     return shape.Orientation == "Forward"
 
 
-def _normal_range(surface):
-    """(u0, u1, v0, v1): the surface's own parameter range
-    (``Surface.bounds()``) in each direction that is not periodic, infinite
-    in a periodic one or where OCC gives none."""
+#: OCC gives an unbounded direction (a cone's or a plane's) as +-2e100
+UNBOUNDED = 1e100
+
+
+def _normal_range(surface, face_range):
+    """(u0, u1, v0, v1): in each direction that is not periodic, the face's
+    ``ParameterRange`` within the surface's own range (``Surface.bounds()``,
+    where finite); infinite in a periodic direction.  Past a cone's apex the
+    surface goes on (the other nappe) with its normal turned round, so the
+    face's end is the limit, not the surface's."""
     out = [-math.inf, math.inf, -math.inf, math.inf]
     try:
         b = [float(x) for x in surface.bounds()]
         periodic = (surface.isUPeriodic(), surface.isVPeriodic())
     except Exception:
-        return tuple(out)
+        b, periodic = list(out), (False, False)
     for k in (0, 1):
-        lo, hi = b[2 * k], b[2 * k + 1]
-        if not periodic[k] and math.isfinite(lo) and math.isfinite(hi) and lo < hi:
+        if periodic[k]:
+            continue
+        lo, hi = float(face_range[2 * k]), float(face_range[2 * k + 1])
+        if abs(b[2 * k]) < UNBOUNDED:
+            lo = max(lo, b[2 * k])
+        if abs(b[2 * k + 1]) < UNBOUNDED:
+            hi = min(hi, b[2 * k + 1])
+        if math.isfinite(lo) and math.isfinite(hi) and lo < hi:
             out[2 * k], out[2 * k + 1] = lo, hi
     return tuple(out)
 
@@ -817,7 +829,7 @@ class FaceDomain:
         self._surface = surface
         self._ev = _make_evaluator(face, self.scale)
         self.evaluator_kind = self._ev.kind
-        self.normal_range = _normal_range(surface)
+        self.normal_range = _normal_range(surface, face.ParameterRange)
         self.loops = self._build_loops()
         self.poles = [(le, _vec(le.edge.Vertexes[0].Point))
                       for lp in self.loops for le in lp.edges if le.degenerated]

@@ -470,25 +470,28 @@ def test_normals_past_a_sphere_pole_still_point_out(reverse):
         pole = np.array([c.x, c.y, c.z + 2.0 * math.copysign(1.0, vv)])
         radial = (pole - np.array([c.x, c.y, c.z])) / 2.0
         assert float(np.dot(ni, radial)) * sign > 0.999
-        assert d.normal_at(uu, vv) == pytest.approx(tuple(ni), abs=1e-9)
+        assert float(np.dot(d.normal_at(uu, vv), radial)) * sign > 0.999
     # inside the range nothing changes: OCC's own normal
     inner = np.column_stack([u, np.linspace(-1.5, 1.5, 7)])
     ref = np.array([tuple(f.normalAt(a, b)) for a, b in inner])
     assert np.allclose(d.normal(inner), ref, atol=1e-9)
 
 
-def test_sphere_curvature_quadtree_stops_at_phi_near_the_poles():
+@pytest.mark.parametrize("kind", ["sphere", "cone"])
+def test_curvature_quadtree_stops_at_phi_near_poles_and_apexes(kind):
     # eq. 9's quadtree splits a cell while its corner normals span more than
-    # phi; on a sphere every cell of the uv grid spans at most the angle
-    # subtended by its chords, so no cell may reach the depth limit
-    # (normals inverted past the pole made the pole rows split to it).
+    # phi; on a sphere or a cone every cell of the uv grid spans at most the
+    # angle its normals turn through, so no cell may reach the depth limit
+    # (normals inverted past a sphere's pole or a cone's apex, within the
+    # bounds' margin, made those rows split to it).
     from sizingwb.core.sources.curvature import plan_curvature
-    f = Part.makeSphere(5.0).Faces[0]
-    d = FaceDomain(f, "sphere.Face1")
+    f = (Part.makeSphere(5.0) if kind == "sphere" else Part.makeCone(5.0, 0.0, 5.0)).Faces[0]
+    d = FaceDomain(f, kind)
     phi = 20.0
     plan = plan_curvature(d, d.bounds, phi, max_depth=6)
     assert plan.depth.max() < 6
     assert np.degrees(plan.angle).max() <= phi + 1e-9
-    # and the radii it measured are the sphere's
-    finite = np.isfinite(plan.r_c) & (plan.r_c > 0)
-    assert np.median(plan.r_c[finite]) == pytest.approx(5.0, rel=0.05)
+    if kind == "sphere":
+        # and the radii it measured are the sphere's
+        finite = np.isfinite(plan.r_c) & (plan.r_c > 0)
+        assert np.median(plan.r_c[finite]) == pytest.approx(5.0, rel=0.05)

@@ -459,8 +459,10 @@ class SizeCache:
         # inside, corners 0.139), so it is split across its long uv side
         # until its uv sides are within STRETCHED of each other (a leaf
         # long in uv and in world, a cone's, is left alone: the uv plane
-        # and the world agree on what is far there)
-        if err <= ltol and ((du > STRETCHED * dv and wu < wv) or (dv > STRETCHED * du and wv < wu)):
+        # and the world agree on what is far there).  Only while that side
+        # can still split: splitting the other would stretch it further.
+        if err <= ltol and ((du > STRETCHED * dv and wu < wv and lu < depth)
+                            or (dv > STRETCHED * du and wv < wu and lv < depth)):
             self._refine(node, du, dv, near)
             return
         if far and err <= ltol and wu <= cap and wv <= cap:
