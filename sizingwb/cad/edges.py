@@ -59,6 +59,7 @@ import numpy as np
 from ..core.sources.curvature import curvature_ratio, curvature_target
 from ..core.sources.proximity import (PROXIMITY_FACTOR, SLIVER_FRACTION, face_widths,
                                       proximity_target)
+from .topology import ShapeRegistry
 
 #: Segments may exceed the local size by this fraction (see module docstring).
 EPS_LENGTH = 0.05
@@ -134,28 +135,6 @@ def collect_faces(shape_or_faces):
     return faces
 
 
-class _Registry:
-    """Identity set of sub-shapes: hashCode buckets, isSame inside a bucket."""
-
-    def __init__(self):
-        self._by_hash = {}
-        self.items = []
-
-    def find(self, shape):
-        for k in self._by_hash.get(shape.hashCode(), ()):
-            if self.items[k].isSame(shape):
-                return k
-        return None
-
-    def add(self, shape):
-        k = self.find(shape)
-        if k is None:
-            k = len(self.items)
-            self.items.append(shape)
-            self._by_hash.setdefault(shape.hashCode(), []).append(k)
-        return k
-
-
 def _vec(p):
     return np.array([p.x, p.y, p.z], dtype=float)
 
@@ -215,8 +194,8 @@ class EdgeMesh:
         self._input_shape = shape_or_faces if (
             _is_shape(shape_or_faces) and shape_or_faces.ShapeType != "Face") else None
         self.faces = collect_faces(shape_or_faces)
-        self._edges = _Registry()
-        self._vertices = _Registry()
+        self._edges = ShapeRegistry()
+        self._vertices = ShapeRegistry()
         self._edge_faces = {}
         for f in self.faces:
             for e in f.Edges:

@@ -33,6 +33,7 @@ import math
 import numpy as np
 
 from ..core.surface_step import gauss_newton_step
+from .topology import ShapeRegistry
 
 # FreeCAD must be loaded before Part (the other order crashes 0.20); nothing
 # here names them, faces arrive already built.
@@ -721,22 +722,6 @@ def _wire_occurrences(wire):
     return subs if subs else list(wire.Edges)
 
 
-def _same_edge_groups(edges):
-    """Groups of indices into `edges` that are the same edge (``isSame``:
-    same TShape and location, any orientation), in first-seen order."""
-    buckets, groups = {}, []
-    for k, e in enumerate(edges):
-        bucket = buckets.setdefault(e.hashCode(), [])
-        for g in bucket:
-            if edges[g[0]].isSame(e):
-                g.append(k)
-                break
-        else:
-            bucket.append([k])
-            groups.append(bucket[-1])
-    return groups
-
-
 def complete_occurrences(face, wire, edges):
     """`edges` (a listing of `wire`'s edge occurrences) with the occurrences
     OCC's listings drop put back.
@@ -758,22 +743,26 @@ def complete_occurrences(face, wire, edges):
     OCC's does not close.  The order of what is appended does not matter:
     `FaceDomain._chain` orders occurrences by their uv ends."""
     edges = list(edges)
+    reg = ShapeRegistry()
+    uses = []
+    for e in edges:
+        k = reg.add(e)
+        if k == len(uses):
+            uses.append(0)
+        uses[k] += 1
     try:
         listed = list(wire.Edges)
     except Exception:
         listed = []
-    by_hash = {}
-    for o in edges:
-        by_hash.setdefault(o.hashCode(), []).append(o)
     for e in listed:
-        if not any(o.isSame(e) for o in by_hash.get(e.hashCode(), ())):
+        if reg.find(e) is None:
+            reg.add(e)
+            uses.append(1)
             edges.append(e)
     others = None
-    for g in _same_edge_groups(edges):
-        if len(g) != 1:
-            continue
-        e = edges[g[0]]
-        if e.Degenerated or e.Orientation not in ("Forward", "Reversed"):
+    for k, n in enumerate(uses):
+        e = reg.items[k]
+        if n != 1 or e.Degenerated or e.Orientation not in ("Forward", "Reversed"):
             continue
         try:
             seam = bool(e.isSeam(face))
@@ -782,8 +771,12 @@ def complete_occurrences(face, wire, edges):
         if not seam:
             continue
         if others is None:
-            others = [o for w in face.Wires if not w.isSame(wire) for o in w.Edges]
-        if any(o.isSame(e) for o in others):
+            others = ShapeRegistry()
+            for w in face.Wires:
+                if not w.isSame(wire):
+                    for o in w.Edges:
+                        others.add(o)
+        if others.find(e) is not None:
             continue
         edges.append(e.reversed())
     return edges

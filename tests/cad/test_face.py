@@ -409,6 +409,11 @@ def test_completed_occurrences_put_back_what_the_wire_explorer_drops(seam_pole_s
             assert len(uses) == 1
     # nothing is added to a listing that is already complete
     assert len(complete_occurrences(f, wire, got)) == len(got)
+    # an edge missing from the listing altogether comes back
+    plain = [e for e in wire.OrderedEdges if not e.isSeam(f)]
+    gone = plain[0]
+    back = complete_occurrences(f, wire, [e for e in wire.OrderedEdges if not e.isSame(gone)])
+    assert len([o for o in back if o.isSame(gone)]) == 1
 
 
 @pytest.mark.parametrize("name", ["torus_cut", "torus_fused"])
