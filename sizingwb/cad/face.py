@@ -28,6 +28,7 @@ Units: uv is OCC's parameter space; xyz and every length are world units.
 """
 
 import importlib
+import itertools
 import math
 
 import numpy as np
@@ -723,25 +724,23 @@ def _wire_occurrences(wire):
 
 
 def complete_occurrences(face, wire, edges):
-    """`edges` (a listing of `wire`'s edge occurrences) with the occurrences
-    OCC's listings drop put back.
+    """What OCC's listings of `wire`'s edge occurrences may have dropped:
+    returns (`edges` with each edge of ``wire.Edges`` it lacks appended,
+    [the reversed occurrence of each seam edge of `face` listed once]).
 
-    OCC's wire explorer (``OrderedEdges``) drops an occurrence where the
-    wire passes a vertex more than twice: a torus loop through the corner
-    where its u and v seams meet passes it four times and loses one seam
-    occurrence.  FreeCAD 1.0's ``SubShapes`` lists each edge once.  So:
-
-    * an edge of ``wire.Edges`` missing from `edges` is appended;
-    * a seam edge of `face` listed once, whose other use is in no other
-      wire of the face, gets its reversed occurrence appended (a seam is
-      used twice by its face, once per pcurve; OCC picks the pcurve by the
-      edge's orientation).
-
-    The second rule is a guess: an edge on a surface's seam may also be
-    used once by each of two faces sharing that surface (a sphere cut in two
-    across its seam), so FaceDomain takes the completed listing only when
-    OCC's does not close.  The order of what is appended does not matter:
-    `FaceDomain._chain` orders occurrences by their uv ends."""
+    OCC's wire explorer (``OrderedEdges``) drops occurrences where the wire
+    passes a vertex more than twice: a torus loop through the corner where
+    its u and v seams meet passes it four times and loses a seam
+    occurrence (and on fuzz seed 340 it lists 3 of 12).  FreeCAD 1.0's
+    ``SubShapes`` lists each edge once.  A seam is used twice by its face,
+    once per pcurve (OCC picks the pcurve by the edge's orientation), so a
+    seam edge listed once may have lost its other use.  That is only a
+    candidate: an edge lying on a surface's seam may also be used once (by
+    each of two faces sharing the surface, or where the face's boundary runs
+    along part of the seam), and isSeam cannot tell; `FaceDomain` tries the
+    candidates only when OCC's listing does not close, fewest first.  The
+    order does not matter: `FaceDomain._chain` orders occurrences by their
+    uv ends."""
     edges = list(edges)
     reg = ShapeRegistry()
     uses = []
@@ -760,6 +759,7 @@ def complete_occurrences(face, wire, edges):
             uses.append(1)
             edges.append(e)
     others = None
+    reversals = []
     for k, n in enumerate(uses):
         e = reg.items[k]
         if n != 1 or e.Degenerated or e.Orientation not in ("Forward", "Reversed"):
@@ -776,10 +776,9 @@ def complete_occurrences(face, wire, edges):
                 if not w.isSame(wire):
                     for o in w.Edges:
                         others.add(o)
-        if others.find(e) is not None:
-            continue
-        edges.append(e.reversed())
-    return edges
+        if others.find(e) is None:
+            reversals.append(e.reversed())
+    return edges, reversals
 
 
 class FaceDomain:
@@ -1099,25 +1098,35 @@ class FaceDomain:
             k = 2
         return np.asarray(cands[k], dtype=float)
 
+    #: most subsets of seam reversals `_closed_loop` tries
+    MAX_COMPLETIONS = 64
+
     def _closed_loop(self, wire):
-        """`_chain` of the wire's occurrences; when they do not close, of
-        the completed occurrences (a seam use OCC's listing dropped).  Only
-        then: an edge on a seam may be used once by each of two faces that
-        share the surface (a sphere cut in two across its seam), and isSeam
-        cannot tell that from a dropped use."""
+        """`_chain` of the wire's occurrences.  When they do not close: with
+        the edges OCC's listing dropped put back, and then with each subset
+        of the candidate seam reversals, fewest first (see
+        :func:`complete_occurrences`); the first that closes is the loop."""
         n_warnings = len(self.warnings)
         listed = self._listed_edges(wire)
         try:
             return self._chain(self._occurrences(listed))
         except FaceDomainError as first:
-            completed = complete_occurrences(self.face, wire, listed)
-            if len(completed) == len(listed):
-                raise
+            edges, reversals = complete_occurrences(self.face, wire, listed)
+            tries = 0
+            for r in range(len(reversals) + 1):
+                for extra in itertools.combinations(reversals, r):
+                    if r == 0 and len(edges) == len(listed):
+                        continue
+                    tries += 1
+                    if tries > self.MAX_COMPLETIONS:
+                        raise first from None
+                    del self.warnings[n_warnings:]
+                    try:
+                        return self._chain(self._occurrences(edges + list(extra)))
+                    except FaceDomainError:
+                        pass
             del self.warnings[n_warnings:]
-            try:
-                return self._chain(self._occurrences(completed))
-            except FaceDomainError:
-                raise first from None
+            raise first from None
 
     def _build_loops(self):
         face = self.face

@@ -394,7 +394,8 @@ def test_completed_occurrences_put_back_what_the_wire_explorer_drops(seam_pole_s
     shape = seam_pole_shapes[name]
     f = [f for f in shape.Faces if type(f.Surface).__name__ == "Toroid"][0]
     wire = f.OuterWire
-    got = complete_occurrences(f, wire, wire.OrderedEdges)
+    edges, reversals = complete_occurrences(f, wire, wire.OrderedEdges)
+    got = edges + reversals
     for e in wire.Edges:
         uses = [o for o in got if o.isSame(e)]
         if e.isSeam(f):
@@ -408,12 +409,37 @@ def test_completed_occurrences_put_back_what_the_wire_explorer_drops(seam_pole_s
         else:
             assert len(uses) == 1
     # nothing is added to a listing that is already complete
-    assert len(complete_occurrences(f, wire, got)) == len(got)
+    again, more = complete_occurrences(f, wire, got)
+    assert len(again) == len(got) and more == []
     # an edge missing from the listing altogether comes back
     plain = [e for e in wire.OrderedEdges if not e.isSeam(f)]
     gone = plain[0]
-    back = complete_occurrences(f, wire, [e for e in wire.OrderedEdges if not e.isSame(gone)])
+    back, _ = complete_occurrences(f, wire, [e for e in wire.OrderedEdges if not e.isSame(gone)])
     assert len([o for o in back if o.isSame(gone)]) == 1
+
+
+@pytest.mark.parametrize("name", ["torus_cut", "torus_fused", "fuzz340"])
+def test_loops_close_from_the_wire_explorer_listing_alone(seam_pole_shapes, name, monkeypatch):
+    # FreeCAD 1.0 has no complete listing to fall back on (SubShapes lists
+    # each edge once), so FaceDomain must close a loop from the explorer's
+    # (OrderedEdges), which drops occurrences on both versions: 3 of 12 on
+    # the torus face of fuzz seed 340, whose boundary also runs along parts
+    # of the seams used once.  Oracle: OCC's face area.
+    from sizingwb.cad.fuzz import random_shape
+    if name == "fuzz340":
+        shape = random_shape(np.random.default_rng(340))[1]
+    else:
+        shape = seam_pole_shapes[name]
+    monkeypatch.setattr(FaceDomain, "_listed_edges", staticmethod(lambda w: list(w.OrderedEdges)))
+    tori = [f for f in shape.Faces if type(f.Surface).__name__ == "Toroid"]
+    assert tori
+    dropped = 0
+    for i, f in enumerate(tori):
+        dropped += sum(len(w.OrderedEdges) < len(w.Edges) + sum(e.isSeam(f) for e in w.Edges)
+                       for w in f.Wires)
+        d = FaceDomain(f, "%s.torus%d" % (name, i))
+        assert d.metric_area() == pytest.approx(f.Area, rel=0.03)
+    assert dropped  # the case this is about
 
 
 @pytest.mark.parametrize("name", ["torus_cut", "torus_fused"])
