@@ -652,3 +652,29 @@ def test_final_pass_bounds_circumradii_on_the_sphere():
         assert ratio[1.3].max() <= 1.3 * 1.02
         gained |= ratio[None].max() > 1.3 * 1.02
     assert gained, "no case needed the pass: the test no longer shows what it checks"
+
+
+def test_metric_grid_reads_the_tensor_grid_callable_when_given():
+    # a surface that evaluates grid lines at once passes grid=; the samples
+    # must come from it (in numpy.meshgrid(us, vs) order), not from metric.
+    # Oracle: a bilinear form, reproduced exactly by the bilinear read.
+    from sizingwb.core.triangulate.metricfield import MetricGrid
+
+    def form(u, v):
+        return np.column_stack([1.0 + u, 0.1 * u * v, 2.0 + v])
+
+    def grid(us, vs):
+        uu, vv = np.meshgrid(us, vs)
+        return form(uu.ravel(), vv.ravel())
+
+    def wrong(uv):
+        return np.tile([5.0, 0.0, 5.0], (len(uv), 1))
+
+    mg = MetricGrid(wrong, (0.0, 2.0, 0.0, 1.0), n=9, grid=grid)
+    rng = np.random.default_rng(4)
+    uv = rng.uniform([0, 0], [2, 1], (50, 2))
+    got = np.array([mg.at(u, v) for u, v in uv])
+    # bilinear E and G are exact; F = 0.1 u v is bilinear too
+    assert np.allclose(got, form(uv[:, 0], uv[:, 1]), atol=1e-12)
+    with pytest.raises(ValueError):
+        MetricGrid(wrong, (0.0, 2.0, 0.0, 1.0), n=9, grid=lambda us, vs: np.ones((3, 3)))
