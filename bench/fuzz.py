@@ -87,8 +87,9 @@ def main(argv=None):
         r = run(seed, args)
         rows.append(r)
         flag = "FAIL" if r["problems"] else "ok"
-        print("%5d %-4s %2d faces %6.2f s  %s%s" % (
+        print("%5d %-4s %2d faces %6.2f s  %s%s%s" % (
             seed, flag, r["faces"], r.get("time_s", 0.0), r["desc"],
+            "  [%d face(s) through a fallback route]" % r["fallbacks"] if r["fallbacks"] else "",
             "".join("\n        %s: %s" % p for p in r["problems"])), flush=True)
     wall = time.perf_counter() - t0
     per_face = [r["time_s"] / r["faces"] for r in rows if r.get("faces")]
@@ -110,8 +111,10 @@ def main(argv=None):
         "h = diagonal / %g, min size h / 100, phi = %g degrees, face budget %g s; "
         "%.0f s in all." % (args.divisions, args.phi, args.budget, wall), "",
         "* shapes failing: %d of %d" % (failed, len(rows)),
-        "* faces: %d; faces through a fallback route: %d" % (
-            sum(r["faces"] for r in rows), sum(r["fallbacks"] for r in rows))]
+        "* faces: %d; faces through a fallback route: %d%s" % (
+            sum(r["faces"] for r in rows), sum(r["fallbacks"] for r in rows),
+            " (seeds %s)" % " ".join(str(r["seed"]) for r in rows if r["fallbacks"])
+            if any(r["fallbacks"] for r in rows) else "")]
     if per_face:
         lines.append("* time per face (build + mesh): median %.3g s, max %.3g s"
                      % (statistics.median(per_face), max(per_face)))
