@@ -837,6 +837,7 @@ class FaceDomain:
         # them back in the receiving process
         state = self.__dict__.copy()
         state["face"] = state["_surface"] = state["_ev"] = None
+        state.pop("_d1_last", None)
         return state
 
     def attach(self, face):
@@ -846,6 +847,7 @@ class FaceDomain:
         self.face = face
         self._surface = face.Surface
         self._ev = _make_evaluator(face, self.scale)
+        self._d1_last = None
         if self._ev.kind != self.evaluator_kind:
             raise RuntimeError("face %s: evaluator %s after the copy, %s before"
                                % (self.name, self._ev.kind, self.evaluator_kind))
@@ -1184,10 +1186,24 @@ class FaceDomain:
         return uv[:, 0], uv[:, 1]
 
     def d1(self, uv):
-        """(xyz, xu, xv), each (m, 3) world units, at uv (m, 2)."""
+        """(xyz, xu, xv), each (m, 3) world units, at uv (m, 2).
+
+        The last call's points and values are kept: the mesher asks for the
+        points of a batch and then for their normals (:meth:`normal`), both
+        through here, and on a BSpline face each evaluation costs a few
+        hundred microseconds whatever the batch size.  The same uv bytes
+        give the same values (the evaluation is deterministic), returned as
+        fresh copies, so callers may change them."""
         u, v = self._split(uv)
+        key = (u.tobytes(), v.tobytes())
+        last = self.__dict__.get("_d1_last")
+        if last is not None and last[0] == key:
+            p, su, sv = last[1]
+            return p.copy(), su.copy(), sv.copy()
         p, su, sv = self._ev.d1(u, v)
-        return np.asarray(p), np.asarray(su), np.asarray(sv)
+        p, su, sv = np.asarray(p), np.asarray(su), np.asarray(sv)
+        self._d1_last = (key, (p.copy(), su.copy(), sv.copy()))
+        return p, su, sv
 
     def xyz(self, uv):
         """World points (m, 3) of uv (m, 2)."""

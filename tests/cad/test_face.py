@@ -288,6 +288,46 @@ def test_bspline_closed_form_agrees_with_occ(fc):
         assert np.allclose(b, qb, atol=1e-9 * d.scale), name
 
 
+def test_d1_repeats_the_last_batch_without_evaluating_and_returns_copies(fc):
+    """FaceDomain.d1 keeps its last call: the same uv again (the mesher
+    asks for a batch's points, then for their normals) is answered without
+    evaluating, with the same values as a fresh evaluation; the arrays
+    handed out are the caller's to change; another batch (the same u with
+    other v included) is evaluated, and agrees with OCC."""
+    from sizingwb.cad import shapes
+    f = shapes.bspline_patch()
+    d = FaceDomain(f, "patch")
+    u0, u1, v0, v1 = f.ParameterRange
+    rng = np.random.default_rng(5)
+    uv = np.column_stack([u0 + (u1 - u0) * rng.random(60), v0 + (v1 - v0) * rng.random(60)])
+    calls = []
+    real = d._ev.d1
+
+    def counting(u, v):
+        calls.append(len(u))
+        return real(u, v)
+
+    d._ev.d1 = counting
+    first = d.d1(uv)
+    for arr in first:
+        arr[:] = 0.0                      # the caller's copy
+    again = d.d1(uv.copy())
+    assert calls == [60]
+    fresh = FaceDomain(f, "patch").d1(uv)
+    for x, y in zip(again, fresh):
+        np.testing.assert_array_equal(x, y)
+    n = d.normal(uv)                      # through d1, from the kept batch
+    assert calls == [60]
+    np.testing.assert_array_equal(n, FaceDomain(f, "patch").normal(uv))
+    other = uv.copy()
+    other[7, 1] = v0 + 0.5 * (v1 - v0)    # one v differs, every u the same
+    p, a, b = d.d1(other)
+    assert calls == [60, 60]
+    q, qa, qb = occ_d1(f, other)
+    assert np.allclose(p, q, atol=1e-10 * d.scale)
+    assert np.allclose(b, qb, atol=1e-9 * d.scale)
+
+
 def test_bspline_closed_form_at_high_degree_agrees_with_occ(fc):
     """Degree 6 x 5 with inner knots (common in IGES files): the basis
     recursion, one numpy row per step, against OCC's evaluation."""

@@ -292,8 +292,8 @@ def _metric_length(na, nb):
 
 def _world_area_estimate(grid, nodes_uv, area_uv):
     """Rough world area: uv area times the mean sqrt(det M) over the grid."""
-    e = np.asarray(grid.E)
-    f = np.asarray(grid.F)
-    g = np.asarray(grid.G)
+    # the grid's array, not its lists: converting 3 x 4225 floats back
+    # cost about 1 ms a face
+    e, f, g = grid.efg[:, 0], grid.efg[:, 1], grid.efg[:, 2]
     j = float(np.mean(np.sqrt(np.maximum(e * g - f * f, 0.0))))
     return max(area_uv, 0.0) * max(j, 1e-300)

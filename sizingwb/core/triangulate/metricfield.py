@@ -68,6 +68,9 @@ class MetricGrid:
             weak = det < (regularise * lam) ** 2 * 4.0
             add = np.where(weak, regularise * lam, 0.0)
             efg = np.column_stack([e + add, f, g + add])
+        #: the (n * n, 3) samples as an array, for whole-grid sums
+        #: (``efg[:, 0]`` holds the same floats as ``E``)
+        self.efg = efg
         self.E = efg[:, 0].tolist()
         self.F = efg[:, 1].tolist()
         self.G = efg[:, 2].tolist()
