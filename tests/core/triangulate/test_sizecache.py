@@ -372,3 +372,46 @@ def test_domain_checks_the_cache_inputs():
         Domain([sq], lambda u, v: 0.2, size_sites=np.zeros((3, 2))).check()
     with pytest.raises(ValueError):
         SizeCache(lambda u, v: 1.0, None, (0, 1, 0, 1), tol=0.0)
+
+
+def test_expected_triangles_decides_whether_the_cache_is_built():
+    """With the caller's estimate of the triangle count, the cache is built
+    only where it pays (``cache_pays``): below CACHE_MIN_TRIANGLES and
+    below CACHE_TRIANGLES_PER_SITE per sizing vertex the face is meshed
+    with exact queries, bit-identical to ``size_cache=False`` (and no
+    gradient is asked for); a large estimate, or none, keeps the cache,
+    bit-identical to the default."""
+    import sizingwb.core.triangulate as T
+    bm_c, cached, calls_c = _fresh_plate(with_gradient=True)
+    res_cached = triangulate(cached)
+    n_sites = len(cached.size_sites)
+    assert res_cached.stats["size_cache"] is True and res_cached.stats["cache_leaves"] > 0
+    small = min(T.CACHE_MIN_TRIANGLES, T.CACHE_TRIANGLES_PER_SITE * n_sites) - 1
+    assert small > 0
+    assert not T.cache_pays(small, n_sites)
+    assert T.cache_pays(T.CACHE_MIN_TRIANGLES, n_sites)
+    assert T.cache_pays(T.CACHE_TRIANGLES_PER_SITE * n_sites, n_sites)
+    assert T.cache_pays(None, n_sites)
+
+    _, off, _ = _fresh_plate(with_gradient=True)
+    res_off = triangulate(off, size_cache=False)
+    bm_s, skip, _ = _fresh_plate(with_gradient=True)
+    grads = {"n": 0}
+    size_grad = skip.size_grad
+
+    def counting(u, v):
+        grads["n"] += 1
+        return size_grad(u, v)
+
+    skip.size_grad = counting
+    res_skip = triangulate(skip, expected_triangles=small)
+    assert res_skip.stats["size_cache"] is False and "cache_leaves" not in res_skip.stats
+    assert grads["n"] == 0
+    np.testing.assert_array_equal(res_skip.uv, res_off.uv)
+    np.testing.assert_array_equal(res_skip.triangles, res_off.triangles)
+
+    _, big, _ = _fresh_plate(with_gradient=True)
+    res_big = triangulate(big, expected_triangles=T.CACHE_MIN_TRIANGLES)
+    assert res_big.stats["size_cache"] is True
+    np.testing.assert_array_equal(res_big.uv, res_cached.uv)
+    np.testing.assert_array_equal(res_big.triangles, res_cached.triangles)
