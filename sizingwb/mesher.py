@@ -249,14 +249,6 @@ def mesh(field, progress=None, cancel=None, max_triangles=MAX_TRIANGLES, workers
     note = None
     done = 0
 
-    def face_opts(fi):
-        # the face's estimated triangle count lets the triangulator skip the
-        # size cache where exact queries are faster (core.triangulate's
-        # cache_pays); a deterministic choice, the same in every worker
-        if "expected_triangles" in opts or fi not in est_faces:
-            return opts
-        return {**opts, "expected_triangles": est_faces[fi]}
-
     def report(fi):
         nonlocal done
         done += 1
@@ -270,7 +262,7 @@ def mesh(field, progress=None, cancel=None, max_triangles=MAX_TRIANGLES, workers
     if n > 1:
         # a fork-started worker has the faces already; others get them
         fork = parallel.forks(executor)
-        jobs = [(_mesh_job, fi, (None if fork else field.faces[fi], face_opts(fi), budget_s))
+        jobs = [(_mesh_job, fi, (None if fork else field.faces[fi], opts, budget_s))
                 for fi in todo]
         try:
             costs = [est_faces.get(fi, 0.0) for fi in todo]
@@ -289,7 +281,7 @@ def mesh(field, progress=None, cancel=None, max_triangles=MAX_TRIANGLES, workers
             continue
         if cancel is not None and cancel():
             raise BuildCancelled("meshing cancelled at face %d of %d" % (fi, total))
-        outcomes[fi] = _mesh_one(field, fi, field.faces[fi], face_opts(fi), budget_s)
+        outcomes[fi] = _mesh_one(field, fi, field.faces[fi], opts, budget_s)
         report(fi)
     res = _assemble(field, outcomes, est)
     res.stats["time_s"] = time.perf_counter() - t0
@@ -538,10 +530,6 @@ def _mesh_face(fs, budget=None, **options):
 
     # the size cache needs exact gradients: natural-neighbor fields only
     natural = bm.interpolation == "natural"
-    if natural:
-        # exact queries (every query on a face without the size cache, the
-        # cache's fallbacks otherwise) take the fast path from the first on
-        bm.prepare_queries()
     # the sizing vertices (the four corner nodes lie outside the box)
     sites = np.column_stack([bm.points[4:], bm.sizes[4:]]) if natural else None
 

@@ -430,20 +430,6 @@ class BackgroundMesh:
             weights = sibson_weights(self._tri, u, v)
         return self._interpolate(weights)
 
-    def prepare_queries(self):
-        """Precompute the per-triangle terms of the natural-neighbor
-        interpolant now, for a background mesh that no longer changes and
-        is about to answer many scalar queries (a face being meshed):
-        :meth:`size_at` then takes their fast value path from its first
-        query on, as it does once :meth:`size_and_gradient` has been called
-        (without it the first few hundred queries take the general path).
-        Nothing for a linear interpolant or an empty mesh; returns self."""
-        if self._method == "natural" and len(self._sizes) > 4:
-            g = self._gradient
-            if g is None or g.version != self._tri._version:
-                self._gradient = SibsonGradient(self._tri, self._sizes)
-        return self
-
     def size_and_gradient(self, u, v):
         """``(size, d size/du, d size/dv)`` of the natural-neighbor sizing
         function at the uv point (u, v) (size in world length, derivatives per

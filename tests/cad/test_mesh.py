@@ -605,37 +605,6 @@ def test_size_cache_option_reaches_mesh_and_off_is_exact(monkeypatch):
     np.testing.assert_array_equal(plain.triangles, exact.triangles)
 
 
-def test_mesh_hands_each_face_its_estimate_for_the_cache_choice(monkeypatch):
-    """sizingwb.mesh gives the triangulator every face's estimated triangle
-    count (estimate_triangles' own figure), so that the size cache is built
-    only where it pays; the faces of the sample part take both routes, and
-    one given by the caller wins (None: the cache everywhere)."""
-    from sizingwb import mesher
-    import sizingwb.core.triangulate as tri
-    from sizingwb.cad.sample import sample_part
-    field = sizingwb.SizingField(sample_part(), global_size=3.0,
-                                 max_spanning_angle=15).build(workers=1)
-    seen = {}
-    real = mesher.triangulate
-
-    def recording(domain, **kw):
-        res = real(domain, **kw)
-        seen[len(seen)] = (kw.get("expected_triangles", "absent"), res.stats["size_cache"])
-        return res
-
-    monkeypatch.setattr(mesher, "triangulate", recording)
-    sizingwb.mesh(field, workers=1)
-    est = mesher._face_estimates(field)
-    assert [e for e, _ in seen.values()] == [est[fi] for fi in sorted(est)]
-    n_sites = [len(fs.background.points) - 4 for fs in field.faces]
-    assert [c for _, c in seen.values()] == [tri.cache_pays(est[fi], n_sites[fi])
-                                              for fi in sorted(est)]
-    assert {c for _, c in seen.values()} == {True, False}
-    seen.clear()
-    sizingwb.mesh(field, workers=1, expected_triangles=None)
-    assert all(e is None and c for e, c in seen.values())
-
-
 def test_bundled_sample_has_the_mix_and_meets_the_bars():
     """The sample the CLI meshes by default has planes, the four fillets
     (cylinders of radius 6), the hole (radius 8) and a BSpline face, and

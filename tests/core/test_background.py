@@ -289,28 +289,3 @@ def test_insert_many_if_changes_takes_one_source_per_point(make):
     np.testing.assert_array_equal(many.sources, one.sources)
     with pytest.raises(ValueError):
         make().insert_many_if_changes(uv, size, 0.05, names[:-1])
-
-
-def test_prepare_queries_takes_the_fast_value_path_from_the_first_query(monkeypatch):
-    """prepare_queries builds the gradient terms up front: from the first
-    query on, size_at answers from them (the general path and the static
-    cache's path, which the first few hundred queries of an unprepared
-    mesh take, are never called) with the general path's values to
-    rounding; a linear mesh is left alone."""
-    from sizingwb.core import background
-    bm = ring_mesh()
-    rng = np.random.default_rng(11)
-    q = np.column_stack([10 * rng.random(200), 4 * rng.random(200)]).tolist()
-    ref = [ring_mesh().size_at(u, v) for u, v in q]
-    assert bm.prepare_queries() is bm
-    assert bm._gradient is not None
-
-    def refuse(*a, **k):
-        raise AssertionError("slow path taken")
-
-    monkeypatch.setattr(background, "sibson_value_static", refuse)
-    monkeypatch.setattr(background, "sibson_weights", refuse)
-    got = [bm.size_at(u, v) for u, v in q]
-    np.testing.assert_allclose(got, ref, rtol=1e-12)
-    lin = ring_mesh("linear").prepare_queries()
-    assert lin._gradient is None

@@ -68,38 +68,11 @@ class TriangulationResult:
     stats: dict = field(default_factory=dict)
 
 
-#: With the caller's estimate of a face's triangle count
-#: (``triangulate(expected_triangles=...)``) the size cache is used only
-#: where it pays: on a face expected to have at least CACHE_MIN_TRIANGLES
-#: triangles, or at least CACHE_TRIANGLES_PER_SITE per sizing vertex.  A
-#: leaf costs about two exact gradients (twice an exact value each) and
-#: each sizing vertex caps the leaves around it at twice its size, so on a
-#: small face dense with sizing vertices the leaves answer only a few
-#: queries each (3.5 on the bearing's 213 faces) and the cache costs more
-#: than it saves.  Measured per face, one core, cache off against on:
-#: bearing.iges (every face under 2200 expected) 6.6 s against 8.1 s;
-#: M6 screw faces of 1300-1500 expected with 260-870 sizing vertices
-#: 0.67-0.73x, but its two faces of 4000 expected 2.7x slower; the sample
-#: part's face of 1600 expected with 110 sizing vertices 1.7x slower.
-CACHE_MIN_TRIANGLES = 2000
-CACHE_TRIANGLES_PER_SITE = 8.0
-
-
-def cache_pays(expected_triangles, n_sites):
-    """Whether the size cache is worth building on a face expected to have
-    ``expected_triangles`` triangles (None: unknown, always) with
-    ``n_sites`` sizing vertices (see CACHE_MIN_TRIANGLES)."""
-    if expected_triangles is None:
-        return True
-    return (expected_triangles >= CACHE_MIN_TRIANGLES
-            or expected_triangles >= CACHE_TRIANGLES_PER_SITE * max(n_sites, 1))
-
-
 def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
                 max_points=None, metric_grid=65, growth=2.0,
                 boundary_factor=1.2, refine_limit=None, final_limit=1.3,
                 size_cache=True, size_tol=DEFAULT_TOL, world_apex=True,
-                seam_first="auto", expected_triangles=None):
+                seam_first="auto"):
     """Mesh ``domain`` (a :class:`Domain`); returns a TriangulationResult.
 
     ``limit``: a triangle whose metric circumradius is below ``limit`` times
@@ -120,11 +93,6 @@ def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
     :class:`~.sizecache.SizeCache` (relative tolerance ``size_tol``) when
     the domain gives ``size_grad``; False queries ``domain.size`` exactly
     (boundary node sizes are always exact).
-    ``expected_triangles``: the caller's estimate of the face's triangle
-    count, or None; with it the cache is built only where it pays
-    (:func:`cache_pays`: exact queries are the faster answer on a small
-    face dense with sizing vertices).  ``stats["size_cache"]`` says whether
-    it was used.
     ``world_apex``: when the domain gives ``d1`` and the metric is not
     constant, correct each front point onto its world position (see
     ``FrontalMesher._world_apex``).
@@ -212,9 +180,7 @@ def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
         seam_first = _seam_first_pays(segments, seg_len, seams, poles)
     size = domain.size
     cache = None
-    n_sites = 0 if domain.size_sites is None else len(domain.size_sites)
-    if (size_cache and domain.size_grad is not None
-            and cache_pays(expected_triangles, n_sites)):
+    if size_cache and domain.size_grad is not None:
         hs = list(H)
         if domain.size_sites is not None and len(domain.size_sites):
             hs += domain.size_sites[:, 2].tolist()
@@ -279,7 +245,6 @@ def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
     uv = np.concatenate([uv[:nb], uv[nb + 4:]])
     uv[:nb] = nodes_uv  # boundary nodes exactly as given
     stats = dict(fstats)
-    stats["size_cache"] = cache is not None
     if cache is not None:
         stats.update(cache.stats())
     stats.update(ostats)
