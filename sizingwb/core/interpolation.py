@@ -770,22 +770,62 @@ def sibson_weights_batch(tri, uv, aggregate=True):
             np.concatenate([w, sw.ravel()]))
 
 
+def _vertex_index(tri, a):
+    """(sorted x + iy of the live vertices, their ids) of ``tri``, rebuilt
+    after any change: which queries sit exactly on a vertex."""
+    state = getattr(tri, "_vertex_index", None)
+    if state is None or state[0] != tri._version:
+        ids = np.nonzero(a["vt"] >= 0)[0]
+        z = a["x"][ids] + 1j * a["y"][ids]
+        order = np.argsort(z, kind="stable")
+        state = tri._vertex_index = (tri._version, z[order], ids[order])
+    return state[1], state[2]
+
+
+def _vertices_at(tri, a, uv):
+    """(m,) the live vertex at each uv point exactly, or -1."""
+    zs, ids = _vertex_index(tri, a)
+    out = np.full(len(uv), -1, dtype=np.int64)
+    if not len(zs) or not len(uv):
+        return out
+    zq = uv[:, 0] + 1j * uv[:, 1]
+    k = np.minimum(np.searchsorted(zs, zq), len(zs) - 1)
+    hit = zs[k] == zq
+    out[hit] = ids[k[hit]]
+    return out
+
+
 def interpolate_batch(tri, uv, values, method="natural", chunk=8192):
     """Interpolated ``values`` (one per vertex) at (m, 2) uv points, NaN
     outside the hull.  Queries are handled ``chunk`` at a time and reduced
-    at once, so memory stays bounded even where cavities are huge."""
+    at once, so memory stays bounded even where cavities are huge.
+
+    A query exactly at a vertex takes that vertex's value without a walk:
+    the weights would find it a site (linear weights 1, 0, 0 in whichever
+    triangle holds it, so the same value bit for bit), but the batched walk
+    to the boundary nodes of a face (all of them sites) took 55 lock-step
+    rounds a face on the M6 screw, 6 % of its one-core run."""
     uv = _check_queries(uv)
     values = np.asarray(values, dtype=float)
     out = np.full(len(uv), np.nan)
+    a = tri.arrays()
     for s in range(0, len(uv), chunk):
         part = uv[s:s + chunk]
+        res = out[s:s + chunk]
+        at = _vertices_at(tri, a, part)
+        site = at >= 0
+        res[site] = values[at[site]]
+        rest = np.nonzero(~site)[0]
+        if not len(rest):
+            continue
+        part = part[rest]
         if method == "linear":
             qidx, vidx, w = barycentric_weights_batch(tri, part)
         else:
             qidx, vidx, w = sibson_weights_batch(tri, part, aggregate=False)
         hit = np.bincount(qidx, minlength=len(part)) > 0
-        out[s:s + chunk][hit] = np.bincount(qidx, weights=w * values[vidx],
-                                            minlength=len(part))[hit]
+        res[rest[hit]] = np.bincount(qidx, weights=w * values[vidx],
+                                     minlength=len(part))[hit]
     return out
 
 

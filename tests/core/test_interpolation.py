@@ -386,3 +386,41 @@ def test_locate_batch_finds_the_containing_triangle_on_a_rim_mesh():
         for i in range(3):
             p0, p1 = v[(i + 1) % 3], v[(i + 2) % 3]
             assert orient2d_exact(x[p0], y[p0], x[p1], y[p1], px, py) >= 0
+
+
+@pytest.mark.parametrize("method", ["natural", "linear"])
+def test_interpolate_batch_answers_queries_at_vertices_with_their_values(monkeypatch, method):
+    """A query exactly at a vertex gets that vertex's value bit for bit,
+    without going through the weights (the batched walk to a face's
+    boundary nodes, all of them sites, was the cost); the other queries get
+    what the weights give, unchanged."""
+    from sizingwb.core import interpolation as I
+    rng = np.random.default_rng(21)
+    pts = rng.random((60, 2)) * [4.0, 1.0]
+    tri = Delaunay(pts)
+    values = 0.5 + rng.random(tri.n_vertices)
+    inner = rng.random((40, 2)) * [3.8, 0.9] + [0.1, 0.05]
+    q = np.vstack([pts[:25], inner, pts[30:45]])
+    site = np.r_[np.arange(25), np.arange(30, 45)]
+    qsite = np.r_[np.arange(25), np.arange(65, 80)]
+    weights = I.barycentric_weights_batch if method == "linear" else I.sibson_weights_batch
+    name = weights.__name__
+    seen = []
+
+    def recording(t, uv, *a, **k):
+        seen.append(len(uv))
+        return weights(t, uv, *a, **k)
+
+    monkeypatch.setattr(I, name, recording)
+    got = I.interpolate_batch(tri, q, values, method=method)
+    assert seen == [len(inner)]
+    np.testing.assert_array_equal(got[qsite], values[site])
+    monkeypatch.setattr(I, name, weights)
+    alone = I.interpolate_batch(tri, inner, values, method=method)
+    np.testing.assert_array_equal(got[25:65], alone)
+    qidx, vidx, w = weights(tri, inner)
+    ref = np.bincount(qidx, weights=w * values[vidx], minlength=len(inner))
+    hull = np.bincount(qidx, minlength=len(inner)) > 0
+    assert hull.sum() >= 30
+    np.testing.assert_allclose(alone[hull], ref[hull], rtol=1e-12)
+    assert np.isnan(alone[~hull]).all()
