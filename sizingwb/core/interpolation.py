@@ -800,9 +800,10 @@ def interpolate_batch(tri, uv, values, method="natural", chunk=8192):
     outside the hull.  Queries are handled ``chunk`` at a time and reduced
     at once, so memory stays bounded even where cavities are huge.
 
-    A query exactly at a vertex takes that vertex's value without a walk:
-    the weights would find it a site (linear weights 1, 0, 0 in whichever
-    triangle holds it, so the same value bit for bit), but the batched walk
+    A query exactly at a vertex takes that vertex's value without a walk
+    (the interpolant's value there; the weights gave it only to rounding,
+    within 1e-12 relative, e.g. 1 - wa - wb when the vertex is a
+    triangle's second or third), and the batched walk
     to the boundary nodes of a face (all of them sites) took 55 lock-step
     rounds a face on the M6 screw, 6 % of its one-core run."""
     uv = _check_queries(uv)
