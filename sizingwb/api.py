@@ -161,12 +161,27 @@ def _reason(exc):
 
 
 #: Growth ratio of the sizes spreading from the sizing vertices into a face
-#: (``add_curvature_vertices(grading=)``, with a spanning angle): True
-#: takes the edges' ``growth_ratio`` (1.25), a number > 1 that ratio, False
-#: the paper's rule (the interpolated size before curvature, unbounded
-#: spread of small boundary sizes; about 1.3x the triangles on hammer and
-#: as1, see docs/architecture.md).
-FACE_GRADING = True
+#: (``add_curvature_vertices(grading=)``, with a spanning angle): a number
+#: > 1, True for the edges' ``growth_ratio`` (1.25), False for the paper's
+#: rule (the interpolated size before curvature, unbounded spread of small
+#: boundary sizes; about 1.3x the triangles on hammer and as1, see
+#: docs/architecture.md).
+#:
+#: 1.5 (lip = 2 (g - 1) / (g + 1) = 0.4), faster than the edges' 1.25
+#: (lip 0.22): natural neighbors carry a fine edge's size far into the
+#: face beside it (bug24595's Face19, a 1.6 mm wide strip along a 12 mm
+#: thread edge at min size 0.038 beside an r = 0.064 fillet: 0.29 at
+#: mid-width against 1.6 on the far edge; 2 833 triangles, Gmsh 361), and
+#: at lip 0.22 the graded floor lifts little of it.  Curvature still caps
+#: every leaf.  Measured with h = diagonal / 40, min h / 100, phi = 20
+#: against Gmsh 4.15 (one thread), triangles 1.25 -> 1.5 (Gmsh): CrankArm
+#: 12 080 -> 11 666 (8 280), bug24595 33 676 -> 31 156 (18 822), trj7
+#: 12 440 -> 11 648 (9 298).  Faster costs the size conformity that
+#: tests/cad/test_mesh.py bars at 90 % of edges within their target's
+#: range: the M6 screw's solid at h = diagonal / 25 had 93.0 % at 1.25,
+#: 91.7 % at 1.5, 89.0 % at 2 and 89.3 % at 3 (3, the triangulator's
+#: gradation cap, gave CrankArm 11 076, bug24595 26 550, trj7 10 906).
+FACE_GRADING = 1.5
 
 #: A face whose area is below this fraction of its bounding box diagonal
 #: squared is a zero-area face: it has nothing to mesh.

@@ -22,17 +22,18 @@ the curve:
   fillet strip; ``core/sources/proximity.py``);
 * on boundary-layer edges the first-layer size alpha;
 * clipped below by min_size;
-* graded: the size may grow at most by about `growth_ratio` (within EPS_LENGTH) from one segment to the
+* graded: the size may grow at most by about `growth_ratio` (GROWTH_RATIO,
+  1.25; within EPS_LENGTH) from one segment to the
   next, along edges and across vertices (small sizes spread from where they
   are set).  The paper has no such limit (sizes between sources come from
   the background mesh's interpolation); it is ours, so that the boundary
-  triangles grown from neighboring segments stay well shaped.  It does
-  cost triangles (trj7: 1183 edge segments against 985 with no grading,
-  1077 at 1.5; at 1.5 the sample part had 10 % fewer triangles at the same
-  quality), but it also covers what the curvature samples miss: at 1.5 the
-  max chordal deviation of trj7 rose from 0.095 to 0.213 and of hammer
-  from 21.8 to 29.4, above Gmsh's 0.196 and 27.3 (bench/spanning_angle.py),
-  so the default stays 1.25.
+  triangles grown from neighboring segments stay well shaped.  It costs
+  triangles: a small size a spreads over a length of about (d - a) / lip
+  to reach d, lip = 2 (g - 1) / (g + 1) (0.22 at 1.25, 0.4 at 1.5), so the
+  triangles that a fine boundary seeds in the faces around it fall as
+  1 / lip (along a fine edge: bug24595's 12 mm thread edge at min size
+  beside an r = 0.064 fillet) to 1 / lip^2 (around a point: CrankArm's
+  0.076 mm edge).  GROWTH_RATIO says why it stays 1.25.
 
 The number of segments is the nearest whole number to a = integral ds / h(s),
 but at least ceil(a / (1 + EPS_LENGTH)), and nodes sit at equal increments of
@@ -62,6 +63,21 @@ from .topology import ShapeRegistry
 
 #: Segments may exceed the local size by this fraction (see module docstring).
 EPS_LENGTH = 0.05
+
+#: Default largest ratio between neighboring edge segments (`EdgeMesh`
+#: ``growth_ratio``).  Why not 1.5, measured with h = diagonal / 40, min
+#: h / 100, phi = 20 against Gmsh 4.15 (one thread, Frontal-Delaunay; the
+#: face interiors then graded at 1.5 too): triangles fall a lot, CrankArm
+#: 12 080 -> 10 544 (Gmsh 8 280), bug24595 33 676 -> 27 174 (18 822),
+#: trj7 12 440 -> 10 810 (9 298), hammer 18 536 -> 16 097 (19 414), M6
+#: 24 350 -> 21 272 (22 078), the max chordal deviation over every
+#: triangle staying within Gmsh's (trj7 0.193 -> 0.225 against 0.229, M6
+#: 0.0131 -> 0.0155 against 0.0159), but bug24595's share of angles below
+#: 20 degrees rises from 0.32 % to 0.71 % (1.35: 0.52 %), over the 0.5 %
+#: of tests/cad/test_real_models.py, on its thread run-out faces (Face6,
+#: 10, 14, 18).  The face interiors grade faster instead
+#: (``api.FACE_GRADING``).
+GROWTH_RATIO = 1.25
 
 #: Pole segments per full turn of the face's parameter range (see face_boundary).
 POLE_FAN = 6
@@ -155,7 +171,7 @@ class EdgeMesh:
     """
 
     def __init__(self, shape_or_faces, global_size, min_size=None,
-                 max_spanning_angle=None, layer_edges=None, growth_ratio=1.25,
+                 max_spanning_angle=None, layer_edges=None, growth_ratio=GROWTH_RATIO,
                  proximity=True):
         self.global_size = _positive(global_size, "global_size")
         self.min_size = None if min_size is None else _positive(min_size, "min_size")

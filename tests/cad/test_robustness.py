@@ -489,3 +489,20 @@ def test_cli_face_budget_names_the_faces(tmp_path, capsys):
     err = capsys.readouterr().err
     assert code == 2 and "time budget" in err and "Face1" in err
     assert sorted(os.listdir(tmp_path)) == ["sphere.brep"]
+
+
+def test_points_refined_after_the_polish_leave_no_inverted_pole_triangle():
+    """Fuzz seed 186 (a sphere fused with a sphere, cut by a box) with faces
+    graded at 1.5: a point inserted after the last polish made a triangle
+    at the sphere's south pole face against its surface normals (cos
+    -0.92) on every route; the triangulator now lifts such elements
+    (Optimizer.repair).  Oracle: the face's own outward normals at each
+    triangle's centroid (mesh_problems)."""
+    from sizingwb.cad.fuzz import mesh_problems, random_shape
+    desc, shape = random_shape(np.random.default_rng(186))
+    h = shape.BoundBox.DiagonalLength / 10.0
+    field = sizingwb.SizingField(shape, h, min_size=h / 100.0, max_spanning_angle=30.0,
+                                 face_budget=120.0).build()
+    res = sizingwb.mesh(field)
+    assert res.stats["fallbacks"] == [] and res.stats["skipped"] == []
+    assert mesh_problems(res) == [], desc

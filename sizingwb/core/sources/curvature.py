@@ -82,8 +82,9 @@ Proposals are inserted in increasing size: a small curvature size then
 spreads into flatter surroundings only until the flatter proposals, judged
 after it, restore the size they had before.
 
-Grading (``grading=g``, what ``SizingField`` passes: the edges' growth
-ratio 1.25; not in the paper).  The paper's size before is the
+Grading (``grading=g``, what ``SizingField`` passes: ``api.FACE_GRADING``,
+1.5; it was the edges' growth ratio 1.25 until issue 14; not in the
+paper).  The paper's size before is the
 background mesh's interpolation of the boundary sizes, and natural
 neighbors spread a small boundary size (a fillet's, set on the shared edge
 by the fillet's curvature) over the whole neighboring face: on trj7's
@@ -101,7 +102,11 @@ below (source ``"transition"``).  Face27: 1 159 triangles; whole models
 5 to 31 % fewer triangles (hammer 27 219 to 18 691, as1-oc-214 49 206
 to 38 424; bench/models.py, README), the max chordal deviation still
 within Gmsh's, the mean gamma 0.001 to 0.012 lower (more of the
-triangles now sit at the boundary).
+triangles now sit at the boundary).  At g = 1.5 instead of 1.25 the graded
+floor also lifts more of what natural neighbors carry from a fine edge
+across a narrow face (bug24595's Face19: 0.29 at mid-width of a 1.6 wide
+strip between edges sized 0.038 and 1.6): 3 to 8 % fewer triangles on
+CrankArm, trj7 and bug24595 (``api.FACE_GRADING``).
 """
 
 import math

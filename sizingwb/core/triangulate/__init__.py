@@ -233,6 +233,11 @@ def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
         ostats["refined_after"] += more
         if more:
             inside = front.inside_flags()
+    if polish and ostats["refined_after"]:
+        # points inserted after the last polish (Delaunay in uv) may invert
+        # an element on the surface next to a pole: lift those only
+        ostats["invalid_left"] = optimiser().repair()
+        front.adopt()
     t3 = time.perf_counter()
 
     tri = np.asarray(mesh.T, dtype=np.int64).reshape(-1, 3)

@@ -218,13 +218,32 @@ class Optimizer:
             return True
         if x in line or y in line:
             return True  # a pole segment's own triangle (zero world area)
-        du, dv = line[p]
+        return self._pole_cross(p, x, y)[0] > 0.0
+
+    def _pole_cross(self, p, x, y):
+        """(cross, |x - p'| |y - p'|) in uv, p' the pole vertex p moved onto
+        its line abreast of edge x-y (see :meth:`_pole_ccw`)."""
+        du, dv = self._pole_line[p]
         U, V = self.m.U, self.m.V
         pu, pv = U[p], V[p]
         s = (0.5 * (U[x] + U[y]) - pu) * du + (0.5 * (V[x] + V[y]) - pv) * dv
         pu += s * du
         pv += s * dv
-        return (U[x] - pu) * (V[y] - pv) - (V[x] - pv) * (U[y] - pu) > 0.0
+        return ((U[x] - pu) * (V[y] - pv) - (V[x] - pv) * (U[y] - pu),
+                math.hypot(U[x] - pu, V[x] - pv) * math.hypot(U[y] - pu, V[y] - pv))
+
+    def _pole_sine(self, a, b, c):
+        """The sine of the angle at the pole vertex of triangle (a, b, c) as
+        :meth:`_pole_ccw` judges it (negative: inverted on the surface), or
+        None without exactly one pole vertex."""
+        line = self._pole_line
+        for p, x, y in ((a, b, c), (b, c, a), (c, a, b)):
+            if p in line:
+                if x in line or y in line:
+                    return None
+                cross, norm = self._pole_cross(p, x, y)
+                return cross / norm if norm > 0.0 else None
+        return None
 
     def qt(self, t):
         T = self.m.T
@@ -716,7 +735,7 @@ class Optimizer:
         return math.sqrt(max(e * du * du + 2.0 * f * du * dv + g * dv * dv, 0.0))
 
     # ------------------------------------------------------- worst elements
-    def worst_pass(self, iters=12):
+    def worst_pass(self, iters=12, only_invalid=False):
         """Pattern search for the free vertices of elements worse than
         Q_SHAPE_FIRST: each is moved (8 directions, the step halved when no
         direction helps) to raise the worst shape measure of its ring.
@@ -731,7 +750,8 @@ class Optimizer:
         Q, inside, fixed = self.Q, self.inside, self.fixed
         verts = []
         for t in range(m.ntri):
-            if inside[t] and Q[t] < Q_SHAPE_FIRST and not self._on_pole(t):
+            if (inside[t] and Q[t] < (0.0 if only_invalid else Q_SHAPE_FIRST)
+                    and not self._on_pole(t)):
                 verts.extend(v for v in T[3 * t:3 * t + 3] if v >= fixed)
         if not verts:
             return 0
@@ -749,7 +769,14 @@ class Optimizer:
             counted = [j for j, t in enumerate(tris) if not self._on_pole(t)]
             if not counted:
                 continue
-            best = min([Q[tris[j]] for j in counted])
+            # a ring holding an invalid element climbs a graded measure
+            # (_graded): the shape measure stays -1 under every small step
+            # until the element is valid, so it could never be lifted
+            graded = min([Q[tris[j]] for j in counted]) < 0.0
+            if graded:
+                best = min([self._graded(tris[j], Q[tris[j]]) for j in counted])
+            else:
+                best = min([Q[tris[j]] for j in counted])
             step = 0.2 * min(math.hypot(U[w] - U[v], V[w] - V[v])
                              for t in tris for w in T[3 * t:3 * t + 3] if w != v)
             gained = False
@@ -767,8 +794,11 @@ class Optimizer:
                             onrm = (NX[v], NY[v], NZ[v])
                             NX[v], NY[v], NZ[v] = self._normal_one(U[v], V[v])
                     qs = self._ring_q(tris)
-                    if qs is not None and min([qs[j] for j in counted]) > best + 1e-9:
-                        best = min([qs[j] for j in counted])
+                    if qs is not None:
+                        score = (min([self._graded(tris[j], qs[j]) for j in counted]) if graded
+                                 else min([qs[j] for j in counted]))
+                    if qs is not None and score > best + 1e-9:
+                        best = score
                         for t, q in zip(tris, qs):
                             Q[t] = q
                         found = gained = True
@@ -781,8 +811,35 @@ class Optimizer:
                             NX[v], NY[v], NZ[v] = onrm
                 if not found:
                     step *= 0.5
+                elif graded and best < 0.0:
+                    step *= 2.0   # still invalid: the way out may be long
             moved += gained
         return moved
+
+    def _graded(self, t, q):
+        """``q`` (triangle t's shape measure) where it is valid; for an
+        element invalid in the world only (counter-clockwise in uv, its
+        world normal against its vertices' normals) -1 + cos / 2 in
+        [-1.5, -1], rising as it turns towards valid; -2 otherwise."""
+        if q >= 0.0:
+            return q
+        X, NX = self.X, self.NX
+        if X is None or NX is None:
+            return -2.0
+        T = self.m.T
+        a, b, c = T[3 * t], T[3 * t + 1], T[3 * t + 2]
+        if self._pole_line and not self._pole_ccw(a, b, c):
+            sine = self._pole_sine(a, b, c)
+            return -2.0 if sine is None else -1.0 + 0.5 * sine
+        Y, Z, NY, NZ = self.Y, self.Z, self.NY, self.NZ
+        ux, uy, uz = X[b] - X[a], Y[b] - Y[a], Z[b] - Z[a]
+        vx, vy, vz = X[c] - X[a], Y[c] - Y[a], Z[c] - Z[a]
+        cx, cy, cz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
+        nx, ny, nz = NX[a] + NX[b] + NX[c], NY[a] + NY[b] + NY[c], NZ[a] + NZ[b] + NZ[c]
+        ln = math.sqrt((cx * cx + cy * cy + cz * cz) * (nx * nx + ny * ny + nz * nz))
+        if not ln > 0.0:
+            return -2.0
+        return -1.0 + 0.5 * max(-1.0, min(1.0, (cx * nx + cy * ny + cz * nz) / ln))
 
     def _neighbors(self, verts):
         """The vertices of the rings of ``verts`` (a set)."""
@@ -839,6 +896,19 @@ class Optimizer:
             g = 0.5 * (m.MG[w] + og)
             ln = math.sqrt(max(e * du * du + 2.0 * f * du * dv + g * dv * dv, 0.0))
         return self._dev(ln, v, w)
+
+    def repair(self):
+        """Lift the elements that are invalid (inverted in uv, on the
+        surface, or about a pole): the pattern search on their free
+        vertices, then a swap pass.  Nothing changes on a mesh without
+        one.  Returns the number of invalid elements left."""
+        self._qcache()
+        Q, inside = self.Q, self.inside
+        if not any(inside[t] and Q[t] < 0.0 for t in range(self.m.ntri)):
+            return 0
+        self.worst_pass(only_invalid=True)
+        self.swap_pass()
+        return sum(1 for t in range(self.m.ntri) if inside[t] and self.Q[t] < 0.0)
 
     def run(self, rounds=3, split=True):
         """Alternate swaps and smoothing, with one split pass after the
