@@ -880,6 +880,8 @@ def face_boundary(face_domain, edge_mesh):
     nodes carry the pole's vertex id and world point.  Raises ValueError when
     a loop edge is not in `edge_mesh`."""
     loops = []
+    # edges given another edge's nodes (EdgeMesh._merge_tangent_overlaps)
+    slaves = {sl for sl, _, _, _ in getattr(edge_mesh, "merged", ())}
     for lp in face_domain.loops:
         parts = [edge_mesh.occurrence_nodes(le) for le in lp.edges]
         # A pole becomes a fan of triangles around one world point: about
@@ -908,7 +910,6 @@ def face_boundary(face_domain, edge_mesh):
             seam.append(np.full(m, le.seam))
         arrays = [np.vstack(uv), np.vstack(xyz), np.concatenate(nid), np.concatenate(eid),
                   np.concatenate(pole), np.concatenate(seam)]
-        slaves = {sl for sl, _, _, _ in getattr(edge_mesh, "merged", ())}
         if slaves.intersection(int(i) for i, _, _, _, _ in parts):
             tol = max([le.tolerance() for le in lp.edges] + [1e-7 * face_domain.scale])
             arrays = _drop_spikes(arrays, face_domain, 2.0 * tol, edge_mesh.merged_nodes)
