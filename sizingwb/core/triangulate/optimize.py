@@ -817,10 +817,12 @@ class Optimizer:
         return moved
 
     def _graded(self, t, q):
-        """``q`` (triangle t's shape measure) where it is valid; for an
-        element invalid in the world only (counter-clockwise in uv, its
-        world normal against its vertices' normals) -1 + cos / 2 in
-        [-1.5, -1], rising as it turns towards valid; -2 otherwise."""
+        """``q`` (triangle t's shape measure) where it is valid.  For an
+        invalid element, a measure in [-1.5, -1] rising as it turns towards
+        valid: inverted about a pole, -1 + sine / 2 (the angle at the pole
+        vertex, :meth:`_pole_sine`); otherwise inverted in the world only
+        (counter-clockwise in uv, its world normal against its vertices'
+        normals), -1 + cos / 2; -2 when neither can be measured."""
         if q >= 0.0:
             return q
         X, NX = self.X, self.NX
