@@ -204,7 +204,9 @@ class FaceSizing:
     (None when that source is off), ``error`` (a message when the face was
     skipped because its loops could not be built; the rest is then None),
     ``build_time`` (s), ``warnings`` (messages about repairs: a gap closed
-    within tolerance, a pcurve built by projection, the fallback route).
+    within tolerance, a pcurve built by projection, the fallback route),
+    ``estimate`` (the mesher's expected triangle count, kept by the build:
+    :func:`sizingwb.mesher.stored_estimate`).
     """
 
     def __init__(self, name, face):
@@ -218,6 +220,7 @@ class FaceSizing:
         self.error = None
         self.build_time = 0.0
         self.warnings = []
+        self.estimate = None   # (key, expected triangles): mesher.store_estimate
 
     @property
     def ok(self):
@@ -484,6 +487,9 @@ class SizingField:
         tf = time.perf_counter()
         self._build_one(fs, self._layer_ids, FaceDomain, FaceDomainError, face_boundary,
                         routes=routes)
+        # the mesher's triangle estimate, here in the face's job rather than
+        # serially before the mesh jobs (0.43 s of the bearing's 8.2 s)
+        _mesher.store_estimate(fs, i)
         fs.build_time = time.perf_counter() - tf
         return fs
 

@@ -44,22 +44,63 @@ def estimate_triangles(field, samples=400, seed=0, per_face=False):
     return total, [(field.faces[fi].name, n) for fi, n in counts.items()]
 
 
+def face_estimate(fs, fi, samples=400, seed=0):
+    """Expected triangle count of one built face ``fs`` (input face index
+    ``fi``; see estimate_triangles): ``samples`` uv points drawn from a
+    generator of its own, seeded by (seed, fi), so the count does not
+    depend on which faces were estimated before it, nor where (the build
+    jobs compute it beside each face, :func:`stored_estimate`).  None for
+    a face without a sizing function or without a sample."""
+    if not fs.ok:
+        return None
+    rng = np.random.default_rng([seed, fi])
+    try:
+        uv = fs.domain.sample_interior(samples, rng)
+    except ValueError:  # a sliver the rejection sampler cannot hit
+        uv = fs.boundary.uv
+    if not len(uv):
+        return None
+    d = fs.sizes_at(uv, method="linear")
+    return fs.face.Area * float(np.mean(1.0 / (_SQRT3_4 * d * d)))
+
+
+def _estimate_key(fs, fi):
+    """What a stored estimate was computed from: the face index and the
+    background mesh's state (vertex count, triangulation version)."""
+    bm = fs.background
+    return fi, len(bm), getattr(bm.triangulation, "_version", None)
+
+
+def store_estimate(fs, fi):
+    """Compute :func:`face_estimate` (default samples and seed) and keep it
+    on ``fs`` with its key; called by the field build, in its job."""
+    if fs.ok:
+        fs.estimate = (_estimate_key(fs, fi), face_estimate(fs, fi))
+
+
+def stored_estimate(fs, fi):
+    """The estimate the build kept on ``fs``, or None when there is none or
+    the face or its background mesh changed since."""
+    kept = getattr(fs, "estimate", None)
+    if kept is None or not fs.ok or kept[0] != _estimate_key(fs, fi):
+        return None
+    return kept[1]
+
+
 def _face_estimates(field, samples=400, seed=0):
     """{face index: expected triangle count} over the built faces (see
-    estimate_triangles), in face order."""
-    rng = np.random.default_rng(seed)
+    estimate_triangles), in face order; with the default samples and seed,
+    the counts the build kept where they are still valid."""
     out = {}
+    default = samples == 400 and seed == 0
     for fi, fs in enumerate(field.faces):
         if not fs.ok:
             continue
-        try:
-            uv = fs.domain.sample_interior(samples, rng)
-        except ValueError:  # a sliver the rejection sampler cannot hit
-            uv = fs.boundary.uv
-        if not len(uv):
-            continue
-        d = fs.sizes_at(uv, method="linear")
-        out[fi] = fs.face.Area * float(np.mean(1.0 / (_SQRT3_4 * d * d)))
+        n = stored_estimate(fs, fi) if default else None
+        if n is None:
+            n = face_estimate(fs, fi, samples, seed)
+        if n is not None:
+            out[fi] = n
     return out
 
 

@@ -649,6 +649,40 @@ def test_triangle_estimate():
     assert [name for name, _ in per] == [fs.name for fs in field.faces]
 
 
+
+def test_the_build_keeps_each_face_estimate_for_the_mesher(monkeypatch):
+    """The field build computes each face's triangle estimate in that
+    face's job: the kept counts are what face_estimate gives afresh (its
+    own oracle: the same per-face sample), the same for 1 and 2 workers;
+    mesh() then samples no face in this process; a face whose background
+    mesh changed after the build is estimated again."""
+    from sizingwb import mesher
+    from sizingwb.cad.sample import sample_part
+    shape = sample_part()
+    kept = {}
+    for workers in (1, 2):
+        field = sizingwb.SizingField(shape, global_size=5.0,
+                                     max_spanning_angle=20.0).build(workers=workers)
+        kept[workers] = [mesher.stored_estimate(fs, fi) for fi, fs in enumerate(field.faces)]
+        assert all(n is not None and n > 0 for n in kept[workers]), kept[workers]
+    assert kept[1] == kept[2]
+    fresh = [mesher.face_estimate(fs, fi) for fi, fs in enumerate(field.faces)]
+    assert kept[2] == pytest.approx(fresh, rel=1e-12)
+
+    calls = []
+    real = mesher.face_estimate
+    monkeypatch.setattr(mesher, "face_estimate",
+                        lambda *a, **k: calls.append(a[1]) or real(*a, **k))
+    result = sizingwb.mesh(field, workers=1)
+    assert calls == [] and len(result.triangles)
+    fs = field.faces[0]
+    u0, u1, v0, v1 = fs.background.bounds
+    fs.background.add_vertex(0.5 * (u0 + u1), 0.5 * (v0 + v1), 0.01, source="test")
+    assert mesher.stored_estimate(fs, 0) is None
+    est = mesher._face_estimates(field)
+    assert calls == [0]
+    assert est[0] == pytest.approx(real(fs, 0), rel=1e-12)
+
 # max_exact: the cone's bug sent 80 %; with the graded spread's per-vertex
 # sources (and the front reusing sizes, fewer queries) the cone sent 33 %
 # and CrankArm 81 % (many sizing vertices inside leaves: exact there); since
