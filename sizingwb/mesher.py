@@ -582,10 +582,14 @@ def _mesh_face(fs, budget=None, **options):
         n = fs.domain.normal(uv)
         return -n if fs.domain.reversed else n
 
+    def normal_at(u, v):
+        n = fs.domain.normal_at(u, v)
+        return (-n[0], -n[1], -n[2]) if fs.domain.reversed else n
+
     domain = Domain(loops, size=size, metric=fs.domain.metric, sizes=sizes,
                     xyz=fs.domain.xyz, pole_segments=poles, seam_segments=seams,
                     size_grad=size_grad if natural else None,
-                    size_sites=sites, d1=fs.domain.d1_at, normal=normal,
+                    size_sites=sites, d1=fs.domain.d1_at, normal=normal, normal_at=normal_at,
                     metric_grid=fs.domain.metric_grid)
     return triangulate(domain, **options)
 

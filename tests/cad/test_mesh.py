@@ -683,6 +683,48 @@ def test_the_build_keeps_each_face_estimate_for_the_mesher(monkeypatch):
     assert calls == [0]
     assert est[0] == pytest.approx(real(fs, 0), rel=1e-12)
 
+
+def test_the_optimiser_takes_single_normals_from_the_scalar_path(monkeypatch):
+    """The mesher gives the triangulator a scalar normal_at beside the
+    batched normal: both give the same unit normal along Su x Sv (to
+    1e-12) on every face of the sample part, reversed faces included, at
+    interior points and in the bounds' margin past the surface's range;
+    and the optimiser's trial positions never call the batched normal
+    with a single row (numpy's per-call overhead made that a third of
+    CrankArm's optimisation time)."""
+    from sizingwb import mesher
+    from sizingwb.cad.sample import sample_part
+    field = sizingwb.SizingField(sample_part(), global_size=3.0,
+                                 max_spanning_angle=15).build(workers=1)
+    assert any(fs.domain.reversed for fs in field.faces)
+    assert any(not fs.domain.reversed for fs in field.faces)
+    real = mesher.Domain
+    domains, rows = [], []
+
+    def capture(*args, **kw):
+        batch = kw["normal"]
+
+        def counted(uv):
+            rows.append(len(uv))
+            return batch(uv)
+        kw["normal"] = counted
+        d = real(*args, **kw)
+        domains.append((d, batch))
+        return d
+
+    monkeypatch.setattr(mesher, "Domain", capture)
+    rng = np.random.default_rng(3)
+    for fs in field.faces:
+        mesher._mesh_face(fs, **mesher.MESH_OPTIONS)
+        d, batch = domains[-1]
+        u0, u1, v0, v1 = fs.domain.bounds
+        uv = np.vstack([fs.domain.sample_interior(40, rng),
+                        [[u0, v0], [u1, v1], [u0, v1], [u1, v0]]])
+        want = batch(uv)
+        got = np.array([d.normal_at(u, v) for u, v in uv])
+        np.testing.assert_allclose(got, want, atol=1e-12, err_msg=fs.name)
+    assert rows and 1 not in rows, sorted(set(rows))
+
 # max_exact: the cone's bug sent 80 %; with the graded spread's per-vertex
 # sources (and the front reusing sizes, fewer queries) the cone sent 33 %
 # and CrankArm 81 % (many sizing vertices inside leaves: exact there); since

@@ -210,7 +210,8 @@ def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
 
     def optimiser():
         return Optimizer(mesh, inside, nb + 4, grid, xyz=domain.xyz, poles=poles,
-                         sizes=front.H, size=size, d1=domain.d1, normal=domain.normal)
+                         sizes=front.H, size=size, d1=domain.d1, normal=domain.normal,
+                         normal_at=domain.normal_at)
 
     # Smoothing moves vertices for shape, not size: the final pass catches
     # what grew too large. It runs before the last round, so that round

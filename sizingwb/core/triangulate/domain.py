@@ -69,6 +69,12 @@ class Domain:
         the optimisation refuses a world triangle that faces against the
         normals at its vertices: near a pole a triangle counter-clockwise in
         uv can be inverted in world.
+    normal_at
+        optional scalar ``normal_at(u, v) -> (nx, ny, nz)``: ``normal`` at
+        one point, for the optimiser's trial positions (the batched call
+        costs numpy's per-call overhead for every single point: a third of
+        CrankArm's optimisation time).  Without it, ``normal`` is called
+        with one row.
     metric_grid
         optional ``metric_grid(us, vs) -> (len(vs) * len(us), 3)``: ``metric``
         on the tensor grid of the 1-D arrays ``us`` and ``vs``, in
@@ -98,6 +104,7 @@ class Domain:
     size_sites: Optional[object] = None
     d1: Optional[Callable] = None
     normal: Optional[Callable] = None
+    normal_at: Optional[Callable] = None
     metric_grid: Optional[Callable] = None
     _checked: bool = field(default=False, init=False, repr=False)
 
@@ -110,7 +117,8 @@ class Domain:
         """
         if not callable(self.size):
             raise TypeError("Domain.size must be a callable size(u, v) -> float")
-        for name in ("metric", "sizes", "xyz", "size_grad", "d1", "normal", "metric_grid"):
+        for name in ("metric", "sizes", "xyz", "size_grad", "d1", "normal", "normal_at",
+                     "metric_grid"):
             f = getattr(self, name)
             if f is not None and not callable(f):
                 raise TypeError(f"Domain.{name} must be callable or None")

@@ -98,13 +98,16 @@ class Optimizer:
     ``size``: optional sizing function size(u, v), for splitting long edges;
     ``normal``: optional batched ``normal(uv (m, 2)) -> (m, 3)``, the unit
     surface normal along Su x Sv (with ``xyz``: a world triangle facing
-    against the mean normal of its vertices is invalid, see :meth:`q3`).
+    against the mean normal of its vertices is invalid, see :meth:`q3`);
+    ``normal_at``: optional scalar ``normal_at(u, v) -> (nx, ny, nz)``, the
+    same normal at one point (trial positions; else ``normal`` on one row).
     """
 
     def __init__(self, mesh, inside, fixed, grid, xyz=None, poles=(), sizes=None,
-                 size=None, d1=None, normal=None):
+                 size=None, d1=None, normal=None, normal_at=None):
         self.m = mesh
         self.normal = normal if xyz is not None else None
+        self.normal_at = normal_at if self.normal is not None else None
         self.NX = self.NY = self.NZ = None
         self.d1 = d1            # scalar (u, v) -> (xyz, xu, xv), for one point
         self.H = sizes
@@ -144,6 +147,14 @@ class Optimizer:
         return np.where(np.isfinite(n), n, 0.0)
 
     def _normal_one(self, u, v):
+        if self.normal_at is not None:
+            nx, ny, nz = self.normal_at(u, v)
+            nx, ny, nz = float(nx), float(ny), float(nz)
+            if math.isfinite(nx) and math.isfinite(ny) and math.isfinite(nz):
+                return nx, ny, nz
+            # not finite: no orientation verdict, as in _normals
+            return (nx if math.isfinite(nx) else 0.0, ny if math.isfinite(ny) else 0.0,
+                    nz if math.isfinite(nz) else 0.0)
         n = self._normals([[u, v]])[0]
         return float(n[0]), float(n[1]), float(n[2])
 

@@ -116,6 +116,18 @@ def test_a_triangle_inverted_in_world_is_invalid_with_the_normals():
     assert plain.q3(a, b, c) > 0.0
 
 
+
+def test_a_scalar_normal_that_is_not_finite_gives_no_verdict():
+    """normal_at's components that are not finite become 0, as the batched
+    normals' rows do (no orientation verdict from that vertex)."""
+    opt, _, xyz = _polar_cap_optimizer()
+    assert opt._normal_one(4.0, 0.9) == (0.0, 0.0, 1.0)
+    m = opt.m
+    nan = O.Optimizer(m, [1] * m.ntri, 0, grid=None, xyz=xyz,
+                      normal=lambda uv: np.tile([0.0, 0.0, 1.0], (len(uv), 1)),
+                      normal_at=lambda u, v: (math.nan, 0.5, math.inf))
+    assert nan._normal_one(4.0, 0.9) == (0.0, 0.5, 0.0)
+
 def test_qcache_marks_outside_triangles():
     opt, _ = optimizer(4, world=True)
     opt._qcache()

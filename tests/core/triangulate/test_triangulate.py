@@ -678,3 +678,29 @@ def test_metric_grid_reads_the_tensor_grid_callable_when_given():
     assert np.allclose(got, form(uv[:, 0], uv[:, 1]), atol=1e-12)
     with pytest.raises(ValueError):
         MetricGrid(wrong, (0.0, 2.0, 0.0, 1.0), n=9, grid=lambda us, vs: np.ones((3, 3)))
+
+
+def test_the_optimiser_asks_normal_at_for_single_points():
+    """With a scalar ``normal_at`` beside the batched ``normal``, the
+    optimiser's single trial positions go to the scalar one and the batch
+    is never called with one row; with the same values the mesh is the
+    same as with ``normal`` alone (which then gets those single rows)."""
+    import dataclasses
+    s, d, _ = cases.sphere_domain()
+    rows, at = [], []
+
+    def normal(uv):        # the unit sphere: the outward normal is the point
+        rows.append(len(uv))
+        return s.xyz(np.asarray(uv, dtype=float))
+
+    def normal_at(u, v):
+        at.append((u, v))
+        return tuple(s.xyz(np.array([[u, v]], dtype=float))[0])
+
+    plain = triangulate(dataclasses.replace(d, normal=normal))
+    assert 1 in rows and not at
+    rows.clear()
+    fast = triangulate(dataclasses.replace(d, normal=normal, normal_at=normal_at))
+    assert at and 1 not in rows
+    np.testing.assert_array_equal(fast.uv, plain.uv)
+    np.testing.assert_array_equal(fast.triangles, plain.triangles)
