@@ -487,10 +487,11 @@ class SizingField:
         tf = time.perf_counter()
         self._build_one(fs, self._layer_ids, FaceDomain, FaceDomainError, face_boundary,
                         routes=routes)
-        # the mesher's triangle estimate, here in the face's job rather than
-        # serially before the mesh jobs (0.43 s of the bearing's 8.2 s)
-        _mesher.store_estimate(fs, i)
         fs.build_time = time.perf_counter() - tf
+        # the mesher's triangle estimate, here in the face's job rather than
+        # serially before the mesh jobs (0.43 s of the bearing's 8.2 s); not
+        # in build_time, which times the sizing function alone
+        _mesher.store_estimate(fs, i)
         return fs
 
     def _build_parallel(self, n, executor, progress, cancel):
