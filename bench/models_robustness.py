@@ -252,9 +252,10 @@ def report(args, rows):
         with open(args.json, "w") as f:
             json.dump(rows, f, indent=1)
     if args.md:
-        text = ("# Real CAD models, end to end%s\n\n%s\n\nh = diagonal / %g, min size h x %g, "
+        text = ("# Real CAD models, %s%s\n\n%s\n\nh = diagonal / %g, min size h x %g, "
                 "phi = %g degrees; %s.\n\n%s\n"
-                % ((" (%s)" % args.label) if args.label else "", C.machine_info(),
+                % ("sizing fields only (--no-mesh)" if args.no_mesh else "end to end",
+                   (" (%s)" % args.label) if args.label else "", C.machine_info(),
                    args.divisions, args.min_fraction, args.phi,
                    "healed (heal=True) as the command line does"
                    if any(isinstance(r.get("healed"), dict) for r in rows) else "no healing",
