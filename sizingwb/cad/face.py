@@ -1384,22 +1384,36 @@ class FaceDomain:
 
     def sample_interior(self, n, rng=None):
         """`n` uv points (n, 2) uniformly distributed *in uv* over the
-        trimmed domain (rejection sampling in `bounds`); on a sliver that
-        rejection sampling cannot hit, the rest are found near the loops
-        (inside, but not uniform)."""
+        trimmed domain: rejection sampling in `bounds`, and where few points
+        fall inside (RASTER_BELOW), in the cells of a raster of `bounds`
+        that are not wholly outside; on a sliver that rejection sampling
+        cannot hit, the rest are found near the loops (inside, but not
+        uniform)."""
         if n < 0:
             raise ValueError("n must be >= 0")
         rng = np.random.default_rng(rng)
         u0, u1, v0, v1 = self.bounds
         got = []
-        total = 0
+        total = tried = 0
+        raster = None
         for _ in range(1000):
             if total >= n:
                 break
             m = max(64, 2 * (n - total))
-            q = np.column_stack([u0 + (u1 - u0) * rng.random(m),
-                                 v0 + (v1 - v0) * rng.random(m)])
-            q = q[self.inside(q)]
+            if raster is None and tried and total < self.RASTER_BELOW * tried:
+                # the box's points still to test, times the segments each
+                rate = max(total, 0.5) / tried
+                if (n - total) / rate * len(self._segments()[0]) > self.RASTER_WORK:
+                    raster = self._sampling_cells()
+                    if raster is None:
+                        break
+            if raster is None:
+                q = np.column_stack([u0 + (u1 - u0) * rng.random(m),
+                                     v0 + (v1 - v0) * rng.random(m)])
+                q = q[self.inside(q)]
+                tried += m
+            else:
+                q = self._sample_cells(raster, m, rng)
             got.append(q)
             total += len(q)
         pts = np.vstack(got) if got else np.zeros((0, 2))
@@ -1410,6 +1424,44 @@ class FaceDomain:
         if len(pts) < n:
             raise ValueError("face %s: could not sample %d interior points" % (self.name, n))
         return pts[:n]
+
+    #: sample_interior draws its points from the raster cells that are not
+    #: wholly outside once fewer than this share of the box's points fell
+    #: inside (a ring face on piattello took 40 rounds of thousands of
+    #: points against its thousands of segments, 3.7 s of the model's 28 s
+    #: field build; where most of the box is inside, building the raster
+    #: costs more than the test it saves: CrankArm 0.06 s against 0.12 s).
+    RASTER_BELOW = 0.25
+    #: ... and the box's points still to test times the loop segments
+    #: exceed this (about 10 ms of the even-odd test).
+    RASTER_WORK = 3e6
+
+    def _sampling_cells(self):
+        """(cell states (nv, nu) flattened, the indices of the cells not
+        wholly outside, nu, nv) of an :class:`OutsideRaster` of the loops
+        over `bounds`; None when every cell is outside."""
+        from ..core.triangulate.sizecache import OutsideRaster
+        states = OutsideRaster([lp.uv for lp in self.loops], self.bounds).cell_states()
+        nv, nu = states.shape
+        flat = states.ravel()
+        cand = np.flatnonzero(flat != 1)
+        return (flat, cand, nu, nv) if len(cand) else None
+
+    def _sample_cells(self, raster, m, rng):
+        """The inside ones of `m` points drawn uniformly over the raster's
+        cells that are not wholly outside (uniform over those cells, so the
+        inside ones are uniform over the domain); a cell wholly inside keeps
+        its points untested, only the boundary band takes the exact test."""
+        flat, cand, nu, nv = raster
+        u0, u1, v0, v1 = self.bounds
+        c = cand[rng.integers(len(cand), size=m)]
+        q = np.column_stack([u0 + ((c % nu) + rng.random(m)) * ((u1 - u0) / nu),
+                             v0 + ((c // nu) + rng.random(m)) * ((v1 - v0) / nv)])
+        keep = flat[c] == 0
+        band = np.flatnonzero(flat[c] == 2)
+        if len(band):
+            keep[band] = self.inside(q[band])
+        return q[keep]
 
     def _sample_near_loops(self, n, rng):
         """Up to `n` inside points found by stepping from random points of

@@ -237,6 +237,40 @@ def test_sample_interior(sample_shapes):
     assert all(d.face.isPartOfDomain(u, v) for u, v in a)
 
 
+
+@pytest.mark.parametrize("route", ["box", "raster"])
+def test_sample_interior_is_uniform_over_a_thin_frame(monkeypatch, route):
+    """A planar square frame (outer half-width 10, inner 9.5: 9.75 % of its
+    uv box) sampled with 4 000 points, through the box's rejection sampling
+    alone and through the raster of cells not wholly outside (the route a
+    low fill takes on faces with many segments): every point inside
+    (FaceDomain.inside and OCC's isPartOfDomain, exact on straight edges)
+    and uniform in area (independent oracle: the square of the Chebyshev
+    radius max(|x|, |y|) is uniform between the half-widths squared, each
+    quadrant holds a quarter), within 4 standard deviations."""
+    outer = Part.makePlane(20, 20, FreeCAD.Vector(-10, -10, 0))
+    face = outer.cut(Part.makePlane(19, 19, FreeCAD.Vector(-9.5, -9.5, 0))).Faces[0]
+    d = FaceDomain(face)
+    used = []
+    real = FaceDomain._sampling_cells
+    monkeypatch.setattr(FaceDomain, "_sampling_cells",
+                        lambda self: used.append(1) or real(self))
+    monkeypatch.setattr(FaceDomain, "RASTER_WORK", 0.0 if route == "raster" else math.inf)
+    n = 4000
+    uv = d.sample_interior(n, np.random.default_rng(5))
+    assert bool(used) == (route == "raster")
+    assert uv.shape == (n, 2) and d.inside(uv).all()
+    assert all(face.isPartOfDomain(u, v) for u, v in uv[::10])
+    p = np.array([tuple(face.Surface.value(u, v)) for u, v in uv])
+    s2 = np.maximum(abs(p[:, 0]), abs(p[:, 1])) ** 2
+    frac = (s2 - 9.5 ** 2) / (10.0 ** 2 - 9.5 ** 2)
+    for f in (0.1, 0.25, 0.5, 0.75, 0.9):
+        sigma = math.sqrt(f * (1 - f) / n)
+        assert abs(np.mean(frac < f) - f) < 4 * sigma, (f, np.mean(frac < f))
+    quad = (p[:, 0] > 0).astype(int) + 2 * (p[:, 1] > 0)
+    for k in range(4):
+        assert abs(np.mean(quad == k) - 0.25) < 4 * math.sqrt(0.25 * 0.75 / n)
+
 def test_broken_face_raises_face_domain_error(fc):
     # A face on a cylinder made from a bare 3D circle has no pcurve.
     circle = Part.makeCircle(2, FreeCAD.Vector(0, 0, 1))

@@ -649,6 +649,15 @@ class OutsideRaster:
                     rows[j].append(k)
         self._rows = rows
 
+    def cell_states(self):
+        """(nv, nu) int8 array over the grid (row j: the j-th cell along v,
+        column i along u; cell (i, j) is [umin + i du, umin + (i + 1) du] x
+        [vmin + j dv, ...] with du = (umax - umin) / nu): 0 where the whole
+        cell is inside, 1 where it is outside, 2 where its points must be
+        decided one by one (the cells a loop segment touches, and their
+        neighbors)."""
+        return np.asarray(self._state, dtype=np.int8).reshape(self.nv, self.nu)
+
     def __call__(self, u, v):
         umin, umax, vmin, vmax = self.bounds
         if not (umin <= u <= umax and vmin <= v <= vmax):

@@ -282,6 +282,30 @@ def test_outside_raster_classifies_the_domain_and_keeps_its_boundary_inside(max_
     assert raster(14.0 + 3.99, 10.0) and not raster(14.0 + 4.01, 10.0)
 
 
+
+@pytest.mark.parametrize("max_cells", [128, 16])
+def test_outside_raster_cell_states_agree_with_the_circle(max_cells):
+    """cell_states: a cell marked wholly inside (0) or outside (1) holds no
+    point on the other side of the hole's circle or the box (independent
+    oracle: the distance to the circle's centre), and the undecided cells
+    (2) cover the circle: every point within 0.01 of it lies in one."""
+    outer = np.array([(0.0, 0.0), (40.0, 0.0), (40.0, 20.0), (0.0, 20.0)])
+    a = np.linspace(0.0, -2 * np.pi, 161)[:-1]
+    hole = np.column_stack([14.0 + 4.0 * np.cos(a), 10.0 + 4.0 * np.sin(a)])
+    raster = OutsideRaster([outer, hole], (0.0, 40.0, 0.0, 20.0), max_cells=max_cells)
+    states = raster.cell_states()
+    assert states.shape == (raster.nv, raster.nu)
+    # at 16 cells every cell the hole reaches is a band cell
+    assert set(np.unique(states).tolist()) == ({0, 1, 2} if max_cells == 128 else {0, 2})
+    rng = np.random.default_rng(6)
+    p = rng.random((20000, 2)) * [40.0, 20.0]
+    i = np.minimum((p[:, 0] / 40.0 * raster.nu).astype(int), raster.nu - 1)
+    j = np.minimum((p[:, 1] / 20.0 * raster.nv).astype(int), raster.nv - 1)
+    st = states[j, i]
+    r = np.hypot(p[:, 0] - 14.0, p[:, 1] - 10.0)
+    assert np.all(r[st == 0] > 4.0) and np.all(r[st == 1] < 4.0)
+    assert np.all(st[np.abs(r - 4.0) < 0.01] == 2)
+
 def test_no_exact_evaluation_outside_the_domain():
     """With the domain's outside test, the cache never evaluates a corner
     inside the hole (where a background mesh has no sites, so cavities are
