@@ -194,6 +194,48 @@ def estimate_edge_nodes(faces, size):
     return 0.5 * sum(e.Length for f in faces for e in f.Edges) / size
 
 
+#: The edge mesh's per-edge jobs go to the build's workers from this many
+#: edges (below it the pool costs more than the jobs: about 1 ms an edge),
+#: in EDGE_CHUNKS chunks per worker (one job per edge spent more on the
+#: pool's traffic than on the job).
+EDGE_JOBS_MIN = 64
+EDGE_CHUNKS = 8
+
+
+def _edge_chunk_job(edge_mesh, k, arg):
+    """Worker job: ``function(edge_mesh, i, a)`` for each (i, a) of a chunk."""
+    function, chunk = arg
+    return [function(edge_mesh, i, a) for i, a in chunk]
+
+
+def _edge_mapper(workers, cancel):
+    """An EdgeMesh ``mapper`` running its per-edge jobs in chunks on
+    ``workers`` forked processes (:func:`sizingwb.parallel.run_jobs`, this
+    process being one); the chunks a pool could not run are run here, so
+    an error in a job is raised as in a serial build."""
+    from . import parallel
+
+    def mapper(edge_mesh, function, jobs):
+        n = len(jobs)
+        k = max(1, min(n, EDGE_CHUNKS * workers)) if n >= EDGE_JOBS_MIN else 1
+        bounds = [n * c // k for c in range(k + 1)]
+        chunks = [jobs[bounds[c]:bounds[c + 1]] for c in range(k)]
+        out = [None] * k
+        if k > 1:
+            try:
+                for c, values in parallel.run_jobs(
+                        edge_mesh, [(_edge_chunk_job, c, (function, ch))
+                                    for c, ch in enumerate(chunks)], workers, cancel=cancel):
+                    out[c] = values
+            except parallel.ParallelUnavailable:
+                pass
+        for c, ch in enumerate(chunks):
+            if out[c] is None:
+                out[c] = _edge_chunk_job(edge_mesh, c, (function, ch))
+        return [v for values in out for v in values]
+    return mapper
+
+
 class FaceSizing:
     """The sizing function of one face: ``d = f(u, v)`` in world lengths.
 
@@ -439,10 +481,10 @@ class SizingField:
             raise SizingError("sizes down to %g would put about %.3g nodes on the edges "
                               "(limit %d): the size is absurd for this model"
                               % (smallest, est, MAX_EDGE_NODES))
-        self._build_edges()
         total = len(self.input_faces)
         n = parallel.resolve_workers(workers, total, total >= parallel.AUTO_MIN_FACES,
                                      executor)
+        self._build_edges(workers=n if parallel.forks(executor) else 1, cancel=cancel)
         self.parallel_note = None
         faces = None
         if n > 1:
@@ -464,16 +506,19 @@ class SizingField:
         self.workers = n if self.parallel_note is None else 1
         return self
 
-    def _build_edges(self):
+    def _build_edges(self, workers=1, cancel=None):
         """The shared EdgeMesh of the input faces and the boundary-layer
-        edges' ids in it (the first step of build, the same in workers)."""
+        edges' ids in it (the first step of build, the same in workers).
+        With ``workers`` > 1 its per-edge jobs run in forked workers (the
+        same values: the workers are copies of this process)."""
         from .cad.edges import EdgeMesh
         layer_alpha = {}
         for _, edge, spec in self.layers:
             layer_alpha[edge] = spec.first_size
         self.edge_mesh = EdgeMesh(self.input_faces, self.global_size, min_size=self.min_size,
                                   max_spanning_angle=self.max_spanning_angle,
-                                  layer_edges=layer_alpha or None, proximity=self.proximity)
+                                  layer_edges=layer_alpha or None, proximity=self.proximity,
+                                  mapper=_edge_mapper(workers, cancel) if workers > 1 else None)
         layer_ids = {}
         for _, edge, spec in self.layers:
             layer_ids[self.edge_mesh.edge_id(edge)] = spec

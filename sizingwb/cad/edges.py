@@ -156,6 +156,13 @@ class EdgeMesh:
                                  "EdgeN" (N-th edge of a shape given as input)
     growth_ratio : float > 1     largest ratio between neighboring segments
     proximity : bool             cap sizes by the width of narrow faces
+    mapper : callable or None    ``mapper(edge_mesh, function, jobs)``
+                                 runs the per-edge jobs [(edge id,
+                                 argument)] as ``function(edge_mesh, edge
+                                 id, argument)`` and returns their values in
+                                 job order; None: here, one after the other.  The values do
+                                 not depend on where they ran (a caller's
+                                 forked workers: ``SizingField.build``).
 
     Attributes (per edge id i, 0 <= i < len(edges))
     ----------
@@ -172,7 +179,7 @@ class EdgeMesh:
 
     def __init__(self, shape_or_faces, global_size, min_size=None,
                  max_spanning_angle=None, layer_edges=None, growth_ratio=GROWTH_RATIO,
-                 proximity=True):
+                 proximity=True, mapper=None):
         self.global_size = _positive(global_size, "global_size")
         self.min_size = None if min_size is None else _positive(min_size, "min_size")
         if self.min_size is not None and self.min_size > self.global_size:
@@ -207,7 +214,11 @@ class EdgeMesh:
             va, vb = self._end_vertices(e)
             self._ends.append((self._vertices.add(va), self._vertices.add(vb)))
         self.layer_sizes = self._resolve_layers(layer_edges or {})
-        self._mesh()
+        self._map = mapper or _serial_map
+        try:
+            self._mesh()
+        finally:
+            del self._map
 
     # -- identity ------------------------------------------------------------
 
@@ -443,10 +454,9 @@ class EdgeMesh:
         points = [None] * n_edges
         offsets = [0] * n_edges
         total = 0
-        for i, e in enumerate(self.edges):
-            if self.degenerated[i]:
-                continue
-            t, s, h, ctype, points[i] = self._samples(e)
+        live = [i for i in range(n_edges) if not self.degenerated[i]]
+        for i, out in zip(live, self._map(self, _samples_job, [(i, None) for i in live])):
+            t, s, h, ctype, points[i] = out
             samples[i] = [t, s, h, ctype]
             offsets[i] = total
             total += len(t)
@@ -503,6 +513,9 @@ class EdgeMesh:
                 samples[i][2] = hv[o:o + len(t)]
                 seg_count[i] = self._segment_count(e, s, samples[i][2])
         self._ensure_loop_segments(seg_count)
+        placed = dict(zip(live, self._map(self, _nodes_job, [
+            (i, (samples[i][0], samples[i][1], samples[i][2], seg_count[i], samples[i][3]))
+            for i in live])))
         for i, e in enumerate(self.edges):
             va, vb = self._ends[i]
             if samples[i] is None:
@@ -514,9 +527,8 @@ class EdgeMesh:
                 self.sizes.append(np.full(2, np.nan))
                 continue
             t, s, h, ctype = samples[i]
-            tn = self._place(e, t, s, h, seg_count[i], ctype)
-            tn = self._faithful_in_uv(i, tn)
-            inner = [_vec(e.valueAt(float(x))) for x in tn[1:-1]]
+            tn, inner = placed[i]
+            inner = list(inner)
             first = len(self.nodes_list)
             self.nodes_list.extend(inner)
             ids = np.concatenate([[va], np.arange(first, first + len(inner)), [vb]]).astype(int)
@@ -809,6 +821,27 @@ class EdgeMesh:
         else:
             tp = t
         return i, t, occurrence.uv(tp), xyz, ids
+
+
+def _serial_map(edge_mesh, function, jobs):
+    """EdgeMesh's default mapper: the jobs here, in order."""
+    return [function(edge_mesh, i, arg) for i, arg in jobs]
+
+
+def _samples_job(edge_mesh, i, arg):
+    """Job: edge i's sizing samples (EdgeMesh._samples) on the EdgeMesh
+    being built (or a forked copy of it)."""
+    return edge_mesh._samples(edge_mesh.edges[i])
+
+
+def _nodes_job(edge_mesh, i, arg):
+    """Job: edge i's node parameters and inner world nodes (k, 3) from its
+    samples ``arg`` = (t, s, h, segment count, curve type)."""
+    t, s, h, n, ctype = arg
+    e = edge_mesh.edges[i]
+    tn = edge_mesh._faithful_in_uv(i, edge_mesh._place(e, t, s, h, n, ctype))
+    inner = np.array([_vec(e.valueAt(float(x))) for x in tn[1:-1]]).reshape(-1, 3)
+    return tn, inner
 
 
 class BoundaryLoop:

@@ -271,3 +271,47 @@ def test_this_process_is_one_of_the_workers(part):
     assert sorted(j for j, _ in seen) == list(range(12))
     assert {pid for _, pid in seen} >= {os.getpid()} and len({pid for _, pid in seen}) == 2
     _no_children_left()
+
+
+def _pid_and_edge_job(edge_mesh, i, arg):
+    return os.getpid(), i
+
+
+def test_edge_jobs_run_on_the_build_workers_and_give_the_same_nodes(fc, monkeypatch):
+    """On a plate with 24 holes (84 edges, above api.EDGE_JOBS_MIN) the edge
+    mesh's per-edge jobs run in chunks on the workers: a job answers from
+    two processes, this one and a forked worker, in job order; the edge
+    mesh built so is the serial one, array for array; and
+    SizingField.build(workers=2) builds its edges that way."""
+    import Part
+    import FreeCAD
+    from sizingwb.cad.edges import EdgeMesh
+    plate = Part.makeBox(120, 80, 4)
+    for k in range(24):
+        x, y = 10 + 20 * (k % 6), 10 + 20 * (k // 6)
+        plate = plate.cut(Part.makeCylinder(3, 4, FreeCAD.Vector(x, y, 0)))
+    faces = plate.Faces
+    n_edges = len(plate.Edges)
+    assert n_edges >= api.EDGE_JOBS_MIN
+    serial = EdgeMesh(faces, 4.0, min_size=0.04, max_spanning_angle=20)
+    parallel_mesh = EdgeMesh(faces, 4.0, min_size=0.04, max_spanning_angle=20,
+                             mapper=api._edge_mapper(2, None))
+    for name in ("params", "points", "node_ids", "sizes"):
+        for a, b in zip(getattr(serial, name), getattr(parallel_mesh, name)):
+            np.testing.assert_array_equal(a, b, err_msg=name)
+    np.testing.assert_array_equal(serial.nodes, parallel_mesh.nodes)
+    got = api._edge_mapper(2, None)(serial, _pid_and_edge_job,
+                                   [(i, None) for i in range(n_edges)])
+    assert [i for _, i in got] == list(range(n_edges))
+    pids = {p for p, _ in got}
+    assert len(pids) == 2 and os.getpid() in pids
+    _no_children_left()
+
+    made = []
+    real = api._edge_mapper
+    monkeypatch.setattr(api, "_edge_mapper", lambda w, c: made.append(w) or real(w, c))
+    field = sizingwb.SizingField(plate, global_size=4.0, min_size=0.04,
+                                 max_spanning_angle=20).build(workers=2)
+    assert made == [2]
+    np.testing.assert_array_equal(field.edge_mesh.nodes, serial.nodes)
+    _no_children_left()
