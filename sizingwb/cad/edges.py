@@ -160,9 +160,10 @@ class EdgeMesh:
                                  runs the per-edge jobs [(edge id,
                                  argument)] as ``function(edge_mesh, edge
                                  id, argument)`` and returns their values in
-                                 job order; None: here, one after the other.  The values do
-                                 not depend on where they ran (a caller's
-                                 forked workers: ``SizingField.build``).
+                                 job order; None: here, one after the
+                                 other.  The values do not depend on where
+                                 they ran (``SizingField.build`` gives its
+                                 forked workers' mapper).
 
     Attributes (per edge id i, 0 <= i < len(edges))
     ----------

@@ -1427,10 +1427,11 @@ class FaceDomain:
 
     #: sample_interior draws its points from the raster cells that are not
     #: wholly outside once fewer than this share of the box's points fell
-    #: inside (a ring face on piattello took 40 rounds of thousands of
-    #: points against its thousands of segments, 3.7 s of the model's 28 s
-    #: field build; where most of the box is inside, building the raster
-    #: costs more than the test it saves: CrankArm 0.06 s against 0.12 s).
+    #: inside (piattello's ring faces took 40 rounds of thousands of points
+    #: against their thousands of segments: 400 points on each of its 313
+    #: faces 3.3 s, 0.8 s through the raster; where most of the box is
+    #: inside, building the raster costs more than the test it saves:
+    #: CrankArm 0.06 s against 0.12 s).
     RASTER_BELOW = 0.25
     #: ... and the box's points still to test times the loop segments
     #: exceed this (about 10 ms of the even-odd test).
