@@ -86,6 +86,7 @@ class FrontalMesher:
                  final_limit=1.3, d1=None, seams=(), sites=None):
         self.m = mesh
         self.sites = _Sites(sites) if sites is not None and len(sites) else None
+        self._on_boundary = None   # see _boundary_uv
         self.H = H
         self.poles = set(poles)
         # Lineage per vertex (None without seams): 1 for the nodes of the
@@ -638,7 +639,15 @@ class FrontalMesher:
         # meshes without a sizing vertex to refine stay as they were)
         state = m.rng.getstate()
         rng = random.Random(7)
+        # a sizing vertex at a boundary node (the background mesh's
+        # boundary vertices) is never strictly inside a triangle: its walks
+        # end on the boundary, often against a constrained edge, and were
+        # retried from random triangles (piattello's ring faces: 10 walks a
+        # site across the mesh, a third of the face's meshing time)
+        on_boundary = self._boundary_uv()
         for j in sites.order:
+            if (sites.u[j], sites.v[j]) in on_boundary:
+                continue
             s, code = m.locate(sites.u[j], sites.v[j], t)
             tries = 0
             while code < 0 and tries < 8:
@@ -673,6 +682,22 @@ class FrontalMesher:
             if not more:
                 break
         return done
+
+    def _boundary_uv(self):
+        """The set of (u, v) of the vertices on constrained edges (the
+        boundary nodes; the front never moves or splits them), kept."""
+        if self._on_boundary is None:
+            m = self.m
+            T, C, U, V = m.T, m.C, m.U, m.V
+            out = set()
+            for k in range(len(C)):
+                if C[k]:
+                    # edge k % 3 of triangle k // 3 lies opposite its local vertex
+                    b3 = k - k % 3
+                    for w in (T[b3 + (k + 1) % 3], T[b3 + (k + 2) % 3]):
+                        out.add((U[w], V[w]))
+            self._on_boundary = out
+        return self._on_boundary
 
     def _refine(self, t, limit, ratio_h=None, world=None, force=False):
         """Fallback for a popped triangle whose frontal point was rejected:

@@ -704,3 +704,50 @@ def test_the_optimiser_asks_normal_at_for_single_points():
     assert at and 1 not in rows
     np.testing.assert_array_equal(fast.uv, plain.uv)
     np.testing.assert_array_equal(fast.triangles, plain.triangles)
+
+
+def test_the_final_pass_walks_to_no_sizing_vertex_on_the_boundary(monkeypatch):
+    """The final pass's check of the sizing vertices skips those at
+    boundary nodes (never strictly inside a triangle): on a plate with two
+    holes whose sizing vertices are every loop node plus an interior grid,
+    no walk of that check targets a loop node, it still walks to every
+    interior vertex, and the mesh is the one the check gives with no
+    vertex skipped (the skip changes no decision)."""
+    import dataclasses
+    from sizingwb.core.triangulate import frontal, kernel
+    _, d, _ = cases.plate_with_holes()
+    nodes = np.concatenate(d.loops)
+    inner = np.array([(u, v) for u in (0.15, 0.95, 1.05, 1.85) for v in (0.15, 0.5, 0.85)])
+    uv = np.vstack([nodes, inner])
+    sites = np.column_stack([uv, [d.size(u, v) for u, v in uv]])
+    d = dataclasses.replace(d, size_sites=sites)
+    loop_nodes = {(float(u), float(v)) for u, v in nodes}
+    walked = []
+    inside_check = [False]
+    real_locate = kernel.TriMesh.locate
+    real_check = frontal.FrontalMesher._refine_sites
+
+    def locate(self, x, y, *a, **k):
+        if inside_check[0]:
+            walked.append((x, y))
+        return real_locate(self, x, y, *a, **k)
+
+    def check(self, *a, **k):
+        inside_check[0] = True
+        try:
+            return real_check(self, *a, **k)
+        finally:
+            inside_check[0] = False
+
+    monkeypatch.setattr(kernel.TriMesh, "locate", locate)
+    monkeypatch.setattr(frontal.FrontalMesher, "_refine_sites", check)
+    res = triangulate(d, limit=50.0)
+    assert_valid(res, d.loops)
+    assert walked and not loop_nodes & set(walked)
+    assert {(float(u), float(v)) for u, v in inner} <= set(walked)
+    monkeypatch.setattr(frontal.FrontalMesher, "_boundary_uv", lambda self: set())
+    walked.clear()
+    plain = triangulate(d, limit=50.0)
+    assert loop_nodes & set(walked)
+    np.testing.assert_array_equal(plain.uv, res.uv)
+    np.testing.assert_array_equal(plain.triangles, res.triangles)
