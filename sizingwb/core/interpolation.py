@@ -37,7 +37,7 @@ import math
 import numpy as np
 
 from .delaunay import GHOST, Delaunay, GridIndex, OwnerGrid, validate_points
-from .predicates import incircle_batch, orient2d_batch
+from .predicates import incircle, incircle_batch, orient2d_batch, orient2d_exact
 
 __all__ = ["LinearInterpolator", "NaturalNeighborInterpolator", "interpolate_batch",
            "sibson_weights", "sibson_weights_batch",
@@ -588,6 +588,9 @@ def locate_batch(tri, uv):
     for _ in range(len(tv) + 8):
         if not len(active):
             return cur
+        if len(active) <= LOCATE_TAIL:
+            _walk_tail(tri, a, cur, active.tolist(), qx, qy)
+            return cur
         t = cur[active]
         v = tv[t]
         # the three edges at once: edge i runs from vertex i+1 to vertex i+2
@@ -600,6 +603,53 @@ def locate_batch(tri, uv):
         cur[active[move]] = nxt
         active = active[move][~ghost[nxt]]
     raise RuntimeError("batched point location did not terminate")
+
+
+#: Below this many active queries (point location) or frontier pairs
+#: (cavity growth), a lock-step batch finishes its stragglers one at a time
+#: in Python: a numpy round costs tens of microseconds whatever its size,
+#: and a few long walks or long, skinny cavities (a background mesh of
+#: boundary sites) kept batches going for hundreds of rounds (piattello's
+#: faces: a median 28 rounds to locate a face's queries, at most 1207, at
+#: 3.6 steps a query).  The tails take the batch's steps in the batch's
+#: order, so the answers are the same to the bit.  The values were chosen
+#: on piattello's queries (locate and growth 1.34 -> 1.08 s CPU); a walk
+#: step is cheaper in Python than a cavity test.
+LOCATE_TAIL = 24
+GROW_TAIL = 8
+
+
+def _walk_tail(tri, a, cur, rows, qx, qy):
+    """Finish the batched walks of queries ``rows`` from ``cur`` in place,
+    one at a time, with the lock-step rule (cross the edge of most negative
+    orientation, the first of equals; stop in a ghost triangle)."""
+    tv, tn, x, y = tri._tv, tri._tn, tri._x, tri._y
+    ghost = a["ghost"]
+    limit = len(tv) // 3 + 8
+    for r in rows:
+        px, py = float(qx[r]), float(qy[r])
+        t = int(cur[r])
+        for _ in range(limit):
+            b3 = 3 * t
+            best, k = 0.0, -1
+            for i in range(3):
+                ea, eb = tv[b3 + (i + 1) % 3], tv[b3 + (i + 2) % 3]
+                ax, ay, bx, by = x[ea], y[ea], x[eb], y[eb]
+                detleft = (ax - px) * (by - py)
+                detright = (ay - py) * (bx - px)
+                det = detleft - detright
+                if not abs(det) > _CCW_BOUND * (abs(detleft) + abs(detright)):
+                    det = float(orient2d_exact(ax, ay, bx, by, px, py))
+                if det < best:
+                    best, k = det, i
+            if k < 0:
+                break
+            t = tn[b3 + k]
+            if ghost[t]:
+                break
+        else:
+            raise RuntimeError("batched point location did not terminate")
+        cur[r] = t
 
 
 def _check_queries(uv):
@@ -674,6 +724,9 @@ def _grow_cavities(a, q0, t0, qx, qy, cells=1 << 25):
             fl, ft = cl[hit], ct[hit]
             cav_l.append(fl)
             cav_t.append(ft)
+            if 0 < len(fl) <= GROW_TAIL:
+                _grow_tail(a, state, ntri, fl, ft, qx[qs], qy[qs], cav_l, cav_t)
+                break
         cl, ct = np.concatenate(cav_l), np.concatenate(cav_t)
         nb = tn[ct]
         bnd = ghost[nb] | (state[cl[:, None] * ntri + nb] != 2)
@@ -684,6 +737,45 @@ def _grow_cavities(a, q0, t0, qx, qy, cells=1 << 25):
         e = np.zeros(0, dtype=np.int64)
         return e, e, e, e, e
     return tuple(np.concatenate(lst) for lst in out)
+
+
+def _grow_tail(a, state, ntri, fl, ft, qx, qy, cav_l, cav_t):
+    """Finish the lock-step growth of the cavities whose frontier is
+    (fl, ft) (local query, triangle), one query at a time with the batch's
+    rounds: each round tests the untested finite neighbors of the frontier
+    in increasing triangle id and keeps the hits as the next frontier.
+    Appends each query's rounds to cav_l / cav_t and marks ``state`` as the
+    batch does (2 in the cavity, 1 tested and out), so a query's cavity
+    triangles come in the order the batch gives them."""
+    tv = a["tv"].tolist()
+    tn = a["tn"].tolist()
+    ghost = a["ghost"]
+    x, y = a["x"], a["y"]
+    rows = fl.tolist()
+    tris = ft.tolist()
+    k = 0
+    while k < len(rows):
+        q = rows[k]
+        front = []
+        while k < len(rows) and rows[k] == q:
+            front.append(tris[k])
+            k += 1
+        base = q * ntri
+        px, py = float(qx[q]), float(qy[q])
+        while front:
+            cand = sorted({nb for t in front for nb in tn[t]
+                           if not ghost[nb] and state[base + nb] == 0})
+            front = []
+            for t in cand:
+                va, vb, vc = tv[t]
+                if incircle(x[va], y[va], x[vb], y[vb], x[vc], y[vc], px, py) > 0:
+                    state[base + t] = 2
+                    front.append(t)
+                else:
+                    state[base + t] = 1
+            if front:
+                cav_l.append(np.full(len(front), q, dtype=np.int64))
+                cav_t.append(np.array(front, dtype=np.int64))
 
 
 def sibson_weights_batch(tri, uv, aggregate=True):

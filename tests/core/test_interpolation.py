@@ -424,3 +424,57 @@ def test_interpolate_batch_answers_queries_at_vertices_with_their_values(monkeyp
     assert hull.sum() >= 30
     np.testing.assert_allclose(alone[hull], ref[hull], rtol=1e-12)
     assert np.isnan(alone[~hull]).all()
+
+
+@pytest.mark.parametrize("aggregate", [False, True])
+def test_batched_stragglers_finish_one_at_a_time_with_the_same_answers(monkeypatch, aggregate):
+    """The last few walks and cavity growths of a batch run one at a time in
+    Python (a numpy round costs the same for one query as for thousands);
+    they take the batch's steps in the batch's order, so the weights are
+    the lock-step batch's to the bit.  A rim mesh (long triangles across a
+    1:20 box, the background mesh of a face before curvature vertices)
+    gives long walks and long cavities; the tails must have run."""
+    from sizingwb.core import interpolation as I
+    t = np.linspace(0.0, 1.0, 81)
+    rim = np.concatenate([np.column_stack([t, 0 * t]), np.column_stack([t, 0 * t + 0.05]),
+                          np.column_stack([0 * t[1:-1], 0.05 * t[1:-1]]),
+                          np.column_stack([0 * t[1:-1] + 1.0, 0.05 * t[1:-1]])])
+    rng = np.random.default_rng(5)
+    rim[:, 1] += 1e-4 * rng.random(len(rim))          # break the cocircular rows
+    tri = Delaunay(rim)
+    q = np.column_stack([rng.random(900), 0.0005 + 0.049 * rng.random(900)])
+    q[:40, 0] = t[rng.integers(1, 80, 40)]             # on the rim's lattice lines
+    calls = {"walk": 0, "grow": 0}
+    walk, grow = I._walk_tail, I._grow_tail
+
+    def counted(name, f):
+        def g(*a, **k):
+            calls[name] += 1
+            return f(*a, **k)
+        return g
+
+    monkeypatch.setattr(I, "_walk_tail", counted("walk", walk))
+    monkeypatch.setattr(I, "_grow_tail", counted("grow", grow))
+    got = I.sibson_weights_batch(tri, q, aggregate=aggregate)
+    fast = I.interpolate_batch(tri, q, np.random.default_rng(6).random(len(rim)))
+    loc = I.locate_batch(tri, q)
+    assert calls["walk"] >= 1 and calls["grow"] >= 1
+    monkeypatch.setattr(I, "LOCATE_TAIL", 0)
+    monkeypatch.setattr(I, "GROW_TAIL", 0)
+    ref = I.sibson_weights_batch(tri, q, aggregate=aggregate)
+    np.testing.assert_array_equal(I.locate_batch(tri, q), loc)
+    # unaggregated entries come grouped otherwise, but each query's in the
+    # same order (what its sums see)
+    og, orf = np.argsort(got[0], kind="stable"), np.argsort(ref[0], kind="stable")
+    for g, r in zip(got, ref):
+        np.testing.assert_array_equal(g[og], r[orf])
+    vals = np.random.default_rng(6).random(len(rim))
+    np.testing.assert_array_equal(fast, I.interpolate_batch(tri, q, vals))
+    np.testing.assert_allclose(fast, np.bincount(ref[0], weights=ref[2] * vals[ref[1]],
+                                             minlength=len(q)), rtol=1e-14)
+    # and they are Sibson weights: they sum to 1 and give linear data back
+    qidx, vidx, w = got
+    np.testing.assert_allclose(np.bincount(qidx, weights=w, minlength=len(q)), 1.0, rtol=1e-12)
+    values = rim[:, 0] * 2.0 - rim[:, 1]
+    vals = np.bincount(qidx, weights=w * values[vidx], minlength=len(q))
+    np.testing.assert_allclose(vals, q[:, 0] * 2.0 - q[:, 1], rtol=0, atol=1e-12)
