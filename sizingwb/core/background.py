@@ -78,6 +78,7 @@ class BackgroundMesh:
         self._corner_best = [(math.inf, -1)] * 4
         self._array_cache = None
         self._gradient = None
+        self._uniform = None
 
     # ------------------------------------------------------------ validation
     @staticmethod
@@ -130,6 +131,17 @@ class BackgroundMesh:
     def _changed(self):
         self._array_cache = None
         self._gradient = None
+        self._uniform = None
+
+    def _uniform_size(self):
+        """The one size every vertex carries (corners included), or None.
+        Every interpolant here is a convex combination of vertex sizes, so
+        the sizing function is that size everywhere inside the bounds."""
+        h = getattr(self, "_uniform", None)
+        if h is None:
+            s = self._sizes
+            h = self._uniform = s[0] if len(s) > 4 and min(s) == max(s) else False
+        return h if h is not False else None
 
     def _add(self, u, v, size, source, cavity=None):
         """Insert or merge; returns (index, changed): changed is False when
@@ -415,6 +427,9 @@ class BackgroundMesh:
         u, v = float(u), float(v)
         self._check_point(u, v)
         self._require_vertices()
+        h = self._uniform_size()
+        if h is not None:
+            return h
         if method == "linear":
             weights = barycentric_weights(self._tri, u, v)
         else:
@@ -461,6 +476,11 @@ class BackgroundMesh:
         method = self._method if method is None else self._check_method(method)
         uv = self._check_points(uv)
         self._require_vertices()
+        h = self._uniform_size()
+        if h is not None:
+            # one size at every vertex (the two spheres' faces: their 576
+            # curvature proposals took a third of each face's build)
+            return np.full(len(uv), h)
         return interpolate_batch(self._tri, uv, self.sizes, method)
 
     __call__ = size_at

@@ -289,3 +289,38 @@ def test_insert_many_if_changes_takes_one_source_per_point(make):
     np.testing.assert_array_equal(many.sources, one.sources)
     with pytest.raises(ValueError):
         make().insert_many_if_changes(uv, size, 0.05, names[:-1])
+
+
+@pytest.mark.parametrize("method", ["natural", "linear"])
+def test_one_size_everywhere_is_answered_without_interpolating(monkeypatch, method):
+    """Every interpolant here is a convex combination of vertex sizes, so a
+    mesh whose vertices all carry one size has that size everywhere: the
+    queries return it exactly, without the walks.  Any vertex of another
+    size (a new one, or a duplicate that lowers one) ends the shortcut."""
+    import sizingwb.core.background as Bmod
+    rng = np.random.default_rng(4)
+    bm = BackgroundMesh((0.0, 2.0, 0.0, 1.0), interpolation=method)
+    for u, v in rng.random((40, 2)) * [2.0, 1.0]:
+        bm.add_vertex(u, v, 0.3)
+    q = rng.random((500, 2)) * [2.0, 1.0]
+    calls = []
+    real = Bmod.interpolate_batch
+    monkeypatch.setattr(Bmod, "interpolate_batch",
+                        lambda *a, **k: calls.append(1) or real(*a, **k))
+    np.testing.assert_array_equal(bm.sizes_at(q), np.full(len(q), 0.3))
+    assert all(bm.size_at(u, v) == 0.3 for u, v in q[:50].tolist())
+    assert calls == []
+    # a vertex of another size: interpolated again, and below 0.3 near it
+    bm.add_vertex(1.0, 0.5, 0.1)
+    got = bm.sizes_at(q)
+    assert calls == [1]
+    assert got.min() < 0.3 and got.max() <= 0.3 + 1e-12
+    assert bm.size_at(1.0 + 1e-3, 0.5) < 0.2
+    # a duplicate that lowers an existing vertex's size ends it too
+    bm2 = BackgroundMesh((0.0, 1.0, 0.0, 1.0), interpolation=method)
+    pts = rng.random((20, 2))
+    for u, v in pts:
+        bm2.add_vertex(u, v, 0.2)
+    assert bm2.size_at(0.5, 0.5) == 0.2
+    bm2.add_vertex(pts[3, 0], pts[3, 1], 0.05)
+    assert bm2.size_at(*(pts[3] + 1e-4)) < 0.1
