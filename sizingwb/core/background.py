@@ -26,6 +26,13 @@ __all__ = ["BackgroundMesh", "METHODS"]
 
 METHODS = ("natural", "linear")
 CORNER = "corner"
+#: Below this many proposals, :meth:`BackgroundMesh.insert_many_if_changes`
+#: judges them one at a time (and the sources take their sizes before from
+#: scalar queries): a batched query costs a millisecond or two whatever its
+#: size, and tracking which proposals an insertion touched costs about
+#: 100 us an insertion, more than the exact test it saves when most
+#: proposals are inserted (small faces).
+BATCH_MIN = 32
 
 
 def _check_size(size):
@@ -276,7 +283,7 @@ class BackgroundMesh:
         uvl = uv.tolist()
         # epsilon = 0 decides on rounding noise (a proposal equal to the
         # size before): there only the one-at-a-time path gives its answers
-        if self._method != "natural" or len(self._sizes) == 4 or m < 8 or epsilon == 0:
+        if self._method != "natural" or len(self._sizes) == 4 or m < BATCH_MIN or epsilon == 0:
             for k in range(m):
                 out[k] = self.insert_if_changes(uvl[k][0], uvl[k][1], sz[k], epsilon, srcs[k])
             return out

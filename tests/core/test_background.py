@@ -324,3 +324,32 @@ def test_one_size_everywhere_is_answered_without_interpolating(monkeypatch, meth
     assert bm2.size_at(0.5, 0.5) == 0.2
     bm2.add_vertex(pts[3, 0], pts[3, 1], 0.05)
     assert bm2.size_at(*(pts[3] + 1e-4)) < 0.1
+
+
+def test_few_proposals_are_judged_one_at_a_time(monkeypatch):
+    """Below BATCH_MIN proposals the epsilon filter takes no batched query
+    and tracks no insertion's circles (on small faces that cost more than
+    the exact tests it saved): every proposal is judged exactly, in order,
+    as insert_if_changes would; from BATCH_MIN on, the batch runs again."""
+    import sizingwb.core.background as Bmod
+    n = Bmod.BATCH_MIN
+    assert n >= 16
+    uv, size = _proposals(3)
+    few_uv, few_size = uv[:n - 1], size[:n - 1]
+    one, few = ring_mesh(), ring_mesh()
+    ref = np.array([one.insert_if_changes(u, v, s, 0.05, "curvature")
+                    for (u, v), s in zip(few_uv.tolist(), few_size.tolist())])
+    batched, tracked = [], []
+    real_sizes, real_disks = Bmod.BackgroundMesh.sizes_at, Bmod.BackgroundMesh._disks
+    monkeypatch.setattr(Bmod.BackgroundMesh, "sizes_at",
+                        lambda self, *a, **k: batched.append(1) or real_sizes(self, *a, **k))
+    monkeypatch.setattr(Bmod.BackgroundMesh, "_disks",
+                        lambda self, *a, **k: tracked.append(1) or real_disks(self, *a, **k))
+    mask = few.insert_many_if_changes(few_uv, few_size, 0.05, "curvature")
+    assert 0 < ref.sum() < len(ref)
+    np.testing.assert_array_equal(mask, ref)
+    np.testing.assert_array_equal(few.points, one.points)
+    assert batched == [] and tracked == []
+    ring_mesh().insert_many_if_changes(uv[:n], size[:n], 0.05, "curvature")
+    assert batched == [1] and tracked
+

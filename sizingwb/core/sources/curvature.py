@@ -114,6 +114,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import background as _background
 from ._geometry import as_surface, check_epsilon
 
 __all__ = ["CurvaturePlan", "CurvatureReport", "spanning_angle_size",
@@ -494,7 +495,10 @@ def add_curvature_vertices(background, surface, phi, bounds=None, inside=None,
                           inside=inside, min_size=min_size, max_depth=max_depth, grid=grid)
     idx = np.nonzero(plan.inside)[0]
     uv = plan.centroid[idx]
-    before = background.sizes_at(uv) if len(idx) else np.zeros(0)
+    if len(idx) >= _background.BATCH_MIN:
+        before = background.sizes_at(uv)
+    else:
+        before = np.array([background.size_at(u, v) for u, v in uv.tolist()], dtype=float)
     current = before
     if grading is not None and len(idx):
         g = float(grading)

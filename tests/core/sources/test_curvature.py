@@ -398,3 +398,30 @@ def test_graded_size_is_the_cone_over_the_sizing_vertices():
     np.testing.assert_allclose(graded_size(bg, ss.plane(), q, 0.3), want, rtol=1e-12)
     np.testing.assert_allclose(graded_size(bg, ss.plane(), q, 0.3, cap=0.9),
                                np.minimum(want, 0.9), rtol=1e-12)
+
+
+def test_few_leaves_take_scalar_sizes_before(monkeypatch):
+    """With fewer than BATCH_MIN leaves inside the face, the sizes before
+    come from scalar queries (no batched query at all), and the same
+    leaves go in as on the batched route, with the same sizes to rounding."""
+    import sizingwb.core.background as Bmod
+    bounds = (0.0, 1.2, -0.6, 0.6)
+    d_phi = 2.0 * 2.0 * math.sin(math.radians(10.0) / 2.0)
+
+    def build():
+        bg = background_with_boundary(bounds, 4.0 * d_phi, n=6)
+        return bg, add_curvature_vertices(bg, ss.sphere(2.0), 10.0, max_depth=2, grid=(2, 2))
+
+    calls = []
+    real = Bmod.BackgroundMesh.sizes_at
+    monkeypatch.setattr(Bmod.BackgroundMesh, "sizes_at",
+                        lambda self, *a, **k: calls.append(len(a[0])) or real(self, *a, **k))
+    bg, rep = build()
+    assert 0 < rep.proposed < Bmod.BATCH_MIN and rep.inserted > 0
+    assert calls == []
+    monkeypatch.setattr(Bmod, "BATCH_MIN", 1)
+    bg2, rep2 = build()
+    assert calls and calls[0] == rep2.proposed
+    np.testing.assert_array_equal(rep.inserted_mask, rep2.inserted_mask)
+    np.testing.assert_array_equal(bg.points, bg2.points)
+    np.testing.assert_allclose(bg.sizes[4:], bg2.sizes[4:], rtol=1e-12)
