@@ -409,9 +409,11 @@ class _BSplineEvaluator:
         Bv, Dv = dense(self.kv, self.q, self.nv, np.asarray(vs, dtype=float))
         T = np.tensordot(Bu, self.pw, axes=(1, 0))       # (nu_pts, poles v, 4)
         Tu = np.tensordot(Du, self.pw, axes=(1, 0))
-        A = np.einsum("jb,ibk->jik", Bv, T)              # (v, u, 4)
-        Au = np.einsum("jb,ibk->jik", Bv, Tu)
-        Av = np.einsum("jb,ibk->jik", Dv, T)
+        # (v, u, 4); tensordot is a matrix product, the plain einsum of
+        # the same contraction a loop (half of a 65 x 65 grid's time)
+        A = np.tensordot(Bv, T, axes=(1, 1))
+        Au = np.tensordot(Bv, Tu, axes=(1, 1))
+        Av = np.tensordot(Dv, T, axes=(1, 1))
         w = A[..., 3:4]
         P = A[..., :3] / w
         return P, (Au[..., :3] - P * Au[..., 3:4]) / w, (Av[..., :3] - P * Av[..., 3:4]) / w
