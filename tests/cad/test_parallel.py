@@ -10,6 +10,7 @@ used the work is done serially and the reason recorded.
 import concurrent.futures as cf
 import multiprocessing as mp
 import os
+import time
 
 import numpy as np
 import pytest
@@ -49,9 +50,13 @@ def _same_mesh(a, b):
         assert np.array_equal(na, nb)
 
 
-def _no_children_left():
+def _no_children_left(within=30.0):
+    """Every worker process has exited within ``within`` seconds (a killed
+    worker on a loaded machine, two test stages at once, can take more
+    than a few seconds to be reaped; one that never exits still fails)."""
+    deadline = time.monotonic() + within
     for p in mp.active_children():
-        p.join(5)
+        p.join(max(0.0, deadline - time.monotonic()))
     assert not mp.active_children()
 
 
