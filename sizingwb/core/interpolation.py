@@ -37,7 +37,7 @@ import math
 import numpy as np
 
 from .delaunay import GHOST, Delaunay, GridIndex, OwnerGrid, validate_points
-from .predicates import incircle, incircle_batch, orient2d_batch, orient2d_exact
+from .predicates import incircle, incircle_batch, orient2d, orient2d_batch
 
 __all__ = ["LinearInterpolator", "NaturalNeighborInterpolator", "interpolate_batch",
            "sibson_weights", "sibson_weights_batch",
@@ -634,12 +634,8 @@ def _walk_tail(tri, a, cur, rows, qx, qy):
             best, k = 0.0, -1
             for i in range(3):
                 ea, eb = tv[b3 + (i + 1) % 3], tv[b3 + (i + 2) % 3]
-                ax, ay, bx, by = x[ea], y[ea], x[eb], y[eb]
-                detleft = (ax - px) * (by - py)
-                detright = (ay - py) * (bx - px)
-                det = detleft - detright
-                if not abs(det) > _CCW_BOUND * (abs(detleft) + abs(detright)):
-                    det = float(orient2d_exact(ax, ay, bx, by, px, py))
+                # the batch's own value: the filtered float, or the exact sign
+                det = orient2d(x[ea], y[ea], x[eb], y[eb], px, py)
                 if det < best:
                     best, k = det, i
             if k < 0:
