@@ -630,7 +630,8 @@ class SizingField:
         domain, boundary = fs.domain, fs.boundary
         if budget is not None and budget.deadline is not None:
             domain = _BudgetedSurface(domain, budget)
-        bm = BackgroundMesh(domain.bounds, interpolation=self.interpolation)
+        bm = BackgroundMesh(domain.bounds, interpolation=self.interpolation,
+                            scale=_world_scale(fs.domain, boundary.uv))
         # boundary sizes are the mean adjacent segment lengths (paper,
         # "Background Mesh"), kept within the user's [min_size, global_size]:
         # segments may run 5 % long, and a CAD model's tiny edges are no
@@ -709,6 +710,34 @@ class SizingField:
             "edge_nodes": int(len(self.edge_mesh.nodes)) if self.edge_mesh is not None else 0,
             "build_time_s": self.build_time,
         }
+
+
+#: The world-scaled plane's factors differ by at most this ratio.
+MAX_SCALE_RATIO = 1e4
+
+
+def _world_scale(domain, uv):
+    """(su, sv): the median world length per uv unit along u and along v
+    (sqrt E, sqrt G) at the boundary nodes ``uv`` where it is not zero (a
+    pole's nodes), their ratio at most MAX_SCALE_RATIO; None (uv itself)
+    where the face has no metric or it vanishes."""
+    if getattr(domain, "metric", None) is None or not len(uv):
+        return None
+    m = np.asarray(domain.metric(np.asarray(uv, dtype=float)), dtype=float)
+    out = []
+    for col in (m[:, 0], m[:, 2]):
+        w = np.sqrt(col[np.isfinite(col) & (col > 0.0)])
+        if not len(w):
+            return None
+        out.append(float(np.median(w)))
+    su, sv = out
+    if not (math.isfinite(su) and math.isfinite(sv) and su > 0.0 and sv > 0.0):
+        return None
+    if su > MAX_SCALE_RATIO * sv:
+        su = MAX_SCALE_RATIO * sv
+    elif sv > MAX_SCALE_RATIO * su:
+        sv = MAX_SCALE_RATIO * su
+    return su, sv
 
 
 def _build_job(field, i, _arg):

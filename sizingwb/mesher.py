@@ -589,7 +589,8 @@ def _mesh_face(fs, budget=None, **options):
     domain = Domain(loops, size=size, metric=fs.domain.metric, sizes=sizes,
                     xyz=fs.domain.xyz, pole_segments=poles, seam_segments=seams,
                     size_grad=size_grad if natural else None,
-                    size_sites=sites, d1=fs.domain.d1_at, normal=normal, normal_at=normal_at,
+                    size_sites=sites, size_scale=bm.scale,
+                    d1=fs.domain.d1_at, normal=normal, normal_at=normal_at,
                     metric_grid=fs.domain.metric_grid)
     return triangulate(domain, **options)
 

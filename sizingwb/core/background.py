@@ -35,6 +35,18 @@ CORNER = "corner"
 BATCH_MIN = 32
 
 
+def _check_scale(scale):
+    if scale is None:
+        return 1.0, 1.0
+    try:
+        su, sv = (float(x) for x in scale)
+    except (TypeError, ValueError):
+        raise TypeError("scale must be (su, sv), got %r" % (scale,))
+    if not (su > 0.0 and sv > 0.0 and math.isfinite(su) and math.isfinite(sv)):
+        raise ValueError("scale factors must be positive and finite, got %r" % (scale,))
+    return su, sv
+
+
 def _check_size(size):
     try:
         s = float(size)
@@ -58,9 +70,17 @@ class BackgroundMesh:
     margin : float
         Corner nodes are placed at the bounds expanded by this fraction of the
         extent on each axis.
+    scale : (su, sv), optional
+        Positive factors of the plane the Delaunay triangulation and the
+        interpolation live in: a uv point (u, v) sits at (su u, sv v) there.
+        Every argument and result stays in uv; only which vertices are
+        natural neighbors, and with what weights, changes.  A face's typical
+        world length per uv unit along u and v (``sqrt(E)``, ``sqrt(G)``)
+        makes natural neighbors near in world, not only in uv (a cylinder's
+        u is in radians, its v in mm).  Default (1, 1): the paper's uv.
     """
 
-    def __init__(self, bounds, interpolation="natural", margin=0.05):
+    def __init__(self, bounds, interpolation="natural", margin=0.05, scale=None):
         try:
             umin, umax, vmin, vmax = (float(b) for b in bounds)
         except (TypeError, ValueError):
@@ -72,12 +92,15 @@ class BackgroundMesh:
                              % (bounds,))
         self._method = self._check_method(interpolation)
         self.bounds = (umin, umax, vmin, vmax)
+        su, sv = _check_scale(scale)
+        self._scale = (su, sv)
         du, dv = umax - umin, vmax - vmin
-        self._extent = (du, dv)
         self._tol = (1e-9 * du, 1e-9 * dv)
         mu, mv = margin * du, margin * dv
-        corners = [(umin - mu, vmin - mv), (umax + mu, vmin - mv),
-                   (umax + mu, vmax + mv), (umin - mu, vmax + mv)]
+        # from here on: the scaled plane
+        self._extent = (du * su, dv * sv)
+        corners = [((umin - mu) * su, (vmin - mv) * sv), ((umax + mu) * su, (vmin - mv) * sv),
+                   ((umax + mu) * su, (vmax + mv) * sv), ((umin - mu) * su, (vmax + mv) * sv)]
         self._tri = Delaunay(corners)
         self._sizes = [math.nan] * 4
         self._sources = [CORNER] * 4
@@ -183,10 +206,12 @@ class BackgroundMesh:
         """
         u, v, size = float(u), float(v), _check_size(size)
         self._check_point(u, v)
-        return self._add(u, v, size, source)[0]
+        su, sv = self._scale
+        return self._add(u * su, v * sv, size, source)[0]
 
     def _weights_and_cavity(self, u, v, method):
-        """Weights at (u, v) and, for the natural method, the cavity to reuse."""
+        """Weights at the scaled point (u, v) and, for the natural method, the
+        cavity to reuse."""
         tri = self._tri
         if method == "linear":
             return barycentric_weights(tri, u, v), None
@@ -218,12 +243,15 @@ class BackgroundMesh:
         return self._decide(float(u), float(v), _check_size(size), epsilon)[0]
 
     def _decide(self, u, v, size, epsilon):
+        """(change, cavity) at the uv point (u, v); the cavity, in the scaled
+        plane, is for the insertion to reuse."""
         if not (0.0 <= float(epsilon) < 1.0):
             raise ValueError("epsilon must be in [0, 1), got %r" % (epsilon,))
         self._check_point(u, v)
         if len(self._sizes) == 4:
             return True, None
-        weights, cav = self._weights_and_cavity(u, v, self._method)
+        su, sv = self._scale
+        weights, cav = self._weights_and_cavity(u * su, v * sv, self._method)
         current = self._interpolate(weights)
         return abs(current - size) > epsilon * size, cav
 
@@ -241,7 +269,8 @@ class BackgroundMesh:
         change, cav = self._decide(u, v, size, epsilon)
         if not change:
             return False
-        return self._add(u, v, size, source, cavity=cav)[1]
+        su, sv = self._scale
+        return self._add(u * su, v * sv, size, source, cavity=cav)[1]
 
     def insert_many_if_changes(self, uv, sizes, epsilon=0.05, source="boundary",
                                current=None):
@@ -295,9 +324,12 @@ class BackgroundMesh:
             if len(cur) != m:
                 raise ValueError("current must give one size per uv point")
         dirty = [False] * m
-        su = np.argsort(uv[:, 0], kind="stable")
-        us = uv[su, 0]
-        vs = uv[su, 1]
+        sc = np.asarray(self._scale)
+        xy = uv * sc               # the scaled plane, where circles live
+        xyl = xy.tolist()
+        su = np.argsort(xy[:, 0], kind="stable")
+        us = xy[su, 0]
+        vs = xy[su, 1]
         du, dv = self._extent
         slack = 1e-9 * max(du, dv)
         tri = self._tri
@@ -310,6 +342,7 @@ class BackgroundMesh:
                 change, cav = abs(cur[k] - size) > eps * size, None
             if not change:
                 continue
+            u, v = xyl[k]
             edges = None
             if cav is not None:
                 edges = tri.cavity_boundary(cav)
@@ -437,6 +470,8 @@ class BackgroundMesh:
         h = self._uniform_size()
         if h is not None:
             return h
+        su, sv = self._scale
+        u, v = u * su, v * sv
         if method == "linear":
             weights = barycentric_weights(self._tri, u, v)
         else:
@@ -469,7 +504,11 @@ class BackgroundMesh:
         g = self._gradient
         if g is None or g.version != self._tri._version:
             g = self._gradient = SibsonGradient(self._tri, self._sizes)
-        return g(u, v)
+        su, sv = self._scale
+        r = g(u * su, v * sv)
+        if r is None or (su == 1.0 and sv == 1.0):
+            return r
+        return r[0], r[1] * su, r[2] * sv
 
     def clamp(self, uv):
         """(m, 2) uv points moved onto the bounds where they lie outside
@@ -488,6 +527,9 @@ class BackgroundMesh:
             # one size at every vertex (the two spheres' faces: their 576
             # curvature proposals took a third of each face's build)
             return np.full(len(uv), h)
+        su, sv = self._scale
+        if su != 1.0 or sv != 1.0:
+            uv = uv * np.array([su, sv])
         return interpolate_batch(self._tri, uv, self.sizes, method)
 
     __call__ = size_at
@@ -499,8 +541,14 @@ class BackgroundMesh:
         return self._method
 
     @property
+    def scale(self):
+        """(su, sv): the scaled plane's factors (see the class text)."""
+        return self._scale
+
+    @property
     def triangulation(self):
-        """The underlying :class:`~sizingwb.core.delaunay.Delaunay`."""
+        """The underlying :class:`~sizingwb.core.delaunay.Delaunay`, in the
+        scaled plane (its points are ``points * scale``)."""
         return self._tri
 
     def _arrays(self):
@@ -512,7 +560,10 @@ class BackgroundMesh:
     @property
     def points(self):
         """(n, 2) uv positions of all vertices, the four corners first."""
-        return self._tri.points
+        su, sv = self._scale
+        if su == 1.0 and sv == 1.0:
+            return self._tri.points
+        return self._tri.points / np.array([su, sv])
 
     @property
     def sizes(self):

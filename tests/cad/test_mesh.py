@@ -728,8 +728,10 @@ def test_the_optimiser_takes_single_normals_from_the_scalar_path(monkeypatch):
 # max_exact: the cone's bug sent 80 %; with the graded spread's per-vertex
 # sources (and the front reusing sizes, fewer queries) the cone sent 33 %
 # and CrankArm 81 % (many sizing vertices inside leaves: exact there); since
-# leaves long in uv across a side short in world are split, 40 % and 82 %
-@pytest.mark.parametrize("model, max_exact", [("OCC8842_cone_CATIA.igs", 0.45),
+# leaves long in uv across a side short in world are split, 40 % and 82 %;
+# with the background meshes in the world-scaled plane (one scale a face:
+# a cone's radius varies along it) 47 % and 79 %
+@pytest.mark.parametrize("model, max_exact", [("OCC8842_cone_CATIA.igs", 0.5),
                                               ("CrankArm.brep", 0.9)])
 def test_size_cache_on_shared_models(shared_models_dir, monkeypatch, model, max_exact):
     """The triangulator's size cache while every face of a shared model is
@@ -742,19 +744,22 @@ def test_size_cache_on_shared_models(shared_models_dir, monkeypatch, model, max_
     and it sends at most ``max_exact`` of the queries, counting its own
     corner and centre evaluations, to the exact function (the cone's
     surfaces of revolution sent 80 % when every site within half a side
-    had to fit a corner's Taylor model)."""
+    had to fit a corner's Taylor model).  Each cache measures what is near
+    a site in the plane of its face's background mesh (``site_scale`` is
+    the background mesh's ``scale``)."""
     from sizingwb import cli, mesher
     import sizingwb.core.triangulate as tri
     from sizingwb.core.triangulate.sizecache import SizeCache
     path = os.path.join(shared_models_dir, model)
     if not os.path.exists(path):
         pytest.skip("%s is not in %s" % (model, shared_models_dir))
-    answers, caches = [], []
+    answers, caches, scales, meshing = [], [], [], [None]
 
     class Recording(SizeCache):
         def __init__(self, *a, **k):
             super().__init__(*a, **k)
             caches.append(self)
+            scales.append((self._ss, meshing[0].background.scale))
 
         def __call__(self, u, v):
             before = self.n_fallback
@@ -770,9 +775,12 @@ def test_size_cache_on_shared_models(shared_models_dir, monkeypatch, model, max_
                                  max_spanning_angle=20).build(workers=1)
     queries = 0
     for fs in field.faces:
+        meshing[0] = fs
         res = mesher._mesh_face(fs, **mesher.MESH_OPTIONS)
         queries += res.stats["size_calls"]
     assert caches and answers
+    assert all(got == want for got, want in scales), scales
+    assert any(abs(math.log(su / sv)) > 1.0 for (su, sv), _ in scales)
     err = np.array([abs(math.log(hc / c.size(u, v))) for c, u, v, hc in answers])
     tol = math.log1p(caches[0].tol)
     exact = sum(c.n_grad + c.n_fallback + getattr(c, "n_center", 0) for c in caches)

@@ -332,3 +332,63 @@ def test_cone_apex_asks_for_no_size_below_its_pole(min_size):
     assert pole, "the cone's apex should be a pole"
     h_pole = min(lp.sizes[lp.pole].min() for lp in pole)
     assert sizes.min() >= h_pole * (1 - 1e-9), (sizes.min(), h_pole)
+
+
+def test_natural_neighbors_are_near_in_world_on_a_cylinder():
+    """A cylinder's u is an angle and its v a length: the background mesh
+    lives in the plane (r u, v) (its ``scale``, sqrt E and sqrt G), so a
+    small feature's sizes reach as far around the cylinder as along its
+    axis.  A 2 mm notch in an r = 20 cylinder: sizes 3 and 6 mm away
+    around it and along it agree within 15 % (in uv itself the sizes
+    around stay near the notch's 2 mm: 2.2 against 3.6 and 4.9).  The
+    field is the one of a plain background mesh built in that plane from
+    the same vertices (an oracle outside the scaled class)."""
+    from sizingwb.core.background import BackgroundMesh
+    shape = Part.makeCylinder(20, 20).cut(Part.makeBox(2, 2, 2, V(-1, 19, 9)))
+    field = sizingwb.SizingField(shape, global_size=5.0).build()
+    fs = next(f for f in field if type(f.face.Surface).__name__ == "Cylinder")
+    su, sv = fs.background.scale
+    assert su == pytest.approx(20.0, rel=1e-9) and sv == pytest.approx(1.0, rel=1e-9)
+    assert fs.background_sizes[4:].min() == pytest.approx(2.0, rel=0.05)
+    for d in (3.0, 6.0):
+        around = fs.size_at(math.pi / 2 + d / 20.0, 10.0)
+        along = fs.size_at(math.pi / 2, 10.0 + d)
+        assert 0.85 < around / along < 1.18, (d, around, along)
+    umin, umax, vmin, vmax = fs.background.bounds
+    plain = BackgroundMesh((umin * su, umax * su, vmin * sv, vmax * sv))
+    for (u, v), h in zip(fs.background_points[4:].tolist(), fs.background_sizes[4:].tolist()):
+        plain.add_vertex(u * su, v * sv, h)
+    uv = fs.domain.sample_interior(500, np.random.default_rng(4))
+    np.testing.assert_allclose(fs.sizes_at(uv), plain.sizes_at(uv * [su, sv]), rtol=1e-9)
+    # a plane's uv is already world
+    plate = sizingwb.SizingField(Part.makeBox(10, 4, 1), global_size=1.0).build()
+    for f in plate:
+        np.testing.assert_allclose(f.background.scale, (1.0, 1.0), rtol=1e-9)
+
+
+def test_the_world_scale_skips_poles_and_bounds_its_ratio():
+    """``api._world_scale``: the medians of sqrt E and sqrt G over the
+    boundary nodes where they are not zero (a pole's nodes), their ratio
+    capped at MAX_SCALE_RATIO, and None (uv itself) without a metric or
+    where it vanishes everywhere."""
+    from sizingwb import api
+
+    class Fake:
+        def __init__(self, rows):
+            self.rows = np.asarray(rows, dtype=float)
+
+        def metric(self, uv):
+            return self.rows[:len(uv)]
+
+    uv = np.zeros((5, 2))
+    pole = Fake([[0, 0, 4], [0, 0, 4], [0, 0, 4], [9, 0, 4], [25, 0, 4]])
+    assert api._world_scale(pole, uv) == pytest.approx((4.0, 2.0))
+    steep = Fake([[1e-12, 0, 1]] * 5)
+    su, sv = api._world_scale(steep, uv)
+    assert sv / su == pytest.approx(api.MAX_SCALE_RATIO)
+    assert api._world_scale(Fake([[0, 0, 1]] * 5), uv) is None
+    assert api._world_scale(Fake([[1, 0, 1]] * 5), uv[:0]) is None
+
+    class NoMetric:
+        metric = None
+    assert api._world_scale(NoMetric(), uv) is None

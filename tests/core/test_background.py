@@ -353,3 +353,101 @@ def test_few_proposals_are_judged_one_at_a_time(monkeypatch):
     ring_mesh().insert_many_if_changes(uv[:n], size[:n], 0.05, "curvature")
     assert batched == [1] and tracked
 
+
+
+# ------------------------------------------------------------ the scaled plane
+SCALE = (20.0, 0.5)
+
+
+def _ring_sites():
+    """ring_mesh's vertices as (u, v, size) rows, in its insertion order."""
+    rows = []
+    for k in range(40):
+        t = 2 * math.pi * k / 40
+        rows.append((5 + math.cos(t), 2 + math.sin(t), 0.1 + 0.02 * (k % 5)))
+    for u in np.linspace(0, 10, 11):
+        rows.append((u, 0.0, 1.0))
+        rows.append((u, 4.0, 1.0))
+    return rows
+
+
+def _scaled_pair(method="natural"):
+    """(scaled, oracle): the same vertices in a BackgroundMesh with
+    scale=SCALE, and in a plain one whose uv are the scaled plane's."""
+    su, sv = SCALE
+    scaled = BackgroundMesh((0.0, 10.0, 0.0, 4.0), interpolation=method, scale=SCALE)
+    plain = BackgroundMesh((0.0, 10.0 * su, 0.0, 4.0 * sv), interpolation=method)
+    for u, v, h in _ring_sites():
+        scaled.add_vertex(u, v, h)
+        plain.add_vertex(u * su, v * sv, h)
+    return scaled, plain
+
+
+@pytest.mark.parametrize("method", ["natural", "linear"])
+def test_a_scaled_plane_interpolates_as_a_plain_mesh_of_the_scaled_points(method):
+    """scale=(su, sv): every answer, queried in uv, is the one a plain
+    background mesh gives at (su u, sv v) for vertices placed there; the
+    corners too.  uv in, uv out."""
+    scaled, plain = _scaled_pair(method)
+    su, sv = SCALE
+    q = np.random.default_rng(3).random((400, 2)) * [10, 4]
+    qs = q * SCALE
+    np.testing.assert_array_equal(scaled.sizes_at(q), plain.sizes_at(qs))
+    np.testing.assert_array_equal([scaled.size_at(u, v) for u, v in q.tolist()],
+                                  [plain.size_at(u, v) for u, v in qs.tolist()])
+    np.testing.assert_array_equal(scaled.sizes, plain.sizes)
+    np.testing.assert_allclose(scaled.points, plain.points / SCALE, rtol=1e-15)
+    assert scaled.scale == SCALE
+    # not the plain uv mesh: the scale changes which vertices are neighbors
+    uv_mesh = BackgroundMesh((0.0, 10.0, 0.0, 4.0), interpolation=method)
+    for u, v, h in _ring_sites():
+        uv_mesh.add_vertex(u, v, h)
+    assert np.abs(uv_mesh.sizes_at(q) - scaled.sizes_at(q)).max() > 0.05
+    # linear data in uv is linear in the scaled plane: reproduced exactly
+    lin = BackgroundMesh((0.0, 10.0, 0.0, 4.0), interpolation=method, scale=SCALE)
+    for u, v, _ in _ring_sites():
+        lin.add_vertex(u, v, 1.0 + 0.3 * u + 0.7 * v)
+    inner = q[(q[:, 0] > 0.5) & (q[:, 0] < 9.5) & (q[:, 1] > 0.5) & (q[:, 1] < 3.5)]
+    np.testing.assert_allclose(lin.sizes_at(inner), 1.0 + 0.3 * inner[:, 0] + 0.7 * inner[:, 1],
+                               rtol=1e-12)
+
+
+def test_a_scaled_plane_decides_and_inserts_as_the_plain_mesh_does():
+    """The epsilon filter, one at a time and batched, takes the plain
+    mesh's decisions for the scaled proposals, and the gradient is the
+    plain one times the scale (chain rule, per uv unit)."""
+    su, sv = SCALE
+    uv, size = _proposals(4)
+    for batched in (False, True):
+        scaled, plain = _scaled_pair()
+        if batched:
+            a = scaled.insert_many_if_changes(uv, size, 0.05, "curvature")
+            b = plain.insert_many_if_changes(uv * SCALE, size, 0.05, "curvature")
+        else:
+            a = [scaled.insert_if_changes(u, v, s, 0.05, "curvature")
+                 for (u, v), s in zip(uv.tolist(), size.tolist())]
+            b = [plain.insert_if_changes(u * su, v * sv, s, 0.05, "curvature")
+                 for (u, v), s in zip(uv.tolist(), size.tolist())]
+        assert 20 < sum(a) < len(a) - 20
+        np.testing.assert_array_equal(a, b)
+        np.testing.assert_array_equal(scaled.sizes, plain.sizes)
+    q = np.random.default_rng(5).random((50, 2)) * [10, 4]
+    for u, v in q.tolist():
+        g, p = scaled.size_and_gradient(u, v), plain.size_and_gradient(u * su, v * sv)
+        assert (g is None) == (p is None)
+        if g is not None:
+            np.testing.assert_allclose(g, (p[0], p[1] * su, p[2] * sv), rtol=1e-12)
+    # and against a central difference in uv
+    u, v, d = 3.3, 1.7, 1e-6
+    h, hu, hv = scaled.size_and_gradient(u, v)
+    fd_u = (scaled.size_at(u + d, v) - scaled.size_at(u - d, v)) / (2 * d)
+    fd_v = (scaled.size_at(u, v + d) - scaled.size_at(u, v - d)) / (2 * d)
+    np.testing.assert_allclose([hu, hv], [fd_u, fd_v], rtol=1e-5, atol=1e-9)
+
+
+@pytest.mark.parametrize("bad", [(0.0, 1.0), (1.0, -2.0), (math.inf, 1.0), (math.nan, 1.0)])
+def test_a_scale_must_be_two_positive_numbers(bad):
+    with pytest.raises(ValueError, match="scale"):
+        BackgroundMesh((0.0, 1.0, 0.0, 1.0), scale=bad)
+    with pytest.raises(TypeError, match="scale"):
+        BackgroundMesh((0.0, 1.0, 0.0, 1.0), scale=3.0)

@@ -188,7 +188,8 @@ def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
         cache = SizeCache(domain.size, domain.size_grad, box,
                           metric=None if grid.constant else grid.at,
                           sites=domain.size_sites, tol=size_tol,
-                          hmax=max(hs), hmin=min(hs), outside=OutsideRaster(loops, box))
+                          hmax=max(hs), hmin=min(hs), outside=OutsideRaster(loops, box),
+                          site_scale=domain.size_scale)
         size = cache
     H += [1.0] * 4  # box corners (outside the domain, never used)
     if max_points is None:

@@ -58,6 +58,10 @@ class Domain:
         optional (k, 3) array of (u, v, h): the points where the sizing
         function is not smooth (the sizing vertices of a background mesh) and
         their sizes; the cache never smooths over them (see ``sizecache``).
+    size_scale
+        optional ``(su, sv)``: the plane ``(su u, sv v)`` the sizing
+        function's natural neighbors live in (``BackgroundMesh.scale``);
+        the cache measures what is near a site there.  None: uv itself.
     d1
         optional scalar ``d1(u, v) -> (xyz, xu, xv)``: the world point and
         the two tangents as 3-tuples. When given (and the metric is not
@@ -102,6 +106,7 @@ class Domain:
     seam_segments: Optional[Sequence] = None
     size_grad: Optional[Callable] = None
     size_sites: Optional[object] = None
+    size_scale: Optional[tuple] = None
     d1: Optional[Callable] = None
     normal: Optional[Callable] = None
     normal_at: Optional[Callable] = None

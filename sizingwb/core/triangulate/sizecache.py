@@ -145,7 +145,10 @@ class SizeCache:
     queries outside it go to ``size``.  ``metric(u, v) -> (E, F, G)``: the
     first fundamental form, None when uv is world.  ``sites``: iterable of
     ``(u, v, h)`` (uv and size of the points where the function is not
-    smooth), or None.  ``tol``, ``max_leaf``, ``min_leaf``, ``site_leaf``:
+    smooth), or None.  ``site_scale = (su, sv)``: the plane the sites'
+    natural neighbors live in, (su u, sv v) (the background mesh's
+    ``scale``; default (1, 1), uv itself): what is near a node, and what is
+    long in it, is measured there.  ``tol``, ``max_leaf``, ``min_leaf``, ``site_leaf``:
     see the module text (sizes relative, lengths in world units).
     ``hmax``/``hmin``: the largest/smallest size expected (world), for the
     root grid and the depth; by default from the sites, else from a few
@@ -154,7 +157,8 @@ class SizeCache:
 
     def __init__(self, size, size_grad, bounds, *, metric=None, sites=None,
                  tol=DEFAULT_TOL, max_leaf=8.0, min_leaf=0.5, site_leaf=2.0,
-                 hmax=None, hmin=None, max_base=64, max_depth=24, outside=None):
+                 hmax=None, hmin=None, max_base=64, max_depth=24, outside=None,
+                 site_scale=None):
         umin, umax, vmin, vmax = (float(b) for b in bounds)
         if not (umax > umin and vmax > vmin):
             raise ValueError(f"degenerate uv bounds {bounds!r}")
@@ -167,6 +171,10 @@ class SizeCache:
         self.outside = outside
         self.bounds = (umin, umax, vmin, vmax)
         self.metric = metric
+        ssu, ssv = (1.0, 1.0) if site_scale is None else (float(x) for x in site_scale)
+        if not (ssu > 0.0 and ssv > 0.0 and math.isfinite(ssu) and math.isfinite(ssv)):
+            raise ValueError(f"site_scale must be two positive numbers, got {site_scale!r}")
+        self._ss = (ssu, ssv)
         self.tol = tol
         self._ltol = math.log1p(tol)
         self.max_leaf = float(max_leaf)
@@ -285,11 +293,14 @@ class SizeCache:
 
     # ------------------------------------------------------------ building
     def _near(self, sites, u0, v0, du, dv):
-        """The sites within the box expanded by NEAR x its larger uv side
-        on every side (isotropic in uv, where the natural-neighbor
-        interpolant lives: a site's cone has the uv scale of its distance)."""
-        r = NEAR * (du if du > dv else dv)
-        a, b, c, d = u0 - r, u0 + du + r, v0 - r, v0 + dv + r
+        """The sites within the box expanded by NEAR x its larger side on
+        every side, measured in the plane of ``site_scale`` (isotropic
+        there, where the natural-neighbor interpolant lives: a site's cone
+        has the scale of its distance)."""
+        ssu, ssv = self._ss
+        r = NEAR * max(du * ssu, dv * ssv)
+        ru, rv = r / ssu, r / ssv
+        a, b, c, d = u0 - ru, u0 + du + ru, v0 - rv, v0 + dv + rv
         out = [s for s in sites if a <= s[0] <= b and c <= s[1] <= d]
         return out or None
 
@@ -461,8 +472,9 @@ class SizeCache:
         # long in uv and in world, a cone's, is left alone: the uv plane
         # and the world agree on what is far there).  Only while that side
         # can still split: splitting the other would stretch it further.
-        if err <= ltol and ((du > STRETCHED * dv and wu < wv and lu < depth)
-                            or (dv > STRETCHED * du and wv < wu and lv < depth)):
+        pu, pv = du * self._ss[0], dv * self._ss[1]     # the sites' plane
+        if err <= ltol and ((pu > STRETCHED * pv and wu < wv and lu < depth)
+                            or (pv > STRETCHED * pu and wv < wu and lv < depth)):
             self._refine(node, du, dv, near)
             return
         if far and err <= ltol and wu <= cap and wv <= cap:

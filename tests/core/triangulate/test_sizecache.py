@@ -104,7 +104,7 @@ def figure9_curvature_background():
     return bg, MetricGrid(surface.metric, bg.bounds).at
 
 
-def torus_curvature_background(big_r=3.0, r=1.0, phi=15.0, n=32):
+def torus_curvature_background(big_r=3.0, r=1.0, phi=15.0, n=32, scale=None):
     """Curvature sizing on a torus: uv = angles, so the parametrisation is
     anisotropic (E = (R + r cos v)^2 from 4 to 16, G = 1) and the size
     follows the curvature around the tube."""
@@ -133,7 +133,7 @@ def torus_curvature_background(big_r=3.0, r=1.0, phi=15.0, n=32):
     loop = np.concatenate([np.column_stack([t, 0 * t]), np.column_stack([full + 0 * t, t]),
                            np.column_stack([full - t, full + 0 * t]),
                            np.column_stack([0 * t, full - t])])
-    bg = BackgroundMesh((0.0, full, 0.0, full))
+    bg = BackgroundMesh((0.0, full, 0.0, full), scale=scale)
     insert_boundary_vertices(bg, surface, [loop])
     add_curvature_vertices(bg, surface, phi)
     return bg, MetricGrid(metric, bg.bounds).at
@@ -142,7 +142,7 @@ def torus_curvature_background(big_r=3.0, r=1.0, phi=15.0, n=32):
 def make_cache(bm, metric=None, **kw):
     sites = np.column_stack([bm.points[4:], bm.sizes[4:]])
     return SizeCache(bm.size_at, bm.size_and_gradient, bm.bounds, metric=metric,
-                     sites=sites, **kw)
+                     sites=sites, site_scale=bm.scale, **kw)
 
 
 def _random_inside(bm, n, seed):
@@ -153,13 +153,15 @@ def _random_inside(bm, n, seed):
 
 
 # ------------------------------------------------------------ accuracy
-@pytest.mark.parametrize("name", ["plate", "layer", "figure5", "figure9", "torus"])
+@pytest.mark.parametrize("name", ["plate", "layer", "figure5", "figure9", "torus",
+                                  "torus_scaled"])
 def test_cached_sizes_stay_within_the_tolerance(name):
     """At random uv points (in random order: the cache gets no help from
     coherence) the cached size is within DEFAULT_TOL of the exact one, on a
     skinny boundary-only field, two steep 1:200 layers (one by hand, one by
     the boundary-layer source) and two curvature fields (the source's),
-    one of them on an anisotropic parametrisation."""
+    one of them on an anisotropic parametrisation, also with its background
+    mesh in the plane scaled by the torus' radii (``scale``)."""
     metric = None
     if name == "plate":
         bm = plate_background()[0]
@@ -169,8 +171,10 @@ def test_cached_sizes_stay_within_the_tolerance(name):
         bm = figure5_layer_background()
     elif name == "figure9":
         bm, metric = figure9_curvature_background()
-    else:
+    elif name == "torus":
         bm, metric = torus_curvature_background()
+    else:
+        bm, metric = torus_curvature_background(scale=(3.0, 1.0))
     cache = make_cache(bm, metric)
     uv = _random_inside(bm, 1500 if name == "figure5" else 4000, seed=5)
     got = np.array([cache(u, v) for u, v in uv])
@@ -396,3 +400,43 @@ def test_domain_checks_the_cache_inputs():
         Domain([sq], lambda u, v: 0.2, size_sites=np.zeros((3, 2))).check()
     with pytest.raises(ValueError):
         SizeCache(lambda u, v: 1.0, None, (0, 1, 0, 1), tol=0.0)
+
+
+def test_sites_are_near_a_node_in_the_plane_of_the_site_scale():
+    """What is near a node is measured where the natural neighbors live:
+    with site_scale (1, 10) the unit uv box is 1 x 10 there, so sites up
+    to NEAR x 10 away in that plane are near: 5 uv units along u, 0.5
+    along v."""
+    from sizingwb.core.triangulate import sizecache as S
+    sites = [(5.9, 0.5, 1.0), (6.2, 0.5, 1.0), (0.5, 1.45, 1.0), (0.5, 1.6, 1.0)]
+    bounds = (-10.0, 10.0, -10.0, 10.0)
+    flat = SizeCache(lambda u, v: 1.0, lambda u, v: (1.0, 0.0, 0.0), bounds)
+    scaled = SizeCache(lambda u, v: 1.0, lambda u, v: (1.0, 0.0, 0.0), bounds,
+                       site_scale=(1.0, 10.0))
+    assert S.NEAR == 0.5
+    assert scaled._near(sites, 0.0, 0.0, 1.0, 1.0) == [sites[0], sites[2]]
+    # in uv itself: 0.5 either way
+    assert flat._near(sites, 0.0, 0.0, 1.0, 1.0) == [sites[2]]
+    with pytest.raises(ValueError, match="site_scale"):
+        SizeCache(lambda u, v: 1.0, None, bounds, site_scale=(0.0, 1.0))
+
+
+def test_a_node_is_long_or_not_in_the_plane_of_the_site_scale():
+    """A would-be leaf long in uv across a side short in world is split
+    until its sides are within STRETCHED of each other in the plane where
+    the natural neighbors live: with uv itself a 16 x 1 box splits; in the
+    plane of site_scale (1, 16) it is square and stays one leaf."""
+    from sizingwb.core.triangulate import sizecache as S
+    bounds = (0.0, 16.0, 0.0, 1.0)
+    metric = lambda u, v: (1.0, 0.0, 400.0)       # world sides 16 and 20   # noqa: E731
+
+    def cache(scale):
+        c = SizeCache(lambda u, v: 4.0, lambda u, v: (4.0, 0.0, 0.0), bounds,
+                      metric=metric, hmax=4.0, hmin=4.0, site_scale=scale)
+        assert c(8.0, 0.5) == pytest.approx(4.0)
+        return c
+
+    assert (cache(None).nbu, cache(None).nbv) == (1, 1)
+    assert cache(None)._kind[0] == S.SPLIT
+    square = cache((1.0, 16.0))
+    assert square._kind[0] == S.LEAF and square.n_leaves == 1
