@@ -41,7 +41,6 @@ never a leftover polygon to close.
 
 import heapq
 import math
-import random
 
 import numpy as np
 
@@ -638,7 +637,6 @@ class FrontalMesher:
         # the walks must not change the mesh's own random stream (the
         # meshes without a sizing vertex to refine stay as they were)
         state = m.rng.getstate()
-        rng = random.Random(7)
         # a sizing vertex at a boundary node (the background mesh's
         # boundary vertices) is never strictly inside a triangle: its walks
         # end on the boundary, often against a constrained edge, and were
@@ -648,12 +646,11 @@ class FrontalMesher:
         for j in sites.order:
             if (sites.u[j], sites.v[j]) in on_boundary:
                 continue
-            s, code = m.locate(sites.u[j], sites.v[j], t)
-            tries = 0
-            while code < 0 and tries < 8:
-                # the walk stopped at a constrained edge (a hole between)
-                tries += 1
-                s, code = m.locate(sites.u[j], sites.v[j], int(rng.random() * m.ntri))
+            # across constrained edges: from the last site's triangle the
+            # walk may have to pass a hole or the outside (it was retried
+            # from random triangles: on the M6 screw's thread faces 2 000
+            # walks of 220 us, 28 % of their meshing time)
+            s, code = m.locate(sites.u[j], sites.v[j], t, constrained=False)
             if code < 0:
                 continue
             t = s

@@ -396,7 +396,8 @@ class TriMesh:
         return flips
 
     # ------------------------------------------------------ point location
-    def locate(self, x, y, t=None, blocked=None, max_steps=None, state=None, wall=None):
+    def locate(self, x, y, t=None, blocked=None, max_steps=None, state=None, wall=None,
+               constrained=True):
         """Walk from triangle t to the triangle containing (x, y).
 
         Returns ``(t, code)``: code 0 strictly inside, 1 + i when (x, y) is
@@ -407,6 +408,8 @@ class TriMesh:
         ``wall`` (both or neither): a list indexed by triangle and a value;
         the walk never enters a triangle n with ``state[n] == wall`` either
         (a plain list read, where a ``blocked`` view costs a call per step).
+        ``constrained=False``: the walk crosses constrained edges too (it
+        then ends at -1 only outside the triangulation).
         """
         T, N, C, U, V = self.T, self.N, self.C, self.U, self.V
         nt = len(T) // 3
@@ -439,7 +442,8 @@ class TriMesh:
             for i in order:
                 if os_[i] < 0.0:
                     n = N[k + i]
-                    if (n < 0 or C[k + i] or (state is not None and state[n] == wall)
+                    if (n < 0 or (constrained and C[k + i])
+                            or (state is not None and state[n] == wall)
                             or (blocked is not None and blocked[n])):
                         continue
                     t = n

@@ -413,3 +413,32 @@ def test_classify_takes_the_given_centroid_size_only_for_its_triangle():
         h2 = 6.0 / (1.0 / H[a] + 1.0 / H[b] + 1.0 / H[c] + 3.0 / 1e-3)
         assert got == pytest.approx((ratio * h / h2, h2), rel=1e-12)
     assert checked > 20
+
+
+def test_locate_across_constrained_edges_walks_as_without_them():
+    """``constrained=False``: the walk crosses constrained edges, so it
+    takes the steps of the same walk on the mesh without constraints and
+    ends in the triangle holding the point; with them, many walks stop at
+    a wall (-1)."""
+    m, inside, rng = random_mesh(11, n=200)
+    walls = [rng.random() < 0.25 for _ in range(len(m.C))]
+    stopped = 0
+    for _ in range(300):
+        x, y = rng.uniform(0.01, 0.99), rng.uniform(0.01, 0.99)
+        t0 = rng.randrange(m.ntri)
+        m.C[:] = walls
+        m.rng.seed(5)
+        stopped += m.locate(x, y, t0)[1] < 0
+        m.rng.seed(5)
+        got = m.locate(x, y, t0, constrained=False)
+        m.C[:] = [False] * len(walls)
+        m.rng.seed(5)
+        assert got == m.locate(x, y, t0)
+        t, code = got
+        assert code >= 0
+        k = 3 * t
+        a, b, c = m.T[k:k + 3]
+        for p, q in ((a, b), (b, c), (c, a)):
+            o = ((m.U[q] - m.U[p]) * (y - m.V[p]) - (m.V[q] - m.V[p]) * (x - m.U[p]))
+            assert o >= -1e-12
+    assert stopped > 50

@@ -751,3 +751,45 @@ def test_the_final_pass_walks_to_no_sizing_vertex_on_the_boundary(monkeypatch):
     assert loop_nodes & set(walked)
     np.testing.assert_array_equal(plain.uv, res.uv)
     np.testing.assert_array_equal(plain.triangles, res.triangles)
+
+
+def test_the_final_pass_walks_once_to_each_sizing_vertex_across_holes(monkeypatch):
+    """The final pass's check of the sizing vertices walks once to each
+    vertex off the boundary, also when the way from the last one crosses a
+    hole (the walk crosses constrained edges; it used to stop there and
+    restart from random triangles), and every walk ends in a triangle that
+    holds its vertex."""
+    import dataclasses
+    from sizingwb.core.triangulate import frontal, kernel
+    _, d, _ = cases.plate_with_holes()
+    inner = np.array([(u, v) for u in (0.15, 0.95, 1.05, 1.85) for v in (0.15, 0.5, 0.85)])
+    sites = np.column_stack([inner, [d.size(u, v) for u, v in inner]])
+    d = dataclasses.replace(d, size_sites=sites)
+    walks = []
+    inside_check = [False]
+    real_locate = kernel.TriMesh.locate
+    real_check = frontal.FrontalMesher._refine_sites
+
+    def locate(self, x, y, *a, **k):
+        r = real_locate(self, x, y, *a, **k)
+        if inside_check[0]:
+            walks[-1].append(((x, y), r))
+        return r
+
+    def check(self, *a, **k):
+        inside_check[0] = True
+        walks.append([])
+        try:
+            return real_check(self, *a, **k)
+        finally:
+            inside_check[0] = False
+
+    monkeypatch.setattr(kernel.TriMesh, "locate", locate)
+    monkeypatch.setattr(frontal.FrontalMesher, "_refine_sites", check)
+    res = triangulate(d, limit=50.0)
+    assert_valid(res, d.loops)
+    want = sorted((float(u), float(v)) for u, v in inner)
+    assert walks
+    for one in walks:               # each run of the check
+        assert sorted(p for p, _ in one) == want
+        assert all(code >= 0 for _, (_, code) in one)
