@@ -542,9 +542,29 @@ def _mesh_face_robust(fs, budget_s, options):
     raise first_exc
 
 
+#: A face whose kept triangle estimate is below this meshes with the exact
+#: sizing function unless ``size_cache`` is given: on so few elements the
+#: cache's corner evaluations cost more exact queries than they save.
+CACHE_MIN_TRIANGLES = 150
+
+
+def _small_face(fs):
+    """Whether the estimate the build kept on ``fs`` (still valid for its
+    background mesh) is below CACHE_MIN_TRIANGLES."""
+    kept = getattr(fs, "estimate", None)
+    if kept is None or kept[1] is None:
+        return False
+    bm = fs.background
+    if kept[0][1:] != (len(bm), getattr(bm.triangulation, "_version", None)):
+        return False
+    return kept[1] < CACHE_MIN_TRIANGLES
+
+
 def _mesh_face(fs, budget=None, **options):
     """Triangulate one face in its uv with its metric and sizing function;
     ``budget`` (a :class:`sizingwb.budget.Budget`) is checked at each size query."""
+    if "size_cache" not in options and _small_face(fs):
+        options["size_cache"] = False
     bm = fs.background
     umin, umax, vmin, vmax = bm.bounds
     check = budget.check if budget is not None and budget.deadline is not None else None

@@ -837,3 +837,32 @@ def test_realized_edge_length_follows_the_target(name, face, h, target, band):
     print("%s: %d triangles, edge / target mean %.3f median %.3f"
           % (name, len(t), ratio.mean(), np.median(ratio)))
     assert band[0] <= ratio.mean() <= band[1]
+
+
+def test_faces_estimated_below_cache_min_triangles_mesh_with_exact_sizes(monkeypatch):
+    """A face whose kept estimate is below CACHE_MIN_TRIANGLES meshes
+    without the size cache (no SizeCache is made for it), a larger one with
+    it, and ``size_cache=`` given by the caller wins either way."""
+    from sizingwb import mesher
+    import sizingwb.core.triangulate as tri
+    made = []
+    real = tri.SizeCache
+
+    class Counting(real):
+        def __init__(self, *a, **k):
+            made.append(1)
+            super().__init__(*a, **k)
+
+    monkeypatch.setattr(tri, "SizeCache", Counting)
+    box = Part.makeBox(10, 10, 10)
+    for size, small in ((4.0, True), (0.5, False)):
+        field = sizingwb.SizingField(box, global_size=size).build(workers=1)
+        for fi, fs in enumerate(field.faces):
+            est = mesher.stored_estimate(fs, fi)
+            assert est is not None and (est < mesher.CACHE_MIN_TRIANGLES) == small
+            del made[:]
+            mesher._mesh_face(fs, **mesher.MESH_OPTIONS)
+            assert len(made) == (0 if small else 1), (size, fs.name, est)
+            del made[:]
+            mesher._mesh_face(fs, size_cache=small, **mesher.MESH_OPTIONS)
+            assert len(made) == (1 if small else 0)
