@@ -706,6 +706,35 @@ def test_the_optimiser_asks_normal_at_for_single_points():
     np.testing.assert_array_equal(fast.triangles, plain.triangles)
 
 
+def _record_site_walks(monkeypatch):
+    """Record the point locations of the final pass's check of the sizing
+    vertices: a list with one list per run of the check, of ((x, y), what
+    TriMesh.locate returned)."""
+    from sizingwb.core.triangulate import frontal, kernel
+    runs = []
+    inside_check = [False]
+    real_locate = kernel.TriMesh.locate
+    real_check = frontal.FrontalMesher._refine_sites
+
+    def locate(self, x, y, *a, **k):
+        r = real_locate(self, x, y, *a, **k)
+        if inside_check[0]:
+            runs[-1].append(((x, y), r))
+        return r
+
+    def check(self, *a, **k):
+        inside_check[0] = True
+        runs.append([])
+        try:
+            return real_check(self, *a, **k)
+        finally:
+            inside_check[0] = False
+
+    monkeypatch.setattr(kernel.TriMesh, "locate", locate)
+    monkeypatch.setattr(frontal.FrontalMesher, "_refine_sites", check)
+    return runs
+
+
 def test_the_final_pass_walks_to_no_sizing_vertex_on_the_boundary(monkeypatch):
     """The final pass's check of the sizing vertices skips those at
     boundary nodes (never strictly inside a triangle): on a plate with two
@@ -714,7 +743,7 @@ def test_the_final_pass_walks_to_no_sizing_vertex_on_the_boundary(monkeypatch):
     interior vertex, and the mesh is the one the check gives with no
     vertex skipped (the skip changes no decision)."""
     import dataclasses
-    from sizingwb.core.triangulate import frontal, kernel
+    from sizingwb.core.triangulate import frontal
     _, d, _ = cases.plate_with_holes()
     nodes = np.concatenate(d.loops)
     inner = np.array([(u, v) for u in (0.15, 0.95, 1.05, 1.85) for v in (0.15, 0.5, 0.85)])
@@ -722,33 +751,16 @@ def test_the_final_pass_walks_to_no_sizing_vertex_on_the_boundary(monkeypatch):
     sites = np.column_stack([uv, [d.size(u, v) for u, v in uv]])
     d = dataclasses.replace(d, size_sites=sites)
     loop_nodes = {(float(u), float(v)) for u, v in nodes}
-    walked = []
-    inside_check = [False]
-    real_locate = kernel.TriMesh.locate
-    real_check = frontal.FrontalMesher._refine_sites
-
-    def locate(self, x, y, *a, **k):
-        if inside_check[0]:
-            walked.append((x, y))
-        return real_locate(self, x, y, *a, **k)
-
-    def check(self, *a, **k):
-        inside_check[0] = True
-        try:
-            return real_check(self, *a, **k)
-        finally:
-            inside_check[0] = False
-
-    monkeypatch.setattr(kernel.TriMesh, "locate", locate)
-    monkeypatch.setattr(frontal.FrontalMesher, "_refine_sites", check)
+    runs = _record_site_walks(monkeypatch)
     res = triangulate(d, limit=50.0)
     assert_valid(res, d.loops)
-    assert walked and not loop_nodes & set(walked)
-    assert {(float(u), float(v)) for u, v in inner} <= set(walked)
+    walked = {p for run in runs for p, _ in run}
+    assert walked and not loop_nodes & walked
+    assert {(float(u), float(v)) for u, v in inner} <= walked
     monkeypatch.setattr(frontal.FrontalMesher, "_boundary_uv", lambda self: set())
-    walked.clear()
+    runs.clear()
     plain = triangulate(d, limit=50.0)
-    assert loop_nodes & set(walked)
+    assert loop_nodes & {p for run in runs for p, _ in run}
     np.testing.assert_array_equal(plain.uv, res.uv)
     np.testing.assert_array_equal(plain.triangles, res.triangles)
 
@@ -760,32 +772,11 @@ def test_the_final_pass_walks_once_to_each_sizing_vertex_across_holes(monkeypatc
     restart from random triangles), and every walk ends in a triangle that
     holds its vertex."""
     import dataclasses
-    from sizingwb.core.triangulate import frontal, kernel
     _, d, _ = cases.plate_with_holes()
     inner = np.array([(u, v) for u in (0.15, 0.95, 1.05, 1.85) for v in (0.15, 0.5, 0.85)])
     sites = np.column_stack([inner, [d.size(u, v) for u, v in inner]])
     d = dataclasses.replace(d, size_sites=sites)
-    walks = []
-    inside_check = [False]
-    real_locate = kernel.TriMesh.locate
-    real_check = frontal.FrontalMesher._refine_sites
-
-    def locate(self, x, y, *a, **k):
-        r = real_locate(self, x, y, *a, **k)
-        if inside_check[0]:
-            walks[-1].append(((x, y), r))
-        return r
-
-    def check(self, *a, **k):
-        inside_check[0] = True
-        walks.append([])
-        try:
-            return real_check(self, *a, **k)
-        finally:
-            inside_check[0] = False
-
-    monkeypatch.setattr(kernel.TriMesh, "locate", locate)
-    monkeypatch.setattr(frontal.FrontalMesher, "_refine_sites", check)
+    walks = _record_site_walks(monkeypatch)
     res = triangulate(d, limit=50.0)
     assert_valid(res, d.loops)
     want = sorted((float(u), float(v)) for u, v in inner)
