@@ -730,9 +730,7 @@ def _world_scale(domain, uv):
         if not len(w):
             return None
         out.append(float(np.median(w)))
-    su, sv = out
-    if not (math.isfinite(su) and math.isfinite(sv) and su > 0.0 and sv > 0.0):
-        return None
+    su, sv = out      # medians of positive finite values
     if su > MAX_SCALE_RATIO * sv:
         su = MAX_SCALE_RATIO * sv
     elif sv > MAX_SCALE_RATIO * su:

@@ -549,15 +549,11 @@ CACHE_MIN_TRIANGLES = 150
 
 
 def _small_face(fs):
-    """Whether the estimate the build kept on ``fs`` (still valid for its
-    background mesh) is below CACHE_MIN_TRIANGLES."""
+    """Whether the estimate the build kept on ``fs`` (:func:`stored_estimate`,
+    for the face index it was kept for) is below CACHE_MIN_TRIANGLES."""
     kept = getattr(fs, "estimate", None)
-    if kept is None or kept[1] is None:
-        return False
-    bm = fs.background
-    if kept[0][1:] != (len(bm), getattr(bm.triangulation, "_version", None)):
-        return False
-    return kept[1] < CACHE_MIN_TRIANGLES
+    n = stored_estimate(fs, kept[0][0]) if kept is not None else None
+    return n is not None and n < CACHE_MIN_TRIANGLES
 
 
 def _mesh_face(fs, budget=None, **options):

@@ -110,6 +110,18 @@ class BackgroundMesh:
         self._gradient = None
         self._uniform = None
 
+    def _to_plane(self, u, v):
+        """The scaled plane's point of the uv point (u, v)."""
+        su, sv = self._scale
+        return u * su, v * sv
+
+    def _to_plane_rows(self, uv):
+        """:meth:`_to_plane` of (m, 2) uv rows."""
+        su, sv = self._scale
+        if su == 1.0 and sv == 1.0:
+            return uv
+        return uv * np.array([su, sv])
+
     # ------------------------------------------------------------ validation
     @staticmethod
     def _check_method(method):
@@ -206,8 +218,7 @@ class BackgroundMesh:
         """
         u, v, size = float(u), float(v), _check_size(size)
         self._check_point(u, v)
-        su, sv = self._scale
-        return self._add(u * su, v * sv, size, source)[0]
+        return self._add(*self._to_plane(u, v), size, source)[0]
 
     def _weights_and_cavity(self, u, v, method):
         """Weights at the scaled point (u, v) and, for the natural method, the
@@ -250,8 +261,7 @@ class BackgroundMesh:
         self._check_point(u, v)
         if len(self._sizes) == 4:
             return True, None
-        su, sv = self._scale
-        weights, cav = self._weights_and_cavity(u * su, v * sv, self._method)
+        weights, cav = self._weights_and_cavity(*self._to_plane(u, v), self._method)
         current = self._interpolate(weights)
         return abs(current - size) > epsilon * size, cav
 
@@ -269,8 +279,7 @@ class BackgroundMesh:
         change, cav = self._decide(u, v, size, epsilon)
         if not change:
             return False
-        su, sv = self._scale
-        return self._add(u * su, v * sv, size, source, cavity=cav)[1]
+        return self._add(*self._to_plane(u, v), size, source, cavity=cav)[1]
 
     def insert_many_if_changes(self, uv, sizes, epsilon=0.05, source="boundary",
                                current=None):
@@ -324,8 +333,7 @@ class BackgroundMesh:
             if len(cur) != m:
                 raise ValueError("current must give one size per uv point")
         dirty = [False] * m
-        sc = np.asarray(self._scale)
-        xy = uv * sc               # the scaled plane, where circles live
+        xy = self._to_plane_rows(uv)     # the scaled plane, where circles live
         xyl = xy.tolist()
         su = np.argsort(xy[:, 0], kind="stable")
         us = xy[su, 0]
@@ -470,8 +478,7 @@ class BackgroundMesh:
         h = self._uniform_size()
         if h is not None:
             return h
-        su, sv = self._scale
-        u, v = u * su, v * sv
+        u, v = self._to_plane(u, v)
         if method == "linear":
             weights = barycentric_weights(self._tri, u, v)
         else:
@@ -504,8 +511,8 @@ class BackgroundMesh:
         g = self._gradient
         if g is None or g.version != self._tri._version:
             g = self._gradient = SibsonGradient(self._tri, self._sizes)
+        r = g(*self._to_plane(u, v))
         su, sv = self._scale
-        r = g(u * su, v * sv)
         if r is None or (su == 1.0 and sv == 1.0):
             return r
         return r[0], r[1] * su, r[2] * sv
@@ -527,10 +534,7 @@ class BackgroundMesh:
             # one size at every vertex (the two spheres' faces: their 576
             # curvature proposals took a third of each face's build)
             return np.full(len(uv), h)
-        su, sv = self._scale
-        if su != 1.0 or sv != 1.0:
-            uv = uv * np.array([su, sv])
-        return interpolate_batch(self._tri, uv, self.sizes, method)
+        return interpolate_batch(self._tri, self._to_plane_rows(uv), self.sizes, method)
 
     __call__ = size_at
 
