@@ -776,8 +776,10 @@ def test_size_cache_on_shared_models(shared_models_dir, monkeypatch, model, max_
     queries = 0
     for fs in field.faces:
         meshing[0] = fs
+        before = len(caches)
         res = mesher._mesh_face(fs, **mesher.MESH_OPTIONS)
-        queries += res.stats["size_calls"]
+        if len(caches) > before:    # faces without a cache (small ones) do not count
+            queries += res.stats["size_calls"]
     assert caches and answers
     assert all(got == want for got, want in scales), scales
     assert any(abs(math.log(su / sv)) > 1.0 for (su, sv), _ in scales)
