@@ -730,8 +730,9 @@ def test_the_optimiser_takes_single_normals_from_the_scalar_path(monkeypatch):
 # and CrankArm 81 % (many sizing vertices inside leaves: exact there); since
 # leaves long in uv across a side short in world are split, 40 % and 82 %;
 # with the background meshes in the world-scaled plane (one scale a face:
-# a cone's radius varies along it) 47 % and 79 %
-@pytest.mark.parametrize("model, max_exact", [("OCC8842_cone_CATIA.igs", 0.5),
+# a cone's radius varies along it) 47 % and 79 %; counting the faces that
+# build a cache only (small faces mesh without one) 45 % and 65 %
+@pytest.mark.parametrize("model, max_exact", [("OCC8842_cone_CATIA.igs", 0.45),
                                               ("CrankArm.brep", 0.9)])
 def test_size_cache_on_shared_models(shared_models_dir, monkeypatch, model, max_exact):
     """The triangulator's size cache while every face of a shared model is
