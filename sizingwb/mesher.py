@@ -602,13 +602,24 @@ def _mesh_face(fs, budget=None, **options):
         n = fs.domain.normal_at(u, v)
         return (-n[0], -n[1], -n[2]) if fs.domain.reversed else n
 
+    phi, floor = _spanning_angle(fs)
     domain = Domain(loops, size=size, metric=fs.domain.metric, sizes=sizes,
                     xyz=fs.domain.xyz, pole_segments=poles, seam_segments=seams,
                     size_grad=size_grad if natural else None,
                     size_sites=sites, size_scale=bm.scale,
                     d1=fs.domain.d1_at, normal=normal, normal_at=normal_at,
-                    metric_grid=fs.domain.metric_grid)
+                    metric_grid=fs.domain.metric_grid,
+                    max_spanning_angle=phi, min_size=floor)
     return triangulate(domain, **options)
+
+
+def _spanning_angle(fs):
+    """(phi degrees, min_size world) of the face's curvature sizing, or
+    (None, None) without one."""
+    report = getattr(fs, "curvature_report", None)
+    if report is None:
+        return None, None
+    return report.plan.phi, report.plan.min_size
 
 
 # ---------------------------------------------------------------- writers

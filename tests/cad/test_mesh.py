@@ -490,8 +490,9 @@ def _torus_normal(big_r):
     # d_phi) lifts the median above 0.75 phi (0.746 at 0.8 everywhere)
     ("torus", lambda: Part.makeTorus(10.0, 3.0), _torus_normal(10.0), 1.0, 0.75),
     # umbilic: every edge spans |S t| L = L / r, so the triangulator's longest
-    # edges (1.33 x the size at p99) show; 0.8 d_phi keeps p99 at 1.09 phi
-    ("sphere", lambda: Part.makeSphere(10.0), lambda p: p, 1.12, 0.8),
+    # edges (1.33 x the size at p99) show: 0.8 d_phi alone left p99 at
+    # 1.09 phi; the final pass splits the interior edges above phi
+    ("sphere", lambda: Part.makeSphere(10.0), lambda p: p, 1.0, 0.8),
 ])
 def test_realized_spanning_angle(name, shape, normal, p99_max, p50_min):
     """Realized spanning angle per triangle against phi, from the exact

@@ -42,10 +42,21 @@ leaf's principal curvature ratio |k2| / |k1| (``anisotropic_fraction``):
   edge direction spans the full |S t| L = L / r, so the realized spanning
   angle (the largest angle between the normals at two nodes of a triangle)
   is the longest edge's, and 0.8 gives median 0.84 phi, p99 1.09 phi on a
-  sphere (Gmsh at the same settings: 0.90 and 1.47).  p99 <= phi would need
-  f = 0.73 and then the median falls to 0.77 phi: with this triangulator's
-  edge spread (p99 / median of the longest edge over the size, 1.29) no
-  isotropic size reaches both p99 <= phi and median >= 0.8 phi there.  The
+  sphere from the front and the smoothing alone (Gmsh at the same
+  settings: 0.90 and 1.47).  p99 <= phi would need f = 0.73 and then the
+  median falls to 0.77 phi: with this triangulator's edge spread (p99 /
+  median of the longest edge over the size, 1.29) no isotropic size
+  reaches both p99 <= phi and median >= 0.8 phi there.  So the
+  triangulator's final pass splits the interior edges that span more than
+  phi where the size asked for less than their d_phi (``Domain``'s
+  ``max_spanning_angle``, which the mesher sets from this plan's phi and
+  min_size): sphere 0.83 / 0.98 phi (372 -> 420 triangles), the bump's
+  p99 1.13 -> 0.99 phi.  A larger fraction then trades splits for
+  triangles: at 0.85 / 0.9 (sphere / cylinder) trj7 had 6 % fewer
+  triangles and a mean gamma 0.009 lower (each split leaves four
+  triangles around a new vertex of valence 4, which smoothing does not
+  mend), at 0.9 / 0.95 CrankArm's 1.16x Gmsh's triangles for 0.011; kept
+  at 0.8 / 0.85 for the quality.  The
   chordal deviation of a triangle's centroid stays within 1.5 times the
   sagitta of a d_phi chord, r (1 - cos(phi / 2)) (measured in
   tests/cad/test_mesh.py; with 1.0 the worst triangles reach 1.4 times
@@ -265,7 +276,8 @@ class CurvaturePlan:
     inside (n,) the trimming mask; grid the root grid points (N, M);
     normal_calls the number of batched normal evaluations (one per level);
     ratio (n,) |k2| / |k1| of the leaf (``_cell_ratio``), which sets its
-    target fraction (:func:`anisotropic_fraction`).
+    target fraction (:func:`anisotropic_fraction`); min_size (world) the
+    floor the plan was made with.
     """
     centroid: np.ndarray
     d_phi: np.ndarray
@@ -277,6 +289,7 @@ class CurvaturePlan:
     normal_calls: int
     phi: float
     ratio: np.ndarray = None
+    min_size: float = 0.0
 
 
 @dataclass
@@ -444,7 +457,7 @@ def plan_curvature(surface, bounds, phi, inside=None, min_size=0.0, max_depth=6,
     return CurvaturePlan(centroid=centroid, d_phi=d_phi, r_c=r_c,
                          angle=np.concatenate(ang), depth=np.concatenate(dep),
                          inside=mask, grid=(nu, nv), normal_calls=corners.calls,
-                         phi=float(phi), ratio=np.concatenate(rat))
+                         phi=float(phi), ratio=np.concatenate(rat), min_size=min_size)
 
 
 def graded_size(background, surface, uv, lip, cap=np.inf):

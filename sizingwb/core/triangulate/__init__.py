@@ -199,10 +199,16 @@ def triangulate(domain, *, limit=1.3, optimise=True, rounds=3,
         max_points = int(50 * area_w / (0.433 * hmin * hmin)) + 10 * nb + 1000
         max_points = min(max_points, 20_000_000)
     d1 = domain.d1 if world_apex and not grid.uniform else None
+    spanning = None
+    if (domain.max_spanning_angle is not None and domain.normal is not None
+            and domain.xyz is not None and final_limit is not None):
+        spanning = (domain.normal, math.radians(domain.max_spanning_angle),
+                    domain.min_size or 0.0)
     front = FrontalMesher(mesh, inside, size, grid, H, poles=poles,
                           limit=limit, max_points=max_points, growth=growth,
                           refine_limit=refine_limit, final_limit=final_limit, d1=d1,
-                          seams=seams if seam_first else (), sites=domain.size_sites)
+                          seams=seams if seam_first else (), sites=domain.size_sites,
+                          spanning=spanning)
     fstats = front.run()
     t2 = time.perf_counter()
     inside = front.inside_flags()

@@ -84,6 +84,15 @@ class Domain:
         on the tensor grid of the 1-D arrays ``us`` and ``vs``, in
         ``numpy.meshgrid(us, vs)`` order (faster on some surfaces; the
         metric grid of the triangulator uses it).
+    max_spanning_angle
+        optional maximum spanning angle phi in degrees, in (0, 180) (the
+        paper's eqs. 8-9): with ``normal`` and ``xyz``, the final pass
+        splits every unconstrained edge longer than its target size whose
+        end normals differ by more than phi (``FrontalMesher``'s
+        ``_refine_spanning``).  None: no such check.
+    min_size
+        optional floor of the sizing function (world length, >= 0): the
+        spanning-angle check splits no edge shorter than twice it.
     pole_segments
         optional, one sequence of booleans per loop; ``pole_segments[i][j]``
         marks the segment from node j to node j + 1 of loop i as a pole (all
@@ -111,6 +120,8 @@ class Domain:
     normal: Optional[Callable] = None
     normal_at: Optional[Callable] = None
     metric_grid: Optional[Callable] = None
+    max_spanning_angle: Optional[float] = None
+    min_size: Optional[float] = None
     _checked: bool = field(default=False, init=False, repr=False)
 
     def check(self):
@@ -127,6 +138,24 @@ class Domain:
             f = getattr(self, name)
             if f is not None and not callable(f):
                 raise TypeError(f"Domain.{name} must be callable or None")
+        if self.max_spanning_angle is not None:
+            try:
+                phi = float(self.max_spanning_angle)
+            except (TypeError, ValueError):
+                raise TypeError("Domain.max_spanning_angle must be a number of degrees "
+                                f"or None, got {self.max_spanning_angle!r}")
+            if not 0.0 < phi < 180.0:
+                raise ValueError("Domain.max_spanning_angle must be in (0, 180) degrees, "
+                                 f"got {phi!r}")
+            self.max_spanning_angle = phi
+        if self.min_size is not None:
+            try:
+                floor = float(self.min_size)
+            except (TypeError, ValueError):
+                raise TypeError(f"Domain.min_size must be a length or None, got {self.min_size!r}")
+            if not (floor >= 0.0 and math.isfinite(floor)):
+                raise ValueError(f"Domain.min_size must be a finite length >= 0, got {floor!r}")
+            self.min_size = floor
         if isinstance(self.loops, np.ndarray) and self.loops.ndim == 2:
             raise TypeError("Domain.loops must be a list of (k, 2) arrays, "
                             "not a single array")

@@ -56,6 +56,9 @@ WAIT, ACTIVE, DONE, OUTSIDE = 0, 1, 2, 3
 
 #: Nearest vertex distance (x the size) that refuses a refinement point.
 REFINE_NEAR = 0.5
+#: The final pass's spanning-angle split (``_refine_spanning``) is refused
+#: by a vertex nearer than this times the split edge's world length.
+SPANNING_NEAR = 0.25
 
 #: A sizing vertex inside a triangle overrides the sampled size queries
 #: (vertices, centroid) when it asks for less than 1 / SITE_MISS of what
@@ -82,8 +85,12 @@ class FrontalMesher:
     def __init__(self, mesh, inside, size, grid, H, poles=(), limit=1.3,
                  min_dist=0.7, min_bnd_dist=0.55, bin_ratio=1.5,
                  max_points=None, growth=None, refine_limit=1.5,
-                 final_limit=1.3, d1=None, seams=(), sites=None):
+                 final_limit=1.3, d1=None, seams=(), sites=None, spanning=None):
         self.m = mesh
+        # (normal, phi, min_size): the final pass's spanning-angle check
+        # (see _refine_spanning); normal batched uv (m, 2) -> (m, 3), phi
+        # radians, min_size world
+        self.spanning = spanning
         self.sites = _Sites(sites) if sites is not None and len(sites) else None
         self._on_boundary = None   # see _boundary_uv
         self.H = H
@@ -600,6 +607,9 @@ class FrontalMesher:
                     if ST[t] != OUTSIDE:
                         big.append((t, VER[t], (float(ratio[t]), float(h[t]))))
             done = 0
+            if self.spanning is not None and world is not None:
+                # before the size splits: p holds every vertex yet
+                done += self._refine_spanning(p)
             for t, ver, r in big:
                 if (self.max_points is not None and
                         self.stats["inserted"] >= self.max_points):
@@ -617,6 +627,74 @@ class FrontalMesher:
             if ST[t] != OUTSIDE:
                 ST[t] = DONE
         return count
+
+    def _refine_spanning(self, p):
+        """The final pass's check of the spanning angle (paper, eqs. 8-9:
+        the normals at the two ends of an element edge differ by at most
+        phi): every unconstrained domain edge whose end normals differ by
+        theta > phi is split at its uv midpoint, worst first, when its
+        target size (the mean of its end sizes) is below the edge's own
+        d_phi (eq. 9's r_c from those normals in eq. 8: length x sin(phi /
+        2) / sin(theta / 2)).  The size targets a fraction of d_phi
+        (``sources/curvature``); this bounds the tail the triangulator's
+        edge spread leaves above it.  Edges whose size asks for d_phi or
+        more are left (the sizing function does not follow the curvature
+        there: a size set on purpose), as are the edges shorter than twice
+        the sizing function's floor (``min_size``: their halves would be
+        below it), the boundary segments (fixed) and ends without a normal
+        (a pole).  ``p``: (n, 3)
+        world points of the current vertices.  Returns the number
+        inserted."""
+        normal, phi, floor = self.spanning
+        m = self.m
+        nv = len(p)
+        nrm = np.asarray(normal(np.column_stack([m.U, m.V])), dtype=float).reshape(nv, 3)
+        ln = np.linalg.norm(nrm, axis=1)
+        ok = ln > 0.5
+        nrm = nrm / np.where(ok, ln, 1.0)[:, None]
+        T = np.asarray(m.T, dtype=np.int64).reshape(-1, 3)
+        inside = np.array(self.ST) != OUTSIDE
+        C = np.asarray(m.C, dtype=bool).reshape(-1, 3)
+        H = np.asarray(self.H, dtype=float)
+        cos_phi, sin_phi2 = math.cos(phi), math.sin(0.5 * phi)
+        cand = []
+        length = {}
+        for j in range(3):
+            a, b = T[:, _NEXT[j]], T[:, _PREV[j]]
+            cos = np.einsum("ij,ij->i", nrm[a], nrm[b])
+            d = p[a] - p[b]
+            ln = np.sqrt(np.einsum("ij,ij->i", d, d))
+            # d_phi of the edge itself: eq. 9's r_c from its end normals a
+            # chord ln apart in eq. 8, ln sin(phi / 2) / sin(theta / 2)
+            sin_half = np.sqrt(np.maximum(0.5 * (1.0 - cos), 0.0))
+            asked = 0.5 * (H[a] + H[b]) * sin_half < ln * sin_phi2
+            # each interior edge once: from the triangle with a < b
+            sel = np.nonzero(inside & ~C[:, j] & ok[a] & ok[b] & (cos < cos_phi) & asked
+                             & (ln > 2.0 * floor) & (a < b))[0]
+            cand += [(float(cos[t]), int(t), j) for t in sel.tolist()]
+            length.update(((int(t), j), float(ln[t])) for t in sel.tolist())
+        if not cand:
+            return 0
+        cand.sort()
+        ST, VER = self.ST, self.VER
+        ver = {t: VER[t] for _, t, _ in cand}
+        U, V, Tl = m.U, m.V, m.T
+        done = 0
+        for _, t, j in cand:
+            if self.max_points is not None and self.stats["inserted"] >= self.max_points:
+                break
+            if ST[t] == OUTSIDE or VER[t] != ver[t]:
+                continue
+            a, b = Tl[3 * t + _NEXT[j]], Tl[3 * t + _PREV[j]]
+            # the midpoint is half the edge from its ends; only a vertex much
+            # nearer (a flat neighbor) refuses it
+            out = self._try_point(t, 0.5 * (U[a] + U[b]), 0.5 * (V[a] + V[b]), math.inf,
+                                  math.inf, self.final_limit, at=(t, j + 1), force=True,
+                                  near=SPANNING_NEAR * length[(t, j)])
+            if out:
+                done += 1
+                self.stats["spanning_splits"] = self.stats.get("spanning_splits", 0) + 1
+        return done
 
     def _refine_sites(self, limit, rounds=60):
         """The final pass's check of the sizing vertices: every triangle
@@ -736,13 +814,15 @@ class FrontalMesher:
             out = self._split_longest(t, ratio, h, limit, world, force=force)
         return out or None
 
-    def _try_point(self, t, xu, xv, ratio, h, limit, at=None, force=False):
+    def _try_point(self, t, xu, xv, ratio, h, limit, at=None, force=False, near=None):
         """Insert the refinement point (xu, xv) of triangle t: the changed
         set; None when the point is refused (outside, on a boundary segment,
         too near a vertex); False when t is not too large after all.
         ``at``: (s, code) when the caller located it.  ``force``: (ratio, h)
         come from a sizing vertex (:meth:`_refine_for_site`): t is too
-        large whatever the sizing function says near the new point."""
+        large whatever the sizing function says near the new point.
+        ``near``: the world distance within which a vertex refuses the
+        point (default REFINE_NEAR times the size there)."""
         m = self.m
         if at is None:
             s, code = m.locate(xu, xv, t, state=self.ST, wall=OUTSIDE)
@@ -765,7 +845,9 @@ class FrontalMesher:
         E, F, G = self.grid.at(xu, xv)
         # a refinement point sits a circumradius or half a long edge from
         # the vertices it serves; only much nearer vertices refuse it
-        if self._too_close(s, xu, xv, E, F, G, hm * REFINE_NEAR / self.min_dist):
+        if near is None:
+            near = hm * REFINE_NEAR
+        if self._too_close(s, xu, xv, E, F, G, near / self.min_dist):
             self.stats["rejected_near"] += 1
             return None
         if code > 0 and not self._edge_split_ok(s, code - 1, xu, xv):

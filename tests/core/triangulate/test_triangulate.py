@@ -784,3 +784,125 @@ def test_the_final_pass_walks_once_to_each_sizing_vertex_across_holes(monkeypatc
     for one in walks:               # each run of the check
         assert sorted(p for p, _ in one) == want
         assert all(code >= 0 for _, (_, code) in one)
+
+
+def _interior_edges(res):
+    """(k, 2) vertex pairs of the edges that are not boundary segments (the
+    boundary nodes come first, in loop order, so a segment joins two of
+    them; any other edge between two boundary nodes is a chord, kept)."""
+    t = res.triangles
+    e = np.sort(np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]]), axis=1)
+    e, count = np.unique(e, axis=0, return_counts=True)
+    return e[count == 2]
+
+
+@pytest.mark.parametrize("phi", [20.0, 15.0, 30.0])
+def test_the_final_pass_splits_edges_that_span_more_than_phi(phi):
+    """With ``max_spanning_angle`` phi, no interior edge longer than its
+    target size spans more than phi (the angle between the exact normals
+    of a cylinder at its ends, (cos u, sin u, 0), computed here), at a
+    size below d_phi (eq. 8) where the triangulator's edge spread still
+    leaves some edges above phi without the check."""
+    r = 2.0
+    h = 0.9 * 2 * r * math.sin(math.radians(phi) / 2)      # 0.9 d_phi
+    s, d, _ = cases.cylinder_domain(r=r, height=4.0, h=lambda u, v: h)
+
+    def normal(uv):
+        uv = np.asarray(uv, dtype=float)
+        return np.column_stack([np.cos(uv[:, 0]), np.sin(uv[:, 0]), 0 * uv[:, 0]])
+
+    import dataclasses
+    spans, lengths, counts = {}, {}, {}
+    for on in (True, False):
+        dom = dataclasses.replace(d, normal=normal, max_spanning_angle=phi if on else None)
+        res = triangulate(dom)
+        assert_valid(res, dom.loops)
+        e = _interior_edges(res)
+        n = normal(res.uv)
+        spans[on] = np.degrees(np.arccos(np.clip(np.einsum("ij,ij->i", n[e[:, 0]], n[e[:, 1]]),
+                                                 -1.0, 1.0)))
+        xyz = s.xyz(res.uv)
+        lengths[on] = np.linalg.norm(xyz[e[:, 0]] - xyz[e[:, 1]], axis=1)
+        counts[on] = len(res.triangles)
+        if on:
+            assert res.stats.get("spanning_splits", 0) > 0
+    bad = (spans[True] > phi) & (lengths[True] > h)
+    print("phi %g h %g: %d triangles (%d without), %d of %d edges above phi (%d without),"
+          " max %.2f deg (%.2f without)" % (
+              phi, h, counts[True], counts[False], np.sum(spans[True] > phi), len(spans[True]),
+              np.sum(spans[False] > phi), spans[True].max(), spans[False].max()))
+    assert not bad.any(), np.c_[spans[True][bad], lengths[True][bad]]
+    assert np.sum((spans[False] > phi) & (lengths[False] > h)) > 0, \
+        "no edge above phi without the check: the case shows nothing"
+    assert counts[True] <= 1.1 * counts[False]
+
+
+def test_max_spanning_angle_and_min_size_are_checked():
+    for bad in (0.0, 180.0, -5.0, float("nan")):
+        s, d, _ = cases.cylinder_domain()
+        d.max_spanning_angle = bad
+        with pytest.raises(ValueError, match="max_spanning_angle"):
+            d.check()
+    s, d, _ = cases.cylinder_domain()
+    d.max_spanning_angle = "wide"
+    with pytest.raises(TypeError, match="max_spanning_angle"):
+        d.check()
+    s, d, _ = cases.cylinder_domain()
+    d.max_spanning_angle = 20
+    d.check()
+    assert d.max_spanning_angle == 20.0
+    for bad, err in ((-1.0, ValueError), (float("inf"), ValueError), ("small", TypeError)):
+        s, d, _ = cases.cylinder_domain()
+        d.min_size = bad
+        with pytest.raises(err, match="min_size"):
+            d.check()
+
+
+def test_the_spanning_check_leaves_edges_whose_size_asks_for_more_than_d_phi():
+    """Where the sizing function asks for 2.5 d_phi (eq. 8; a min_size or a
+    size set on purpose above the curvature's), the check splits nothing:
+    the mesh is the one without it, although most edges span more than
+    phi (normals of the cylinder computed here)."""
+    import dataclasses
+    r, phi = 2.0, 20.0
+    h = 2.5 * 2 * r * math.sin(math.radians(phi) / 2)
+    s, d, _ = cases.cylinder_domain(r=r, height=4.0, h=lambda u, v: h)
+
+    def normal(uv):
+        uv = np.asarray(uv, dtype=float)
+        return np.column_stack([np.cos(uv[:, 0]), np.sin(uv[:, 0]), 0 * uv[:, 0]])
+
+    on = triangulate(dataclasses.replace(d, normal=normal, max_spanning_angle=phi))
+    off = triangulate(dataclasses.replace(d, normal=normal))
+    e = _interior_edges(off)
+    n = normal(off.uv)
+    span = np.degrees(np.arccos(np.clip(np.einsum("ij,ij->i", n[e[:, 0]], n[e[:, 1]]), -1, 1)))
+    assert np.mean(span > phi) > 0.5
+    assert on.stats.get("spanning_splits", 0) == 0
+    assert np.array_equal(on.triangles, off.triangles) and np.array_equal(on.uv, off.uv)
+
+
+def test_the_spanning_check_splits_no_edge_shorter_than_twice_min_size():
+    """The sizing function's floor (``min_size``) wins over phi: at 0.9
+    d_phi, where the check splits edges (the test above), a floor of half
+    the longest interior edge leaves every edge shorter than twice it
+    whole, and a floor above them all leaves the mesh as without the check."""
+    import dataclasses
+    r, phi = 2.0, 20.0
+    h = 0.9 * 2 * r * math.sin(math.radians(phi) / 2)
+    s, d, _ = cases.cylinder_domain(r=r, height=4.0, h=lambda u, v: h)
+
+    def normal(uv):
+        uv = np.asarray(uv, dtype=float)
+        return np.column_stack([np.cos(uv[:, 0]), np.sin(uv[:, 0]), 0 * uv[:, 0]])
+
+    off = triangulate(dataclasses.replace(d, normal=normal))
+    e = _interior_edges(off)
+    xyz = s.xyz(off.uv)
+    ln = np.linalg.norm(xyz[e[:, 0]] - xyz[e[:, 1]], axis=1)
+    free = triangulate(dataclasses.replace(d, normal=normal, max_spanning_angle=phi))
+    assert free.stats.get("spanning_splits", 0) > 0
+    high = triangulate(dataclasses.replace(d, normal=normal, max_spanning_angle=phi,
+                                           min_size=0.51 * ln.max()))
+    assert high.stats.get("spanning_splits", 0) == 0
+    assert np.array_equal(high.triangles, off.triangles) and np.array_equal(high.uv, off.uv)
