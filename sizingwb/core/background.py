@@ -33,6 +33,9 @@ CORNER = "corner"
 #: 100 us an insertion, more than the exact test it saves when most
 #: proposals are inserted (small faces).
 BATCH_MIN = 32
+#: Vertex sizes whose spread is within this fraction of the largest make a
+#: uniform sizing function (``_uniform_size``).
+UNIFORM_TOL = 1e-12
 
 
 def _check_scale(scale):
@@ -178,11 +181,15 @@ class BackgroundMesh:
     def _uniform_size(self):
         """The one size every vertex carries (corners included), or None.
         Every interpolant here is a convex combination of vertex sizes, so
-        the sizing function is that size everywhere inside the bounds."""
+        the sizing function is that size everywhere inside the bounds.
+        Sizes within UNIFORM_TOL (relative) of each other count as one (a
+        closed edge's segments, equal up to round-off: the sphere's seam),
+        and the function is then the largest of them."""
         h = getattr(self, "_uniform", None)
         if h is None:
             s = self._sizes
-            h = self._uniform = s[0] if len(s) > 4 and min(s) == max(s) else False
+            hi = max(s)
+            h = self._uniform = hi if len(s) > 4 and hi - min(s) <= UNIFORM_TOL * hi else False
         return h if h is not False else None
 
     def _add(self, u, v, size, source, cavity=None):
@@ -498,7 +505,9 @@ class BackgroundMesh:
         """``(size, d size/du, d size/dv)`` of the natural-neighbor sizing
         function at the uv point (u, v) (size in world length, derivatives per
         uv unit), or None where it has no gradient: at a sizing vertex (the
-        interpolant is only continuous there) or on a degenerate query.
+        interpolant is only continuous there) or on a degenerate query.  A
+        uniform function (every vertex the same size) is (size, 0, 0)
+        everywhere.
 
         Meant for a background mesh that no longer changes (a face being
         meshed): the first call after a change precomputes per-triangle
@@ -508,6 +517,11 @@ class BackgroundMesh:
         u, v = float(u), float(v)
         self._check_point(u, v)
         self._require_vertices()
+        h = self._uniform_size()
+        if h is not None:
+            # constant: no cavity to walk (a sphere's seam-only background
+            # mesh is a strip whose circumcircles hold hundreds of triangles)
+            return h, 0.0, 0.0
         g = self._gradient
         if g is None or g.version != self._tri._version:
             g = self._gradient = SibsonGradient(self._tri, self._sizes)

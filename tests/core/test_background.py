@@ -451,3 +451,33 @@ def test_a_scale_must_be_two_positive_numbers(bad):
         BackgroundMesh((0.0, 1.0, 0.0, 1.0), scale=bad)
     with pytest.raises(TypeError, match="scale"):
         BackgroundMesh((0.0, 1.0, 0.0, 1.0), scale=3.0)
+
+
+def test_sizes_equal_to_round_off_make_a_uniform_function_without_a_walk():
+    """Vertex sizes that differ by round-off only (a closed edge's segments)
+    give that size everywhere, by value and by gradient (0, 0), without
+    walking the strip-like mesh's cavities; a real difference (1e-9
+    relative) still interpolates."""
+    import sizingwb.core.interpolation as interp
+    h = 0.1699
+    rng = np.random.default_rng(3)
+    bm = BackgroundMesh((0.0, 2 * math.pi, 0.0, math.pi))
+    for v in np.linspace(0.05, math.pi - 0.05, 60):     # two seam columns
+        for u in (0.0, 2 * math.pi):
+            bm.add_vertex(u, v, h * (1.0 + 1e-15 * rng.standard_normal()))
+    assert len(set(bm.sizes[4:].tolist())) > 1          # not bit-equal
+    q = np.column_stack([2 * math.pi * rng.random(50), math.pi * rng.random(50)])
+    calls = []
+    orig = interp.SibsonGradient.__call__
+    try:
+        interp.SibsonGradient.__call__ = lambda self, x, y: calls.append(1) or orig(self, x, y)
+        for u, v in q.tolist():
+            s, du, dv = bm.size_and_gradient(u, v)
+            assert s == pytest.approx(h, rel=1e-12) and du == 0.0 and dv == 0.0
+        assert not calls
+        np.testing.assert_allclose(bm.sizes_at(q), h, rtol=1e-12)
+        bm.add_vertex(math.pi, 1.0, h * (1.0 + 1e-9))
+        r = bm.size_and_gradient(1.0, 2.0)
+        assert calls and r is not None
+    finally:
+        interp.SibsonGradient.__call__ = orig
