@@ -796,6 +796,21 @@ def _interior_edges(res):
     return e[count == 2]
 
 
+def _cylinder_normal(uv):
+    """The exact unit normal of cases.cylinder (any radius): (cos u, sin u, 0)."""
+    uv = np.asarray(uv, dtype=float)
+    return np.column_stack([np.cos(uv[:, 0]), np.sin(uv[:, 0]), 0 * uv[:, 0]])
+
+
+def _cylinder_at(fraction, phi, r=2.0):
+    """(surface, domain, h): cases.cylinder_domain of radius r, 4 high, at
+    the uniform size h = fraction x d_phi (eq. 8), with its exact normals."""
+    import dataclasses
+    h = fraction * 2 * r * math.sin(math.radians(phi) / 2)
+    s, d, _ = cases.cylinder_domain(r=r, height=4.0, h=lambda u, v: h)
+    return s, dataclasses.replace(d, normal=_cylinder_normal), h
+
+
 @pytest.mark.parametrize("phi", [20.0, 15.0, 30.0])
 def test_the_final_pass_splits_edges_that_span_more_than_phi(phi):
     """With ``max_spanning_angle`` phi, no interior edge longer than its
@@ -803,22 +818,15 @@ def test_the_final_pass_splits_edges_that_span_more_than_phi(phi):
     of a cylinder at its ends, (cos u, sin u, 0), computed here), at a
     size below d_phi (eq. 8) where the triangulator's edge spread still
     leaves some edges above phi without the check."""
-    r = 2.0
-    h = 0.9 * 2 * r * math.sin(math.radians(phi) / 2)      # 0.9 d_phi
-    s, d, _ = cases.cylinder_domain(r=r, height=4.0, h=lambda u, v: h)
-
-    def normal(uv):
-        uv = np.asarray(uv, dtype=float)
-        return np.column_stack([np.cos(uv[:, 0]), np.sin(uv[:, 0]), 0 * uv[:, 0]])
-
     import dataclasses
+    s, d, h = _cylinder_at(0.9, phi)
     spans, lengths, counts = {}, {}, {}
     for on in (True, False):
-        dom = dataclasses.replace(d, normal=normal, max_spanning_angle=phi if on else None)
+        dom = dataclasses.replace(d, max_spanning_angle=phi if on else None)
         res = triangulate(dom)
         assert_valid(res, dom.loops)
         e = _interior_edges(res)
-        n = normal(res.uv)
+        n = _cylinder_normal(res.uv)
         spans[on] = np.degrees(np.arccos(np.clip(np.einsum("ij,ij->i", n[e[:, 0]], n[e[:, 1]]),
                                                  -1.0, 1.0)))
         xyz = s.xyz(res.uv)
@@ -864,18 +872,12 @@ def test_the_spanning_check_leaves_edges_whose_size_asks_for_more_than_d_phi():
     the mesh is the one without it, although most edges span more than
     phi (normals of the cylinder computed here)."""
     import dataclasses
-    r, phi = 2.0, 20.0
-    h = 2.5 * 2 * r * math.sin(math.radians(phi) / 2)
-    s, d, _ = cases.cylinder_domain(r=r, height=4.0, h=lambda u, v: h)
-
-    def normal(uv):
-        uv = np.asarray(uv, dtype=float)
-        return np.column_stack([np.cos(uv[:, 0]), np.sin(uv[:, 0]), 0 * uv[:, 0]])
-
-    on = triangulate(dataclasses.replace(d, normal=normal, max_spanning_angle=phi))
-    off = triangulate(dataclasses.replace(d, normal=normal))
+    phi = 20.0
+    s, d, h = _cylinder_at(2.5, phi)
+    on = triangulate(dataclasses.replace(d, max_spanning_angle=phi))
+    off = triangulate(d)
     e = _interior_edges(off)
-    n = normal(off.uv)
+    n = _cylinder_normal(off.uv)
     span = np.degrees(np.arccos(np.clip(np.einsum("ij,ij->i", n[e[:, 0]], n[e[:, 1]]), -1, 1)))
     assert np.mean(span > phi) > 0.5
     assert on.stats.get("spanning_splits", 0) == 0
@@ -884,25 +886,18 @@ def test_the_spanning_check_leaves_edges_whose_size_asks_for_more_than_d_phi():
 
 def test_the_spanning_check_splits_no_edge_shorter_than_twice_min_size():
     """The sizing function's floor (``min_size``) wins over phi: at 0.9
-    d_phi, where the check splits edges (the test above), a floor of half
-    the longest interior edge leaves every edge shorter than twice it
-    whole, and a floor above them all leaves the mesh as without the check."""
+    d_phi, where the check splits edges without a floor (the test above),
+    a floor just over half the longest interior edge (so no edge is twice
+    it) leaves the mesh as it is without the check."""
     import dataclasses
-    r, phi = 2.0, 20.0
-    h = 0.9 * 2 * r * math.sin(math.radians(phi) / 2)
-    s, d, _ = cases.cylinder_domain(r=r, height=4.0, h=lambda u, v: h)
-
-    def normal(uv):
-        uv = np.asarray(uv, dtype=float)
-        return np.column_stack([np.cos(uv[:, 0]), np.sin(uv[:, 0]), 0 * uv[:, 0]])
-
-    off = triangulate(dataclasses.replace(d, normal=normal))
+    phi = 20.0
+    s, d, h = _cylinder_at(0.9, phi)
+    off = triangulate(d)
     e = _interior_edges(off)
     xyz = s.xyz(off.uv)
     ln = np.linalg.norm(xyz[e[:, 0]] - xyz[e[:, 1]], axis=1)
-    free = triangulate(dataclasses.replace(d, normal=normal, max_spanning_angle=phi))
+    free = triangulate(dataclasses.replace(d, max_spanning_angle=phi))
     assert free.stats.get("spanning_splits", 0) > 0
-    high = triangulate(dataclasses.replace(d, normal=normal, max_spanning_angle=phi,
-                                           min_size=0.51 * ln.max()))
+    high = triangulate(dataclasses.replace(d, max_spanning_angle=phi, min_size=0.51 * ln.max()))
     assert high.stats.get("spanning_splits", 0) == 0
     assert np.array_equal(high.triangles, off.triangles) and np.array_equal(high.uv, off.uv)
