@@ -87,9 +87,9 @@ class Domain:
     max_spanning_angle
         optional maximum spanning angle phi in degrees, in (0, 180) (the
         paper's eqs. 8-9): with ``normal`` and ``xyz``, the final pass
-        splits every unconstrained edge longer than its target size whose
-        end normals differ by more than phi (``FrontalMesher``'s
-        ``_refine_spanning``).  None: no such check.
+        splits every unconstrained edge whose end normals differ by more
+        than phi where its target size is below the edge's own d_phi
+        (``FrontalMesher``'s ``_refine_spanning``).  None: no such check.
     min_size
         optional floor of the sizing function (world length, >= 0): the
         spanning-angle check splits no edge shorter than twice it.
@@ -138,24 +138,11 @@ class Domain:
             f = getattr(self, name)
             if f is not None and not callable(f):
                 raise TypeError(f"Domain.{name} must be callable or None")
-        if self.max_spanning_angle is not None:
-            try:
-                phi = float(self.max_spanning_angle)
-            except (TypeError, ValueError):
-                raise TypeError("Domain.max_spanning_angle must be a number of degrees "
-                                f"or None, got {self.max_spanning_angle!r}")
-            if not 0.0 < phi < 180.0:
-                raise ValueError("Domain.max_spanning_angle must be in (0, 180) degrees, "
-                                 f"got {phi!r}")
-            self.max_spanning_angle = phi
-        if self.min_size is not None:
-            try:
-                floor = float(self.min_size)
-            except (TypeError, ValueError):
-                raise TypeError(f"Domain.min_size must be a length or None, got {self.min_size!r}")
-            if not (floor >= 0.0 and math.isfinite(floor)):
-                raise ValueError(f"Domain.min_size must be a finite length >= 0, got {floor!r}")
-            self.min_size = floor
+        self.max_spanning_angle = self._number(
+            "max_spanning_angle", "a number of degrees", "in (0, 180) degrees",
+            lambda x: 0.0 < x < 180.0)
+        self.min_size = self._number("min_size", "a length", "a finite length >= 0",
+                                     lambda x: x >= 0.0 and math.isfinite(x))
         if isinstance(self.loops, np.ndarray) and self.loops.ndim == 2:
             raise TypeError("Domain.loops must be a list of (k, 2) arrays, "
                             "not a single array")
@@ -201,6 +188,21 @@ class Domain:
             raise TypeError("Domain.size(u, v) must return a float")
         self._checked = True
         return self
+
+    def _number(self, name, kind, rule, valid):
+        """The float of field ``name`` (None stays None): TypeError unless
+        it is ``kind``, ValueError unless ``valid(x)`` (it must be
+        ``rule``)."""
+        value = getattr(self, name)
+        if value is None:
+            return None
+        try:
+            x = float(value)
+        except (TypeError, ValueError):
+            raise TypeError(f"Domain.{name} must be {kind} or None, got {value!r}")
+        if not valid(x):
+            raise ValueError(f"Domain.{name} must be {rule}, got {x!r}")
+        return x
 
     @property
     def n_boundary(self):

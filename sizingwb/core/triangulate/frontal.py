@@ -642,23 +642,21 @@ class FrontalMesher:
         there: a size set on purpose), as are the edges shorter than twice
         the sizing function's floor (``min_size``: their halves would be
         below it), the boundary segments (fixed) and ends without a normal
-        (a pole).  ``p``: (n, 3)
-        world points of the current vertices.  Returns the number
-        inserted."""
+        (a pole).  ``p``: (n, 3) world points of the current vertices.
+        Returns the number inserted."""
         normal, phi, floor = self.spanning
         m = self.m
         nv = len(p)
         nrm = np.asarray(normal(np.column_stack([m.U, m.V])), dtype=float).reshape(nv, 3)
-        ln = np.linalg.norm(nrm, axis=1)
-        ok = ln > 0.5
-        nrm = nrm / np.where(ok, ln, 1.0)[:, None]
+        norm = np.linalg.norm(nrm, axis=1)
+        ok = norm > 0.5
+        nrm = nrm / np.where(ok, norm, 1.0)[:, None]
         T = np.asarray(m.T, dtype=np.int64).reshape(-1, 3)
         inside = np.array(self.ST) != OUTSIDE
         C = np.asarray(m.C, dtype=bool).reshape(-1, 3)
         H = np.asarray(self.H, dtype=float)
         cos_phi, sin_phi2 = math.cos(phi), math.sin(0.5 * phi)
-        cand = []
-        length = {}
+        cand = []    # (cos theta, triangle, local edge, world length)
         for j in range(3):
             a, b = T[:, _NEXT[j]], T[:, _PREV[j]]
             cos = np.einsum("ij,ij->i", nrm[a], nrm[b])
@@ -671,16 +669,15 @@ class FrontalMesher:
             # each interior edge once: from the triangle with a < b
             sel = np.nonzero(inside & ~C[:, j] & ok[a] & ok[b] & (cos < cos_phi) & asked
                              & (ln > 2.0 * floor) & (a < b))[0]
-            cand += [(float(cos[t]), int(t), j) for t in sel.tolist()]
-            length.update(((int(t), j), float(ln[t])) for t in sel.tolist())
+            cand += [(float(cos[t]), int(t), j, float(ln[t])) for t in sel.tolist()]
         if not cand:
             return 0
         cand.sort()
         ST, VER = self.ST, self.VER
-        ver = {t: VER[t] for _, t, _ in cand}
+        ver = {c[1]: VER[c[1]] for c in cand}
         U, V, Tl = m.U, m.V, m.T
         done = 0
-        for _, t, j in cand:
+        for _, t, j, length in cand:
             if self.max_points is not None and self.stats["inserted"] >= self.max_points:
                 break
             if ST[t] == OUTSIDE or VER[t] != ver[t]:
@@ -690,7 +687,7 @@ class FrontalMesher:
             # nearer (a flat neighbor) refuses it
             out = self._try_point(t, 0.5 * (U[a] + U[b]), 0.5 * (V[a] + V[b]), math.inf,
                                   math.inf, self.final_limit, at=(t, j + 1), force=True,
-                                  near=SPANNING_NEAR * length[(t, j)])
+                                  near=SPANNING_NEAR * length)
             if out:
                 done += 1
                 self.stats["spanning_splits"] = self.stats.get("spanning_splits", 0) + 1
