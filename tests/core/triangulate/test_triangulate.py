@@ -6,6 +6,7 @@ Euler characteristic of the uv disc and of the closed surfaces after gluing
 the seams in world space).
 """
 
+import dataclasses
 import math
 import os
 import sys
@@ -685,7 +686,6 @@ def test_the_optimiser_asks_normal_at_for_single_points():
     optimiser's single trial positions go to the scalar one and the batch
     is never called with one row; with the same values the mesh is the
     same as with ``normal`` alone (which then gets those single rows)."""
-    import dataclasses
     s, d, _ = cases.sphere_domain()
     rows, at = [], []
 
@@ -742,7 +742,6 @@ def test_the_final_pass_walks_to_no_sizing_vertex_on_the_boundary(monkeypatch):
     no walk of that check targets a loop node, it still walks to every
     interior vertex, and the mesh is the one the check gives with no
     vertex skipped (the skip changes no decision)."""
-    import dataclasses
     from sizingwb.core.triangulate import frontal
     _, d, _ = cases.plate_with_holes()
     nodes = np.concatenate(d.loops)
@@ -771,7 +770,6 @@ def test_the_final_pass_walks_once_to_each_sizing_vertex_across_holes(monkeypatc
     hole (the walk crosses constrained edges; it used to stop there and
     restart from random triangles), and every walk ends in a triangle that
     holds its vertex."""
-    import dataclasses
     _, d, _ = cases.plate_with_holes()
     inner = np.array([(u, v) for u in (0.15, 0.95, 1.05, 1.85) for v in (0.15, 0.5, 0.85)])
     sites = np.column_stack([inner, [d.size(u, v) for u, v in inner]])
@@ -805,7 +803,6 @@ def _cylinder_normal(uv):
 def _cylinder_at(fraction, phi, r=2.0):
     """(surface, domain, h): cases.cylinder_domain of radius r, 4 high, at
     the uniform size h = fraction x d_phi (eq. 8), with its exact normals."""
-    import dataclasses
     h = fraction * 2 * r * math.sin(math.radians(phi) / 2)
     s, d, _ = cases.cylinder_domain(r=r, height=4.0, h=lambda u, v: h)
     return s, dataclasses.replace(d, normal=_cylinder_normal), h
@@ -818,7 +815,6 @@ def test_the_final_pass_splits_edges_that_span_more_than_phi(phi):
     of a cylinder at its ends, (cos u, sin u, 0), computed here), at a
     size below d_phi (eq. 8) where the triangulator's edge spread still
     leaves some edges above phi without the check."""
-    import dataclasses
     s, d, h = _cylinder_at(0.9, phi)
     spans, lengths, counts = {}, {}, {}
     for on in (True, False):
@@ -871,7 +867,6 @@ def test_the_spanning_check_leaves_edges_whose_size_asks_for_more_than_d_phi():
     size set on purpose above the curvature's), the check splits nothing:
     the mesh is the one without it, although most edges span more than
     phi (normals of the cylinder computed here)."""
-    import dataclasses
     phi = 20.0
     s, d, h = _cylinder_at(2.5, phi)
     on = triangulate(dataclasses.replace(d, max_spanning_angle=phi))
@@ -889,7 +884,6 @@ def test_the_spanning_check_splits_no_edge_shorter_than_twice_min_size():
     d_phi, where the check splits edges without a floor (the test above),
     a floor just over half the longest interior edge (so no edge is twice
     it) leaves the mesh as it is without the check."""
-    import dataclasses
     phi = 20.0
     s, d, h = _cylinder_at(0.9, phi)
     off = triangulate(d)
